@@ -1,0 +1,47 @@
+"""The four robosuite arms rtcn works with, and the world-frame workspace box they all reach."""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from rtcn.errors import RtcnError, check_choice
+
+ROBOTS: tuple[str, ...] = ("Panda", "Sawyer", "IIWA", "Jaco")
+
+
+def robot_index(name: str) -> int:
+    """Stable integer id of a robot: its position in ROBOTS (stored as `observation.robot_index`)."""
+    return ROBOTS.index(check_choice("robot", name, ROBOTS))
+
+
+def robot_task(name: str) -> str:
+    """Task string of an episode: the robot name comes first, so it is recoverable from the dataset alone."""
+    return f"{check_choice('robot', name, ROBOTS)}: random end-effector motion"
+
+
+def robot_from_task(task: str) -> str:
+    """Inverse of `robot_task`."""
+    name = task.split(":", 1)[0]
+    if name not in ROBOTS:
+        raise RtcnError(f"task {task!r} does not name a robot; valid robots: {', '.join(ROBOTS)}")
+    return name
+
+
+@dataclass(frozen=True)
+class Workspace:
+    """Axis-aligned box in robosuite's world frame (metres) that every arm reaches gripper-down."""
+
+    low: tuple[float, float, float]
+    high: tuple[float, float, float]
+
+    @property
+    def center(self) -> np.ndarray:
+        return (np.asarray(self.low) + np.asarray(self.high)) / 2
+
+    def contains(self, p: np.ndarray, tol: float = 0.0) -> bool:
+        return bool(np.all(p >= np.asarray(self.low) - tol) and np.all(p <= np.asarray(self.high) + tol))
+
+
+# Measured with benchmarks/workspace_reach.py (docs/RESULTS.md): all four arms reach every corner of this
+# box with the gripper held down to within the static tracking error.
+WORKSPACE = Workspace(low=(-0.20, -0.22, 0.90), high=(0.10, 0.22, 1.20))
