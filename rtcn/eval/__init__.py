@@ -1,0 +1,1 @@
+"""Cross-robot imitation eval: watch robot A, act with robot B, measure, report."""
