@@ -1,0 +1,170 @@
+"""Configuration of the `tcn` policy: Time-Contrastive Network encoder + end-effector regression head."""
+
+from dataclasses import dataclass, field
+
+from lerobot.configs import NormalizationMode, PreTrainedConfig
+from lerobot.configs.types import FeatureType
+from lerobot.optim import AdamWConfig
+
+from rtcn.dataset_features import EEF_POS, STATE
+from rtcn.errors import RtcnError, check_choice, check_positive
+
+BACKBONES: tuple[str, ...] = ("conv_softargmax", "resnet18")
+TCN_LOSSES: tuple[str, ...] = ("triplet", "mv_triplet", "npairs")
+MULTI_VIEW_LOSSES: tuple[str, ...] = ("mv_triplet", "npairs")
+
+
+@PreTrainedConfig.register_subclass("tcn")
+@dataclass
+class TCNConfig(PreTrainedConfig):
+    """Time-Contrastive Network (Sermanet et al. 2018) trained jointly with an end-effector regressor.
+
+    Every camera frame is embedded on its own by the encoder phi; a small head regresses the world-frame
+    end-effector position (and optionally the joint state) from one embedding, so any single view of any
+    arm yields an imitation target. The time-contrastive loss shapes the embedding:
+
+    - `triplet`: single-view triplets. Anchor at t, positives at t +- 1..pos_window, negatives at
+      t +- k * neg_window (k = 1..n_negative_offsets), all from the same camera and episode.
+    - `mv_triplet`: anchor and positive at the same instant from two cameras, negatives from the
+      anchor's camera at t +- k * neg_window.
+    - `npairs`: same-instant pairs across cameras; the other pairs of the batch are the negatives.
+
+    The frames come through `observation_delta_indices`, so the stock LeRobot loop loads them; frames
+    that LeRobot clamped at an episode edge (`*_is_pad`) never serve as a positive or negative.
+    Total loss = tcn_weight * L_tcn + regression_weight * L_regression; `tcn_weight=0` is the
+    supervised-only baseline and `regression_weight=0` pure TCN.
+    """
+
+    normalization_mapping: dict[str, NormalizationMode] = field(
+        default_factory=lambda: {
+            # Images stay in [0, 1]; the encoder centres them itself.
+            "VISUAL": NormalizationMode.IDENTITY,
+            # Regression targets (eef position, joint state) are standardised with dataset stats.
+            "STATE": NormalizationMode.MEAN_STD,
+            # select_action already returns metres: the action is never regressed in normalised space.
+            "ACTION": NormalizationMode.IDENTITY,
+        }
+    )
+
+    # Encoder phi.
+    backbone: str = "conv_softargmax"
+    embedding_dim: int = 32
+    conv_channels: int = 32  # width of the small conv net (conv_softargmax only)
+    # Local torchvision ResNet-18 state dict (resnet18 only); the Hub is unreachable, so no download.
+    # Read only when a fresh policy is built for training: a checkpoint carries its own weights.
+    pretrained_backbone_path: str | None = None
+    normalize_embeddings: bool = True  # L2-normalise embeddings (the original TCN); False is the seed's
+
+    # Training-time image augmentation (off in eval mode).
+    augment: bool = True
+    shift_pixels: int = 4  # random translation up to this many pixels (replicate padding)
+    color_jitter: float = 0.2  # brightness and contrast factors drawn from [1 - j, 1 + j]
+
+    # Regression head.
+    head_hidden_dim: int = 128
+    regress_state: bool = False  # also regress `observation.state` (joints + gripper), as in the paper
+    regression_weight: float = 1.0
+    held_gripper: float = -1.0  # gripper command select_action returns (-1 open, 1 closed)
+
+    # Time-contrastive loss.
+    tcn_loss: str = "triplet"
+    tcn_weight: float = 0.4  # the seed's value
+    margin: float = 0.2  # on squared distances (the original TCN: 0.2 with normalised embeddings)
+    pos_window: int = 2
+    neg_window: int = 6
+    n_negative_offsets: int = 1
+    npairs_temperature: float = 0.1
+
+    # Training preset.
+    optimizer_lr: float = 1e-3
+    optimizer_weight_decay: float = 1e-4
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        check_choice("backbone", self.backbone, BACKBONES)
+        check_choice("tcn_loss", self.tcn_loss, TCN_LOSSES)
+        for name in ("embedding_dim", "conv_channels", "head_hidden_dim", "pos_window", "neg_window"):
+            check_positive(f"policy.{name}", getattr(self, name))
+        check_positive("policy.n_negative_offsets", self.n_negative_offsets)
+        check_positive("policy.npairs_temperature", self.npairs_temperature)
+        if self.pos_window >= self.neg_window:
+            raise RtcnError(
+                f"policy.pos_window ({self.pos_window}) must be smaller than policy.neg_window "
+                f"({self.neg_window}): a frame cannot be both a positive and a negative"
+            )
+        if self.tcn_weight < 0 or self.regression_weight < 0:
+            raise RtcnError(
+                f"loss weights must be >= 0, got tcn_weight={self.tcn_weight}, "
+                f"regression_weight={self.regression_weight}"
+            )
+        if self.tcn_weight == 0 and self.regression_weight == 0:
+            raise RtcnError("tcn_weight and regression_weight are both 0: nothing to train")
+        if self.shift_pixels < 0 or not 0 <= self.color_jitter < 1:
+            raise RtcnError(
+                f"need shift_pixels >= 0 and 0 <= color_jitter < 1, "
+                f"got {self.shift_pixels} and {self.color_jitter}"
+            )
+
+    @property
+    def positive_offsets(self) -> list[int]:
+        """Frame offsets of the same-view positives (single-view triplet only)."""
+        if self.tcn_loss != "triplet":
+            return []
+        return [sign * k for k in range(1, self.pos_window + 1) for sign in (-1, 1)]
+
+    @property
+    def negative_offsets(self) -> list[int]:
+        """Frame offsets of the same-episode negatives (triplet losses; n-pairs uses the batch)."""
+        if self.tcn_loss == "npairs":
+            return []
+        return [sign * k * self.neg_window for k in range(1, self.n_negative_offsets + 1) for sign in (-1, 1)]
+
+    @property
+    def observation_delta_indices(self) -> list[int]:
+        """Anchor first, then positives, then negatives: the order `TCNPolicy.forward` relies on."""
+        return [0, *self.positive_offsets, *self.negative_offsets]
+
+    @property
+    def action_delta_indices(self) -> None:
+        return None
+
+    @property
+    def reward_delta_indices(self) -> None:
+        return None
+
+    @property
+    def camera_keys(self) -> list[str]:
+        return list(self.image_features)
+
+    @property
+    def target_keys(self) -> list[str]:
+        """Regression targets, concatenated in this order (eef position first)."""
+        return [EEF_POS, STATE] if self.regress_state else [EEF_POS]
+
+    def get_optimizer_preset(self) -> AdamWConfig:
+        return AdamWConfig(lr=self.optimizer_lr, weight_decay=self.optimizer_weight_decay)
+
+    def get_scheduler_preset(self) -> None:
+        return None
+
+    def validate_features(self) -> None:
+        """Check the dataset gives what the losses need, and keep only the features the policy reads."""
+        features = self.input_features or {}
+        if not self.image_features:
+            raise RtcnError(f"the tcn policy needs a camera; dataset features: {', '.join(features)}")
+        for key in self.target_keys:
+            if key not in features:
+                raise RtcnError(
+                    f"the dataset has no {key!r} (the regression target); features: {', '.join(features)}"
+                )
+        if self.tcn_loss in MULTI_VIEW_LOSSES and len(self.image_features) < 2:
+            raise RtcnError(
+                f"tcn_loss {self.tcn_loss!r} needs two or more cameras, the dataset has "
+                f"{', '.join(self.image_features)}; use tcn_loss 'triplet' for one camera"
+            )
+        # Only the cameras and the regression targets go through the normaliser (robot_index is an id).
+        self.input_features = {
+            key: ft
+            for key, ft in features.items()
+            if ft.type is FeatureType.VISUAL or key in self.target_keys
+        }

@@ -1,0 +1,84 @@
+"""Image encoders phi: (N, 3, H, W) float images in [0, 1] -> (N, D) embeddings."""
+
+from pathlib import Path
+
+import torch
+import torchvision
+from torch import Tensor, nn
+
+from rtcn.errors import RtcnError
+
+from .configuration_tcn import TCNConfig
+
+
+class SpatialSoftArgmax(nn.Module):
+    """(N, C, H, W) feature maps -> (N, 2C) expected (x, y) under each channel's softmax: a keypoint each.
+
+    The TCN paper's head: coordinates of salient features (the arm's links) rather than their appearance,
+    which is what a position regressor needs. Works for any image size (the grid is built per call).
+    """
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.log_temperature = nn.Parameter(torch.zeros(1))
+
+    def forward(self, features: Tensor) -> Tensor:
+        n, c, h, w = features.shape
+        ys = torch.linspace(-1.0, 1.0, h, device=features.device, dtype=features.dtype)
+        xs = torch.linspace(-1.0, 1.0, w, device=features.device, dtype=features.dtype)
+        grid_y, grid_x = torch.meshgrid(ys, xs, indexing="ij")
+        grid = torch.stack([grid_x.flatten(), grid_y.flatten()], dim=1)  # (H*W, 2)
+        attention = torch.softmax(features.flatten(2) / self.log_temperature.exp(), dim=-1)  # (N, C, H*W)
+        return (attention @ grid).flatten(1)
+
+
+class ConvSoftArgmaxEncoder(nn.Module):
+    """Small conv net + spatial soft-argmax + linear: the CPU default (tens of thousands of parameters)."""
+
+    def __init__(self, channels: int, embedding_dim: int) -> None:
+        super().__init__()
+        self.convs = nn.Sequential(
+            nn.Conv2d(3, channels, kernel_size=5, stride=2, padding=2),
+            nn.ReLU(),
+            nn.Conv2d(channels, channels, kernel_size=3, padding=1),
+            nn.ReLU(),
+            nn.Conv2d(channels, channels, kernel_size=3, padding=1),
+            nn.ReLU(),
+            nn.Conv2d(channels, channels, kernel_size=3, padding=1),
+        )
+        self.keypoints = SpatialSoftArgmax()
+        self.project = nn.Linear(2 * channels, embedding_dim)
+
+    def forward(self, images: Tensor) -> Tensor:
+        return self.project(self.keypoints(self.convs(images - 0.5)))
+
+
+class ResNet18Encoder(nn.Module):
+    """torchvision ResNet-18 with its classifier replaced by a linear embedding layer."""
+
+    # ImageNet statistics: what a pretrained ResNet expects; harmless for random init.
+    MEAN = (0.485, 0.456, 0.406)
+    STD = (0.229, 0.224, 0.225)
+
+    def __init__(self, embedding_dim: int, weights_path: str | None = None) -> None:
+        super().__init__()
+        self.net = torchvision.models.resnet18(weights=None)
+        if weights_path is not None:
+            path = Path(weights_path)
+            if not path.is_file():
+                raise RtcnError(f"policy.pretrained_backbone_path {weights_path!r} is not a file")
+            self.net.load_state_dict(torch.load(path, map_location="cpu", weights_only=True))
+        self.net.fc = nn.Linear(self.net.fc.in_features, embedding_dim)
+        self.register_buffer("mean", torch.tensor(self.MEAN).view(1, 3, 1, 1), persistent=False)
+        self.register_buffer("std", torch.tensor(self.STD).view(1, 3, 1, 1), persistent=False)
+
+    def forward(self, images: Tensor) -> Tensor:
+        return self.net((images - self.mean) / self.std)
+
+
+def make_encoder(config: TCNConfig, load_backbone_weights: bool) -> nn.Module:
+    """The encoder `config.backbone` names; local ResNet weights only when asked (fresh training)."""
+    if config.backbone == "resnet18":
+        weights = config.pretrained_backbone_path if load_backbone_weights else None
+        return ResNet18Encoder(config.embedding_dim, weights)
+    return ConvSoftArgmaxEncoder(config.conv_channels, config.embedding_dim)

@@ -1,0 +1,121 @@
+"""Load a trained `tcn` checkpoint and run it on whole episodes of numpy frames (the eval's entry point)."""
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from lerobot.configs import PreTrainedConfig
+from lerobot.policies.factory import make_pre_post_processors
+from lerobot.processor import PolicyProcessorPipeline
+
+from rtcn.dataset_features import STATE, camera_from_key, image_key
+from rtcn.errors import RtcnError
+
+from .modeling_tcn import TCNPolicy
+
+CONFIG_FILE = "config.json"
+
+
+def resolve_checkpoint(checkpoint: str | Path) -> Path:
+    """A `pretrained_model` folder from a lerobot-train output dir, a checkpoint step dir, or the run dir."""
+    path = Path(checkpoint)
+    for candidate in (path, path / "pretrained_model", path / "checkpoints" / "last" / "pretrained_model"):
+        if (candidate / CONFIG_FILE).is_file():
+            return candidate
+    raise RtcnError(
+        f"no policy checkpoint at {path}: expected {CONFIG_FILE} there, in pretrained_model/, "
+        "or in checkpoints/last/pretrained_model/"
+    )
+
+
+@dataclass
+class TCNRunner:
+    """A loaded policy with its processors; runs frames through them in batches of `batch_size`."""
+
+    policy: TCNPolicy
+    preprocessor: PolicyProcessorPipeline
+    postprocessor: PolicyProcessorPipeline
+    batch_size: int = 64
+
+    @property
+    def cameras(self) -> list[str]:
+        """Camera names the policy was trained on (e.g. ["front", "side"])."""
+        return [camera_from_key(key) for key in self.policy.config.camera_keys]
+
+    @property
+    def device(self) -> torch.device:
+        return next(self.policy.parameters()).device
+
+    def _check_frames(self, frames: np.ndarray, camera: str) -> None:
+        if camera not in self.cameras:
+            raise RtcnError(f"unknown camera {camera!r}; the policy reads: {', '.join(self.cameras)}")
+        _, height, width = self.policy.config.image_features[image_key(camera)].shape
+        if frames.dtype != np.uint8 or frames.ndim != 4 or frames.shape[1:] != (height, width, 3):
+            raise RtcnError(
+                f"camera {camera!r}: expected (T, {height}, {width}, 3) uint8 frames (the training size), "
+                f"got {frames.shape} {frames.dtype}"
+            )
+
+    @staticmethod
+    def _to_tensor(frames: np.ndarray) -> torch.Tensor:
+        return torch.from_numpy(np.ascontiguousarray(frames)).permute(0, 3, 1, 2).float() / 255.0
+
+    @torch.no_grad()
+    def predict_eef(self, images: dict[str, np.ndarray], state: np.ndarray | None = None) -> np.ndarray:
+        """Per-camera (T, H, W, 3) uint8 frames of one episode -> (T, 3) world-frame eef positions (m).
+
+        Cameras the policy knows are all used (their predictions averaged). `state` (T, 8) is passed
+        along as `observation.state` for policies that read it; the default tcn policy reads images only.
+        """
+        if not images:
+            raise RtcnError(f"no images given; the policy reads: {', '.join(self.cameras)}")
+        lengths = set()
+        for camera, frames in images.items():
+            self._check_frames(frames, camera)
+            lengths.add(len(frames))
+        if state is not None:
+            lengths.add(len(state))
+        if len(lengths) != 1:
+            raise RtcnError(f"images and state must have equal frame counts, got lengths {sorted(lengths)}")
+        n_frames = lengths.pop()
+        self.policy.eval()
+        out = []
+        for start in range(0, n_frames, self.batch_size):
+            chunk = slice(start, start + self.batch_size)
+            batch: dict[str, Any] = {image_key(cam): self._to_tensor(f[chunk]) for cam, f in images.items()}
+            if state is not None:
+                batch[STATE] = torch.as_tensor(np.asarray(state[chunk]), dtype=torch.float32)
+            action = self.postprocessor(self.policy.select_action(self.preprocessor(batch)))
+            out.append(action[:, :3].cpu().numpy())
+        return np.concatenate(out).astype(np.float64)
+
+    @torch.no_grad()
+    def embed(self, frames: np.ndarray, camera: str) -> np.ndarray:
+        """(T, H, W, 3) uint8 frames from `camera` -> (T, D) embeddings (L2-normalised if configured so)."""
+        self._check_frames(frames, camera)
+        self.policy.eval()
+        out = []
+        for start in range(0, len(frames), self.batch_size):
+            images = self._to_tensor(frames[start : start + self.batch_size]).to(self.device)
+            out.append(self.policy.embed(images).cpu().numpy())
+        return np.concatenate(out)
+
+
+def load_tcn(checkpoint: str | Path, device: str = "cpu") -> TCNRunner:
+    """Load a tcn checkpoint (see `resolve_checkpoint` for the accepted paths) onto `device`."""
+    path = resolve_checkpoint(checkpoint)
+    policy_type = json.loads((path / CONFIG_FILE).read_text()).get("type")
+    if policy_type != TCNPolicy.name:
+        raise RtcnError(f"{path} holds a {policy_type!r} policy, not a {TCNPolicy.name!r} one")
+    config = PreTrainedConfig.from_pretrained(path)
+    config.device = device
+    policy = TCNPolicy.from_pretrained(path, config=config)
+    preprocessor, postprocessor = make_pre_post_processors(
+        config,
+        pretrained_path=str(path),
+        preprocessor_overrides={"device_processor": {"device": device}},
+    )
+    return TCNRunner(policy=policy, preprocessor=preprocessor, postprocessor=postprocessor)

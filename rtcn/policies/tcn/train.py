@@ -1,0 +1,80 @@
+"""The lerobot-train invocation for the tcn policy, shared by the demo, the recipes and the tests."""
+
+import subprocess
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from rtcn.errors import RtcnError, check_choice, check_positive
+
+from .configuration_tcn import TCN_LOSSES
+
+# "supervised" is the regression-only baseline: the triplet data layout with tcn_weight 0.
+LOSSES: tuple[str, ...] = (*TCN_LOSSES, "supervised")
+LOG_FILE = "train.log"
+
+
+def train_command(
+    dataset_root: str | Path,
+    repo_id: str,
+    output_dir: str | Path,
+    steps: int = 200,
+    batch_size: int = 8,
+    loss: str = "triplet",
+    overrides: Sequence[str] = (),
+) -> list[str]:
+    """argv of `lerobot-train` for the tcn policy on CPU, offline; `overrides`: extra `--key=value` flags."""
+    check_choice("loss", loss, LOSSES)
+    check_positive("steps", steps)
+    check_positive("batch_size", batch_size)
+    loss_flags = ["--policy.tcn_weight=0"] if loss == "supervised" else [f"--policy.tcn_loss={loss}"]
+    return [
+        "lerobot-train",
+        "--policy.discover_packages_path=rtcn",
+        "--policy.type=tcn",
+        f"--dataset.repo_id={repo_id}",
+        f"--dataset.root={dataset_root}",
+        "--policy.device=cpu",
+        "--policy.push_to_hub=false",
+        f"--steps={steps}",
+        f"--batch_size={batch_size}",
+        f"--output_dir={output_dir}",
+        *loss_flags,
+        *overrides,
+    ]
+
+
+def run_training(
+    dataset_root: str | Path,
+    repo_id: str,
+    output_dir: str | Path,
+    steps: int = 200,
+    batch_size: int = 8,
+    loss: str = "triplet",
+    overrides: Sequence[str] = (),
+    quiet: bool = False,
+) -> Path:
+    """Run lerobot-train in a subprocess; return `output_dir`, which then holds checkpoints/ and train.log.
+
+    A subprocess keeps LeRobot's global logging and plugin registration out of the caller. Its output is
+    echoed (unless `quiet`) and saved to `<output_dir>/train.log`, which rtcn.eval.train_log parses.
+    """
+    output_dir = Path(output_dir)
+    if output_dir.exists():
+        raise RtcnError(f"output_dir {output_dir} already exists; lerobot-train refuses to overwrite it")
+    argv = train_command(dataset_root, repo_id, output_dir, steps, batch_size, loss, overrides)
+    cmd = [sys.executable, "-m", "lerobot.scripts.lerobot_train", *argv[1:]]
+    lines = []
+    with subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True) as proc:
+        assert proc.stdout is not None
+        for line in proc.stdout:
+            lines.append(line)
+            if not quiet:
+                print(line, end="", flush=True)
+    log = "".join(lines)
+    if output_dir.is_dir():
+        (output_dir / LOG_FILE).write_text(log)
+    if proc.returncode != 0:
+        tail = "".join(lines[-15:])
+        raise RtcnError(f"lerobot-train failed (exit {proc.returncode}): {' '.join(argv)}\n{tail}")
+    return output_dir
