@@ -1,0 +1,181 @@
+"""Everything `rtcn eval` leaves in OUT/ besides metrics.json: the figures, the videos and the report."""
+
+from pathlib import Path
+
+import numpy as np
+
+from rtcn.eval import plots, video
+from rtcn.eval.report import Figure, Heading, Paragraph, Report, Table, write_report
+from rtcn.eval.train_log import read_train_log
+from rtcn.policies.tcn.train import LOG_FILE
+
+FIGURES_DIR = "figures"
+STATS = ("mean", "median", "p95")
+
+
+def _fmt(value: float | None, digits: int = 2) -> str:
+    return "n/a" if value is None else f"{value:.{digits}f}"
+
+
+def _stats_row(label: str, stats: dict[str, float] | None) -> list[str]:
+    return [label, *(_fmt((stats or {}).get(k)) for k in STATS)]
+
+
+def write_figures(metrics: dict, result, out: Path) -> dict:
+    """Draw every figure into OUT/figures from the metrics and the sample episode's arrays (an
+    `EpisodeResult`); returns name -> path relative to OUT."""
+    fig_dir = out / FIGURES_DIR
+    matrix = metrics["aggregate"]["matrix"]
+    sources, targets = matrix["sources"], matrix["targets"]
+    # The sample's imitator: the first target that is a different robot, if there is one.
+    target = next((t for t in targets if t != result.episode.robot), targets[0])
+    ep, cam = result.episode, metrics["policy"]["cameras"][0]
+    fps = metrics["dataset"]["fps"]
+    drawn = {
+        "imitation_heatmap": plots.plot_error_heatmap(
+            np.array(matrix["imitation_mean_cm"], dtype=float),
+            sources,
+            targets,
+            fig_dir / "imitation_heatmap.png",
+            "mean imitation error (cm)",
+        ),
+        "floor_heatmap": plots.plot_error_heatmap(
+            np.array(matrix["floor_mean_cm"], dtype=float),
+            sources,
+            targets,
+            fig_dir / "floor_heatmap.png",
+            "floor: replaying the true path (cm)",
+        ),
+        "paths": plots.plot_paths(
+            {
+                f"{ep.robot} true": ep.eef_pos,
+                "predicted": result.predicted,
+                f"{target} imitation": result.imitations[target].achieved,
+            },
+            fps,
+            fig_dir / "paths.png",
+            f"episode {ep.index}: {ep.robot} watched, {target} imitates",
+        ),
+        "pca": plots.plot_embedding_pca(
+            result.embeddings[cam], fig_dir / "embedding_pca.png", f"episode {ep.index} ({ep.robot}, {cam})"
+        ),
+        "similarity": plots.plot_similarity_matrix(
+            result.embeddings[cam], fig_dir / "similarity.png", f"episode {ep.index} ({ep.robot}, {cam})"
+        ),
+    }
+    frames = video.side_by_side(
+        {
+            ep.robot: ep.images[cam],
+            f"-> {target}": result.imitations[target].images[cam],
+        }
+    )
+    drawn["video_mp4"] = video.write_mp4(frames, out / "side_by_side.mp4", fps)
+    drawn["video_gif"] = video.write_gif(frames, fig_dir / "side_by_side.gif", fps)
+    train_log = Path(metrics["policy"]["train_log"])
+    curves = read_train_log(train_log, metrics["policy"]["log_freq"]) if train_log.is_file() else {}
+    if curves:
+        drawn["losses"] = plots.plot_loss_curves(curves, fig_dir / "losses.png")
+    return {name: str(path.relative_to(out)) for name, path in drawn.items()}
+
+
+def build_report(metrics: dict, figures: dict) -> Report:
+    agg, overall = metrics["aggregate"], metrics["aggregate"]["overall"]
+    baselines = [k.removesuffix("_prediction_cm") for k in overall if k.endswith("_prediction_cm")]
+    report = Report("rtcn cross-robot imitation eval")
+    seen = metrics["episodes_seen_in_training"]
+    report.add(
+        Paragraph(
+            f"Policy `{metrics['policy']['path']}` on dataset `{metrics['dataset']['root']}`: "
+            f"{len(metrics['evaluated_episodes'])} source episodes x "
+            f"{len(agg['matrix']['targets'])} target robots. "
+            "Errors are Euclidean end-effector distances in cm, pooled over frames."
+        )
+    )
+    if seen:
+        report.add(
+            Paragraph(
+                f"Caution: {len(seen)} of the evaluated episodes were in the policy's training set, so these "
+                "numbers measure fit, not generalisation."
+            )
+        )
+    rows = [
+        _stats_row("prediction (predicted vs source's true path)", overall["prediction_cm"]),
+        _stats_row("imitation (target's achieved vs source's true path)", overall["imitation_cm"]),
+        _stats_row("floor (target replays the true path)", overall["floor_cm"]),
+    ]
+    for name in baselines:
+        rows.append(_stats_row(f"{name} baseline: prediction", overall[f"{name}_prediction_cm"]))
+        rows.append(_stats_row(f"{name} baseline: imitation", overall[f"{name}_imitation_cm"]))
+    report.add(Heading("Overall"), Table(["error (cm)", *STATS], rows))
+    report.add(Paragraph(f"Imitation error / floor (means): {overall['imitation_over_floor']:.2f}."))
+
+    header = ["source robot", "prediction", "imitation", "floor", *(f"{b} prediction" for b in baselines)]
+    rows = [
+        [
+            source,
+            *(_fmt((s[k] or {}).get("mean")) for k in ("prediction_cm", "imitation_cm", "floor_cm")),
+            *(_fmt((s[f"{b}_prediction_cm"] or {}).get("mean")) for b in baselines),
+        ]
+        for source, s in agg["by_source"].items()
+    ]
+    report.add(Heading("By source robot (mean cm)"), Table(header, rows))
+    if "holdout" in metrics:
+        holdout = metrics["holdout"]
+        note = (
+            "It was also in the training set, so this is not a true leave-one-robot-out result."
+            if holdout["robot_seen_in_training"]
+            else "The policy never saw this robot during training."
+        )
+        report.add(
+            Heading(f"Leave-one-robot-out: {holdout['robot']} as the source"),
+            Paragraph(note),
+            Table(["source robot", *header[1:]], [r for r in rows if r[0] == holdout["robot"]]),
+        )
+    report.add(
+        Heading("Source x target"),
+        Figure(
+            figures["imitation_heatmap"], "Mean imitation error, source robot (rows) x target robot (columns)"
+        ),
+        Figure(figures["floor_heatmap"], "Floor: the target robot replaying the source's true path"),
+    )
+    emb = agg["embedding"]
+    rows = [["source video vs target's imitation video", *_alignment(emb["source_vs_imitation"])]]
+    if emb["cross_view"] is not None:
+        rows.append(["two cameras of one episode", *_alignment(emb["cross_view"])])
+    report.add(
+        Heading("Embeddings"),
+        Paragraph(
+            "Nearest-neighbour alignment in embedding space (the TCN paper's measure): alignment error "
+            "is the mean |t - nn(t)| / T (0 is perfect), Kendall's tau the rank correlation of the matched "
+            "frames (1 is perfect)."
+        ),
+        Table(["video pair", "alignment error", "Kendall's tau"], rows),
+        Figure(figures["pca"], "3-D PCA of one video's embeddings, coloured by frame"),
+        Figure(figures["similarity"], "Frame-by-frame cosine similarity of the same video"),
+    )
+    report.add(
+        Heading("Sample episode"),
+        Figure(figures["paths"], "Predicted vs true end-effector path per axis, and the target's imitation"),
+        Figure(figures["video_gif"], "Source video (left) and the target robot's imitation (right)"),
+        Paragraph(f"Full-resolution video: [{figures['video_mp4']}]({figures['video_mp4']})."),
+    )
+    report.add(Heading("Training"))
+    if "losses" in figures:
+        report.add(
+            Figure(figures["losses"], "lerobot-train losses: total, TCN and regression; held-out loss")
+        )
+    else:
+        report.add(Paragraph(f"No lerobot-train log ({LOG_FILE}) next to the checkpoint: no loss curves."))
+    return report
+
+
+def _alignment(stats: dict[str, float] | None) -> list[str]:
+    stats = stats or {}
+    return [_fmt(stats.get("alignment_error"), 3), _fmt(stats.get("kendall_tau"), 3)]
+
+
+def write_artifacts(metrics: dict, sample, out: Path) -> dict:
+    """Figures, videos, report.md and report.html in `out`; returns the paths, relative to `out`."""
+    figures = write_figures(metrics, sample, out)
+    md, page = write_report(build_report(metrics, figures), out)
+    return {**figures, "report_md": md.name, "report_html": page.name}

@@ -1,0 +1,316 @@
+"""Cross-robot imitation eval: watch robot A's episode, predict its end-effector path, replay it on robot B.
+
+For every evaluated source episode and target robot this measures, in cm, the prediction error (predicted
+vs A's true path), the imitation error (B's achieved path vs A's true path) and the floor (B replaying
+A's true path), plus the same for the baselines; and the embedding alignment between A's video and B's
+replay video, and between two cameras of one episode. `run_eval` writes metrics.json and the report.
+"""
+
+import json
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from rtcn.episodes import Episode, load_episode
+from rtcn.errors import RtcnError
+from rtcn.eval.artifacts import write_artifacts
+from rtcn.eval.embedding_metrics import alignment_stats
+from rtcn.eval.follow import ArmPool, Followed
+from rtcn.eval.selection import DatasetIndex, check_robots, read_index, training_episodes
+from rtcn.metrics import error_stats_cm
+from rtcn.policies.tcn.inference import TCNRunner, load_tcn, resolve_checkpoint
+from rtcn.policies.tcn.train import LOG_FILE
+from rtcn.robots import ROBOTS
+
+MEAN_POSITION = "mean_position"
+SUPERVISED = "supervised"
+TRAIN_CONFIG_FILE = "train_config.json"
+METRICS_FILE = "metrics.json"
+
+
+@dataclass
+class CrossRobotEvalConfig:
+    policy: Path  # tcn checkpoint (see rtcn.policies.tcn.inference.resolve_checkpoint)
+    root: Path  # LeRobot dataset written by `rtcn collect`
+    out: Path
+    repo_id: str | None = None
+    # Source episodes; default: those the policy did not train on (all, if it trained on every one).
+    episodes: list[int] | None = None
+    sources: list[str] | None = None  # source robots; default: every robot in the chosen episodes
+    targets: list[str] = field(default_factory=lambda: list(ROBOTS))
+    baseline_policy: Path | None = None  # supervised-only checkpoint (tcn_weight=0)
+    holdout_robot: str | None = None  # leave-one-robot-out: this robot is the only source
+    device: str = "cpu"
+    seed: int = 0
+
+
+@dataclass
+class Checkpoint:
+    """A loaded tcn checkpoint and what its training run left next to it."""
+
+    path: Path
+    runner: TCNRunner
+    train_config: dict
+
+    @property
+    def run_dir(self) -> Path:
+        """OUTPUT_DIR of the lerobot-train run: pretrained_model -> <step> -> checkpoints -> OUTPUT_DIR."""
+        return self.path.parents[2]
+
+
+def load_checkpoint(path: Path, device: str) -> Checkpoint:
+    resolved = resolve_checkpoint(path)
+    config_file = resolved / TRAIN_CONFIG_FILE
+    train_config = json.loads(config_file.read_text()) if config_file.is_file() else {}
+    return Checkpoint(path=resolved, runner=load_tcn(resolved, device=device), train_config=train_config)
+
+
+def choose_episodes(cfg: CrossRobotEvalConfig, index: DatasetIndex, trained: set[int]) -> list[int]:
+    """The source episodes to evaluate, after checking every user-given robot and episode index."""
+    check_robots(cfg.targets)
+    if cfg.holdout_robot is not None:
+        sources = check_robots([cfg.holdout_robot])
+    else:
+        sources = check_robots(cfg.sources) if cfg.sources else list(ROBOTS)
+    if cfg.episodes:
+        candidates = index.check_episodes(list(cfg.episodes))
+    else:
+        held_out = [ep for ep in range(len(index.robots)) if ep not in trained]
+        candidates = held_out or list(range(len(index.robots)))
+    episodes = [ep for ep in candidates if index.robots[ep] in sources]
+    if not episodes:
+        present = sorted(set(index.robots[ep] for ep in candidates))
+        raise RtcnError(
+            f"no episodes of source robot(s) {', '.join(sources)} among episodes {candidates}; "
+            f"their robots: {', '.join(present)}"
+        )
+    return episodes
+
+
+class PathErrors:
+    """Per-frame errors tagged (kind, source, target), so aggregates pool frames rather than average means."""
+
+    def __init__(self) -> None:
+        self._entries: list[tuple[str, str, str | None, np.ndarray, np.ndarray]] = []
+
+    def add(
+        self, kind: str, source: str, target: str | None, achieved: np.ndarray, reference: np.ndarray
+    ) -> dict[str, float]:
+        self._entries.append((kind, source, target, achieved, reference))
+        return error_stats_cm(achieved, reference)
+
+    def pooled(
+        self, kind: str, source: str | None = None, target: str | None = None
+    ) -> dict[str, float] | None:
+        """Stats over every entry of `kind` matching `source` and `target` (None matches any)."""
+        picked = [
+            (a, r)
+            for k, s, t, a, r in self._entries
+            if k == kind and source in (None, s) and target in (None, t)
+        ]
+        if not picked:
+            return None
+        return error_stats_cm(np.concatenate([a for a, _ in picked]), np.concatenate([r for _, r in picked]))
+
+
+def _mean_alignment(records: list[dict[str, float]]) -> dict[str, float] | None:
+    if not records:
+        return None
+    return {k: float(np.mean([r[k] for r in records])) for k in records[0]}
+
+
+@dataclass
+class EpisodeResult:
+    """Arrays one source episode produced, kept for the figures (metrics.json gets only the numbers)."""
+
+    episode: Episode
+    predicted: np.ndarray
+    embeddings: dict[str, np.ndarray]
+    imitations: dict[str, Followed] = field(default_factory=dict)  # target robot -> its imitation
+
+
+def evaluate(cfg: CrossRobotEvalConfig) -> tuple[dict, EpisodeResult]:
+    """Run every (source episode, target robot) pair; return metrics.json's content and the first episode's
+    arrays (the report's sample; the others are dropped as they go, to bound memory)."""
+    index = read_index(Path(cfg.root), cfg.repo_id)
+    main = load_checkpoint(cfg.policy, cfg.device)
+    baseline = load_checkpoint(cfg.baseline_policy, cfg.device) if cfg.baseline_policy else None
+    trained = training_episodes(main.train_config.get("dataset", {}), index) if main.train_config else set()
+    episodes = choose_episodes(cfg, index, trained)
+    cameras = [cam for cam in main.runner.cameras if cam in index.cameras]
+    if not cameras:
+        raise RtcnError(
+            f"the policy reads cameras {', '.join(main.runner.cameras)}; "
+            f"the dataset has {', '.join(index.cameras)}"
+        )
+    gripper_cmd = float(main.runner.policy.config.held_gripper)
+
+    arms = ArmPool(cameras, index.image_size)
+    sample: EpisodeResult | None = None
+
+    def replay(robot: str, path: np.ndarray, render: bool):
+        """Robot B follows `path` with the policy's held gripper command (the `rtcn_imitation` env's)."""
+        return arms.follow(robot, path, np.full(len(path), gripper_cmd), render=render)
+
+    mean_position = _training_mean_position(index, trained or set(range(len(index.robots))))
+
+    errors = PathErrors()
+    episode_records, pair_records = [], []
+    align_pairs: dict[tuple, list[dict[str, float]]] = {}
+    progress = tqdm(total=len(episodes) * len(cfg.targets), desc="eval (episode x target)", unit="pair")
+    for ep_index in episodes:
+        ep = load_episode(index.root, ep_index, repo_id=index.repo_id)
+        source, true = ep.robot, np.asarray(ep.eef_pos, dtype=np.float64)
+        images = {cam: ep.images[cam] for cam in cameras}
+        predicted = main.runner.predict_eef(images)
+        predictions = {MEAN_POSITION: np.broadcast_to(mean_position, true.shape)}
+        if baseline is not None:
+            predictions[SUPERVISED] = baseline.runner.predict_eef(images)
+        embeddings = {cam: main.runner.embed(ep.images[cam], cam) for cam in cameras}
+        record = {
+            "episode": ep_index,
+            "robot": source,
+            "frames": len(true),
+            "seen_in_training": ep_index in trained,
+            "prediction_cm": errors.add("prediction", source, None, predicted, true),
+            "baselines": {
+                name: {"prediction_cm": errors.add(f"{name}/prediction", source, None, path, true)}
+                for name, path in predictions.items()
+            },
+        }
+        if len(cameras) >= 2:
+            cross = alignment_stats(embeddings[cameras[0]], embeddings[cameras[1]])
+            record["embedding"] = {f"{cameras[0]}_vs_{cameras[1]}": cross}
+            align_pairs.setdefault(("cross_view",), []).append(cross)
+        episode_records.append(record)
+        if sample is None:
+            sample = EpisodeResult(episode=ep, predicted=predicted, embeddings=embeddings)
+
+        for target in cfg.targets:
+            imitation = replay(target, predicted, render=True)
+            floor = replay(target, true, render=False)
+            alignment = {
+                cam: alignment_stats(embeddings[cam], main.runner.embed(imitation.images[cam], cam))
+                for cam in cameras
+            }
+            mean_align = _mean_alignment(list(alignment.values()))
+            align_pairs.setdefault(("imitation", source, target), []).append(mean_align)
+            pair = {
+                "episode": ep_index,
+                "source": source,
+                "target": target,
+                "imitation_cm": errors.add("imitation", source, target, imitation.achieved, true),
+                "floor_cm": errors.add("floor", source, target, floor.achieved, true),
+                "baselines": {},
+                "embedding": {"source_vs_imitation": {**alignment, "mean": mean_align}},
+            }
+            for name, path in predictions.items():
+                achieved = replay(target, path, render=False).achieved
+                pair["baselines"][name] = {
+                    "imitation_cm": errors.add(f"{name}/imitation", source, target, achieved, true)
+                }
+            pair_records.append(pair)
+            if sample.episode is ep:
+                sample.imitations[target] = imitation
+            progress.update()
+    progress.close()
+    arms.close()
+
+    sources = sorted({index.robots[ep] for ep in episodes}, key=ROBOTS.index)
+    metrics = {
+        "config": {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(cfg).items()},
+        "dataset": {
+            "root": str(index.root),
+            "repo_id": index.repo_id,
+            "fps": index.fps,
+            "cameras": list(index.cameras),
+            "episodes": len(index.robots),
+            "episode_robots": list(index.robots),
+        },
+        "policy": {
+            "path": str(main.path),
+            "cameras": cameras,
+            "held_gripper": gripper_cmd,
+            "train_log": str(main.run_dir / LOG_FILE),
+            "log_freq": int(main.train_config.get("log_freq", 1)),
+        },
+        "baseline_policy": None if baseline is None else str(baseline.path),
+        "evaluated_episodes": episodes,
+        "episodes_seen_in_training": sorted(set(episodes) & trained),
+        "mean_position_m": mean_position.tolist(),
+        "episodes": episode_records,
+        "pairs": pair_records,
+        "aggregate": _aggregate(errors, align_pairs, sources, cfg.targets, list(predictions)),
+    }
+    if cfg.holdout_robot is not None:
+        metrics["holdout"] = {
+            "robot": cfg.holdout_robot,
+            "robot_seen_in_training": any(index.robots[ep] == cfg.holdout_robot for ep in trained),
+        }
+    return metrics, sample
+
+
+def run_eval(cfg: CrossRobotEvalConfig) -> dict:
+    """`rtcn eval`: evaluate, then write OUT/metrics.json, the figures, the videos and report.md/.html."""
+    out = Path(cfg.out)
+    metrics, sample = evaluate(cfg)
+    out.mkdir(parents=True, exist_ok=True)
+    metrics["outputs"] = write_artifacts(metrics, sample, out)
+    (out / METRICS_FILE).write_text(json.dumps(metrics, indent=2))
+    return metrics
+
+
+def _aggregate(
+    errors: PathErrors, align: dict[tuple, list], sources: list[str], targets: list[str], baselines: list[str]
+) -> dict:
+    """Pooled-frame stats overall, per source robot and per (source, target) pair, plus the error matrices."""
+    kinds = ["prediction", "imitation", "floor"]
+    kinds += [f"{b}/{k}" for b in baselines for k in ("prediction", "imitation")]
+
+    def table(source: str | None = None, target: str | None = None) -> dict:
+        return {f"{k.replace('/', '_')}_cm": errors.pooled(k, source, target) for k in kinds}
+
+    overall = table()
+    overall["imitation_over_floor"] = overall["imitation_cm"]["mean"] / max(overall["floor_cm"]["mean"], 1e-9)
+    imitations = [r for key, records in align.items() if key[0] == "imitation" for r in records]
+    return {
+        "overall": overall,
+        "by_source": {s: table(s) for s in sources},
+        "by_pair": {
+            f"{s}->{t}": {
+                **{k: v for k, v in table(s, t).items() if "prediction" not in k},
+                "embedding": _mean_alignment(align.get(("imitation", s, t), [])),
+            }
+            for s in sources
+            for t in targets
+        },
+        "matrix": {
+            "sources": sources,
+            "targets": targets,
+            **{
+                f"{k.replace('/', '_')}_mean_cm": [
+                    [(errors.pooled(k, s, t) or {}).get("mean") for t in targets] for s in sources
+                ]
+                for k in kinds
+                if "prediction" not in k
+            },
+        },
+        "embedding": {
+            "source_vs_imitation": _mean_alignment(imitations),
+            "cross_view": _mean_alignment(align.get(("cross_view",), [])),
+        },
+    }
+
+
+def _training_mean_position(index: DatasetIndex, episodes: set[int]) -> np.ndarray:
+    """The mean-position baseline's one prediction: the average end-effector position over training frames."""
+    from lerobot.datasets import LeRobotDataset
+
+    from rtcn.dataset_features import EEF_POS
+
+    table = LeRobotDataset(index.repo_id, root=index.root).hf_dataset.with_format("numpy")
+    columns = table.select_columns([EEF_POS, "episode_index"])[:]
+    keep = np.isin(columns["episode_index"], sorted(episodes))
+    return np.asarray(columns[EEF_POS], dtype=np.float64)[keep].mean(axis=0)
