@@ -44,4 +44,4 @@ class Workspace:
 
 # Measured with benchmarks/workspace_reach.py (docs/RESULTS.md): all four arms reach every corner of this
 # box with the gripper held down to within the static tracking error.
-WORKSPACE = Workspace(low=(-0.20, -0.22, 0.90), high=(0.10, 0.22, 1.20))
+WORKSPACE = Workspace(low=(-0.20, -0.18, 0.90), high=(0.05, 0.20, 1.20))

@@ -1,0 +1,30 @@
+"""Write a benchmark's table into docs/RESULTS.md under its own heading, with the command that made it."""
+
+import re
+import sys
+from datetime import UTC, datetime
+from pathlib import Path
+
+RESULTS_PATH = Path(__file__).resolve().parents[1] / "docs" / "RESULTS.md"
+
+
+def markdown_table(header: list[str], rows: list[list[object]]) -> str:
+    def fmt(v: object) -> str:
+        return f"{v:.3g}" if isinstance(v, float) else str(v)
+
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(fmt(v) for v in row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def write_section(title: str, body: str, command: str | None = None, path: Path = RESULTS_PATH) -> Path:
+    """Replace (or append) the `## title` section of the results file; other sections are kept."""
+    command = command or " ".join([Path(sys.argv[0]).name if sys.argv[0].endswith(".py") else sys.argv[0]] + sys.argv[1:])
+    stamp = datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC")
+    section = f"## {title}\n\nCommand: `{command}` ({stamp})\n\n{body.strip()}\n"
+    text = path.read_text() if path.exists() else "# Results\n\nEvery number here was measured by the command shown.\n"
+    pattern = re.compile(rf"^## {re.escape(title)}\n.*?(?=^## |\Z)", re.S | re.M)
+    text = pattern.sub(lambda _: section + "\n", text) if pattern.search(text) else text.rstrip() + "\n\n" + section
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(text)
+    return path

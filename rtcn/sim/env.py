@@ -1,0 +1,172 @@
+"""A robosuite scene for rtcn: one arm at a table, no objects, driven by absolute world-frame OSC.
+
+The seed paper recorded robosuite's default *delta* commands and could not learn from them; here every
+command is an absolute world-frame end-effector position, the gripper held pointing down.
+"""
+
+import os
+from dataclasses import dataclass
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+os.environ.setdefault("PYOPENGL_PLATFORM", os.environ["MUJOCO_GL"])
+
+import numpy as np  # noqa: E402
+import robosuite  # noqa: E402
+import robosuite.macros  # noqa: E402
+from robosuite.controllers import load_composite_controller_config  # noqa: E402
+from robosuite.environments.manipulation.manipulation_env import ManipulationEnv  # noqa: E402
+from robosuite.models.arenas import TableArena  # noqa: E402
+from robosuite.models.tasks import ManipulationTask  # noqa: E402
+from scipy.spatial.transform import Rotation  # noqa: E402
+
+from rtcn.dataset_features import N_ARM_JOINTS  # noqa: E402
+from rtcn.errors import check_choice, check_positive  # noqa: E402
+from rtcn.robots import ROBOTS  # noqa: E402
+from rtcn.sim.cameras import CAMERAS, camera_pose  # noqa: E402
+
+# Images upright (OpenCV convention) instead of OpenGL's bottom-up rows.
+robosuite.macros.IMAGE_CONVENTION = "opencv"
+
+# OSC gain: kp 1500 tracks a smooth path to ~0.5-0.8 cm mean (kp 500: 1.1-1.9 cm, mostly lag); see docs/RESULTS.md for per-robot numbers.
+DEFAULT_KP = 1500.0
+TABLE_FULL_SIZE = (0.8, 0.8, 0.05)
+TABLE_OFFSET = (0.0, 0.0, 0.8)
+
+
+class RtcnTable(ManipulationEnv):
+    """Single arm at a bare table, with rtcn's cameras and fast render settings baked into the MJCF."""
+
+    def __init__(self, robots, **kwargs):
+        self.table_full_size = TABLE_FULL_SIZE
+        self.table_offset = np.array(TABLE_OFFSET)
+        super().__init__(robots=robots, **kwargs)
+
+    def reward(self, action=None) -> float:
+        return 0.0
+
+    def _load_model(self) -> None:
+        super()._load_model()
+        robot_model = self.robots[0].robot_model
+        robot_model.set_base_xpos(robot_model.base_xpos_offset["table"](self.table_full_size[0]))
+        arena = TableArena(table_full_size=self.table_full_size, table_offset=self.table_offset)
+        arena.set_origin([0, 0, 0])
+        for name in CAMERAS:
+            pos, quat_wxyz = camera_pose(name)
+            arena.set_camera(name, pos, quat_wxyz, camera_attribs={"fovy": str(CAMERAS[name].fovy)})
+        self.model = ManipulationTask(mujoco_arena=arena, mujoco_robots=[robot_model])
+        # Rendering dominates collection: no multisampling and no shadow maps (STACK.md: ~2.5x faster).
+        visual = self.model.root.find("visual")
+        if visual is None:
+            visual = self.model.root.makeelement("visual", {})
+            self.model.root.append(visual)
+        quality = visual.find("quality")
+        if quality is None:
+            quality = visual.makeelement("quality", {})
+            visual.append(quality)
+        quality.set("offsamples", "0")
+        quality.set("shadowsize", "0")
+
+    def _check_success(self) -> bool:
+        return False
+
+
+@dataclass
+class Frame:
+    """What one control step yields: the rendered views and the arm's achieved state."""
+
+    images: dict[str, np.ndarray]  # camera -> (H, W, 3) uint8, upright
+    state: np.ndarray  # (8,) 7 arm joints + gripper opening in [0, 1]
+    eef_pos: np.ndarray  # (3,) world frame, metres
+    eef_quat: np.ndarray  # (4,) world frame, (x, y, z, w)
+
+
+class ArmSim:
+    """One robosuite arm under absolute world-frame OSC_POSE, rendering the given cameras each step."""
+
+    def __init__(
+        self,
+        robot: str,
+        cameras: list[str],
+        image_size: int,
+        control_freq: int = 20,
+        kp: float = DEFAULT_KP,
+        render: bool = True,
+    ):
+        check_choice("robot", robot, ROBOTS)
+        for cam in cameras:
+            check_choice("camera", cam, list(CAMERAS))
+        check_positive("image size", image_size)
+        check_positive("control frequency", control_freq)
+        self.robot, self.cameras, self.image_size = robot, list(cameras), image_size
+        self.render = render and bool(cameras)
+
+        config = load_composite_controller_config(controller="BASIC", robot=robot)
+        arm = config["body_parts"]["right"] if "right" in config["body_parts"] else config["body_parts"]["arms"]["right"]
+        arm.update(input_type="absolute", input_ref_frame="world", kp=kp, kp_limits=[0, max(1000, kp)])
+        self.env = RtcnTable(
+            robots=robot,
+            controller_configs=config,
+            has_renderer=False,
+            has_offscreen_renderer=self.render,
+            use_camera_obs=self.render,
+            camera_names=self.cameras if self.render else [],
+            camera_heights=image_size,
+            camera_widths=image_size,
+            control_freq=control_freq,
+            horizon=10**9,
+            ignore_done=True,
+            hard_reset=False,
+            initialization_noise=None,
+        )
+        self._obs = self.env.reset()
+        self._arm = self.env.robots[0]
+        self._eef_site = self.env.sim.model.site_name2id(self._arm.gripper["right"].important_sites["grip_site"])
+        self._arm_qpos_idx = np.asarray(self._arm._ref_joint_pos_indexes[:N_ARM_JOINTS])
+        grip_joints = self._arm.gripper["right"].joints
+        model = self.env.sim.model
+        ids = [model.joint_name2id(j) for j in grip_joints]
+        self._grip_qpos_idx = np.asarray([model.jnt_qposadr[i] for i in ids])
+        self._grip_range = model.jnt_range[ids].astype(np.float64)
+        self.hold_rotvec = self._current_rotvec()
+
+    @property
+    def sim(self):
+        return self.env.sim
+
+    def reset(self) -> Frame:
+        """Back to the arm's home pose; the held orientation is the home pose's (gripper down)."""
+        self._obs = self.env.reset()
+        self.hold_rotvec = self._current_rotvec()
+        return self.frame()
+
+    def step(self, target_pos: np.ndarray, gripper: float) -> Frame:
+        """Command an absolute world-frame eef position (m) and gripper in [-1 open, 1 closed]."""
+        action = np.concatenate([np.asarray(target_pos, dtype=np.float64), self.hold_rotvec, [gripper]])
+        self._obs, _, _, _ = self.env.step(action)
+        return self.frame()
+
+    def frame(self) -> Frame:
+        data = self.sim.data
+        qpos = data.qpos
+        grip = (qpos[self._grip_qpos_idx] - self._grip_range[:, 0]) / np.maximum(np.ptp(self._grip_range, axis=1), 1e-9)
+        images = {cam: np.ascontiguousarray(self._obs[f"{cam}_image"]) for cam in self.cameras} if self.render else {}
+        quat = Rotation.from_matrix(data.site_xmat[self._eef_site].reshape(3, 3)).as_quat()
+        return Frame(
+            images=images,
+            state=np.concatenate([qpos[self._arm_qpos_idx], [np.clip(grip.mean(), 0.0, 1.0)]]).astype(np.float32),
+            eef_pos=np.array(data.site_xpos[self._eef_site], dtype=np.float32),
+            eef_quat=quat.astype(np.float32),
+        )
+
+    def _current_rotvec(self) -> np.ndarray:
+        xmat = self.sim.data.site_xmat[self._eef_site].reshape(3, 3)
+        return Rotation.from_matrix(xmat).as_rotvec()
+
+    def close(self) -> None:
+        self.env.close()
+
+    def __enter__(self) -> "ArmSim":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

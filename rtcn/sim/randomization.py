@@ -1,0 +1,74 @@
+"""Domain randomization applied between control steps: colours, lighting, small camera-pose jitter.
+
+robosuite's TextureModder needs mujoco 3.1.1 exactly (STACK.md), so colours are drawn straight into the
+model's `geom_rgba` and `mat_rgba`; the next render shows them. Lighting and camera use robosuite's modders,
+which perturb around the nominal values saved at construction.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+from robosuite.utils.mjmod import CameraModder, LightingModder
+
+from rtcn.errors import RtcnError
+
+
+@dataclass(frozen=True)
+class RandomizeSchedule:
+    """When to re-randomize: every frame, every N frames, or never (`every` = 0)."""
+
+    every: int
+
+    @classmethod
+    def parse(cls, text: str) -> "RandomizeSchedule":
+        """Parse `every-frame`, `every:N` or `none`."""
+        if text == "every-frame":
+            return cls(1)
+        if text == "none":
+            return cls(0)
+        if text.startswith("every:"):
+            try:
+                n = int(text.removeprefix("every:"))
+            except ValueError:
+                n = 0
+            if n > 0:
+                return cls(n)
+        raise RtcnError(f"unknown randomize mode {text!r}; valid: every-frame, every:N (N >= 1), none")
+
+    def due(self, frame: int) -> bool:
+        return self.every > 0 and frame % self.every == 0
+
+
+class DomainRandomizer:
+    """Randomizes one sim in place, reproducibly from `seed`."""
+
+    def __init__(self, sim, cameras: list[str], seed: int):
+        self.sim = sim
+        self.rng = np.random.RandomState(seed)
+        model = sim.model._model
+        self._geom_rgba = model.geom_rgba.copy()
+        self._mat_rgba = model.mat_rgba.copy()
+        self.lighting = LightingModder(sim, random_state=self.rng, randomize_active=False)
+        self.camera = CameraModder(
+            sim,
+            random_state=self.rng,
+            camera_names=cameras,
+            position_perturbation_size=0.02,
+            rotation_perturbation_size=0.05,
+            fovy_perturbation_size=3.0,
+        )
+
+    def randomize(self) -> None:
+        model = self.sim.model._model
+        # Keep alpha: invisible and transparent geoms stay so.
+        model.geom_rgba[:, :3] = self.rng.uniform(0.05, 1.0, size=(model.ngeom, 3))
+        model.mat_rgba[:, :3] = self.rng.uniform(0.05, 1.0, size=(model.nmat, 3))
+        self.lighting.randomize()
+        self.camera.randomize()
+
+    def restore(self) -> None:
+        model = self.sim.model._model
+        model.geom_rgba[:] = self._geom_rgba
+        model.mat_rgba[:] = self._mat_rgba
+        self.lighting.restore_defaults()
+        self.camera.restore_defaults()
