@@ -101,7 +101,9 @@ class ArmSim:
         self.render = render and bool(cameras)
 
         config = load_composite_controller_config(controller="BASIC", robot=robot)
-        arm = config["body_parts"]["right"] if "right" in config["body_parts"] else config["body_parts"]["arms"]["right"]
+        arm = (
+            config["body_parts"]["right"] if "right" in config["body_parts"] else config["body_parts"]["arms"]["right"]
+        )
         arm.update(input_type="absolute", input_ref_frame="world", kp=kp, kp_limits=[0, max(1000, kp)])
         self.env = RtcnTable(
             robots=robot,
