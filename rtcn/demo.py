@@ -1,0 +1,121 @@
+"""`rtcn demo`: the whole job on a tiny default, written to outputs/demo/ as a markdown report.
+
+A smoke run: tiny data, a few seconds of motion per arm. Real numbers come from recipes/benchmark.sh.
+"""
+
+import argparse
+import json
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+
+import imageio.v3 as iio
+import numpy as np
+
+from rtcn.collect import CollectConfig, collect_dataset
+from rtcn.episodes import load_episode, open_dataset
+from rtcn.replay import replay_episode
+from rtcn.robots import ROBOTS
+
+
+@dataclass
+class DemoConfig:
+    out: Path = Path("outputs/demo")
+    episodes: int = 2  # per robot
+    frames: int = 40
+    image_size: int = 96
+    workers: int = 1
+    seed: int = 0
+
+
+def contact_sheet(root: Path, out: Path, frames_per_robot: int = 4) -> Path:
+    """One row per robot (first episode of each), a few frames across, all cameras side by side."""
+    dataset = open_dataset(root)
+    firsts = {}
+    for ep in range(dataset.meta.total_episodes):
+        task = dataset.meta.episodes[ep]["tasks"][0]
+        firsts.setdefault(task.split(":")[0], ep)
+    rows = []
+    for robot in ROBOTS:
+        if robot not in firsts:
+            continue
+        ep = load_episode(root, firsts[robot])
+        picks = np.linspace(0, len(ep) - 1, frames_per_robot).round().astype(int)
+        rows.append(
+            np.concatenate([np.concatenate([ep.images[c][t] for c in ep.cameras], axis=1) for t in picks], axis=1)
+        )
+    iio.imwrite(out, np.concatenate(rows, axis=0))
+    return out
+
+
+def run_demo(config: DemoConfig) -> Path:
+    out = Path(config.out)
+    if out.exists():
+        shutil.rmtree(out)
+    out.mkdir(parents=True)
+    root = out / "dataset"
+    print(f"[1/3] collecting {len(ROBOTS)} arms x {config.episodes} episodes x {config.frames} frames")
+    collect_dataset(
+        CollectConfig(
+            root=root,
+            repo_id="local/rtcn_demo",
+            episodes=config.episodes,
+            frames=config.frames,
+            image_size=config.image_size,
+            workers=config.workers,
+            seed=config.seed,
+        )
+    )
+    print("[2/3] replaying Panda episode 0 on Sawyer (the ground-truth-replay floor)")
+    replay = replay_episode(root, 0, "Sawyer", out / "replay")
+    print("[3/3] writing the report")
+    sheet = contact_sheet(root, out / "contact_sheet.png")
+    collection = json.loads((root / "meta" / "rtcn_collection.json").read_text())
+    err = replay["tracking_error_cm"]
+    tracking = "\n".join(
+        f"| {robot} | {v['mean']:.2f} | {v['p95']:.2f} |" for robot, v in collection["tracking_error_cm"].items()
+    )
+    report = out / "report.md"
+    report.write_text(
+        f"""# rtcn demo (smoke run)
+
+This is a tiny smoke run ({config.episodes} episodes x {config.frames} frames per arm, {config.image_size} px):
+it shows the pipeline works end to end, not how well it works. For real numbers run `recipes/benchmark.sh`
+(see docs/RESULTS.md).
+
+## Dataset
+`{root}`: {len(ROBOTS) * config.episodes} episodes, cameras {", ".join(collection["cameras"])},
+randomization `{collection["randomize"]}`, seed {collection["seed"]}.
+
+![contact sheet]({sheet.name})
+
+Tracking error of the collecting arm (commanded vs achieved end-effector, cm):
+
+| robot | mean | p95 |
+|---|---|---|
+{tracking}
+
+## Ground-truth replay: Panda episode 0 on Sawyer
+Sawyer replaying Panda's recorded end-effector path: mean {err["mean"]:.2f} cm, median {err["median"]:.2f} cm,
+p95 {err["p95"]:.2f} cm, max {err["max"]:.2f} cm. Video: `{Path(replay["video"]).relative_to(out)}`.
+"""
+    )
+    print(f"report: {report}")
+    return report
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    d = DemoConfig()
+    p = subparsers.add_parser(
+        "demo",
+        help="run the whole pipeline on a tiny default and write outputs/demo/report.md",
+        description="Smoke run of rtcn on tiny data (what `make demo` runs). Real numbers: recipes/benchmark.sh.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    p.add_argument("--out", type=Path, default=d.out, help="output folder (replaced)")
+    p.add_argument("--episodes", type=int, default=d.episodes, help="episodes per robot")
+    p.add_argument("--frames", type=int, default=d.frames, help="frames per episode")
+    p.add_argument("--image-size", type=int, default=d.image_size, help="image side in pixels")
+    p.add_argument("--workers", type=int, default=d.workers, help="collection processes")
+    p.add_argument("--seed", type=int, default=d.seed, help="collection seed")
+    p.set_defaults(func=lambda a: run_demo(DemoConfig(a.out, a.episodes, a.frames, a.image_size, a.workers, a.seed)))
