@@ -53,12 +53,13 @@ def test_side_by_side_video_decodes_with_both_panels(tmp_path):
     right = np.full((6, 32, 40, 3), 255, np.uint8)
     for t in range(6):  # a moving bar, so no two frames are identical (GIF writers merge those)
         right[t, :, 5 * t : 5 * t + 4] = 128
-    frames = video.side_by_side({"Panda": left, "Sawyer": right})
+    frames = video.side_by_side({"Panda": left, "-> Sawyer": right})
     assert frames.shape == (6, 32 + video.LABEL_HEIGHT, 72, 3)
-    mp4 = iio.imread(video.write_mp4(frames, tmp_path / "v.mp4", fps=10), plugin="pyav")
+    mp4_path, gif_path = video.write_videos(frames, tmp_path / "v.mp4", tmp_path / "v.gif", fps=10)
+    mp4 = iio.imread(mp4_path, plugin="pyav")
     assert mp4.shape[0] == 6
     assert mp4[:, -10:, 5:25].mean() < 40 and mp4[:, -10:, 70:72].mean() > 200  # panels stay put
-    gif = iio.imread(video.write_gif(frames, tmp_path / "v.gif", fps=10))
+    gif = iio.imread(gif_path)
     assert gif.shape[:3] == (6, 2 * frames.shape[1], 2 * frames.shape[2])
     with pytest.raises(ValueError, match="equal lengths"):
         video.side_by_side({"a": left, "b": right[:3]})

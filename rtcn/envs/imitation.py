@@ -1,8 +1,8 @@
 """The gymnasium env behind `rtcn_imitation`: source robot's recorded frames in, target robot's motion out.
 
 Step t shows the policy the source episode's frame t (every camera) and the target arm's state; the action
-is the target's absolute world-frame end-effector target (x, y, z, gripper), executed by the same
-`ArmSim` control as `rtcn replay`. Reward is minus the distance in cm between the target's achieved
+is the target's absolute world-frame end-effector target (x, y, z, gripper), executed as `rtcn replay`
+does: before the first step the arm moves, unrecorded, from its home pose to the first target. Reward is minus the distance in cm between the target's achieved
 end-effector position and the source's recorded one, so lerobot-eval's `avg_sum_reward / T` is minus the
 mean imitation error that `rtcn eval` reports.
 """
@@ -17,8 +17,10 @@ from rtcn.episodes import Episode, load_episode
 from rtcn.errors import RtcnError
 from rtcn.eval.selection import check_robots, read_index
 from rtcn.eval.video import side_by_side
+from rtcn.replay import SETTLE_S
 from rtcn.robots import robot_task
 from rtcn.sim.env import ArmSim
+from rtcn.sim.trajectory import min_jerk
 
 
 class CrossRobotImitationEnv(gym.Env):
@@ -64,7 +66,7 @@ class CrossRobotImitationEnv(gym.Env):
         )
         self.action_space = gym.spaces.Box(-np.inf, np.inf, (len(ACTION_NAMES),), np.float32)
         # The target is rendered from the first camera only, for `render()` (lerobot-eval's videos).
-        self.sim = ArmSim(target_robot, cameras=[self.index.cameras[0]], image_size=size)
+        self.sim = ArmSim(target_robot, cameras=[self.index.cameras[0]], image_size=size, control_freq=self.index.fps)
         self._episode: Episode | None = None
         self._slot = 0
 
@@ -85,6 +87,8 @@ class CrossRobotImitationEnv(gym.Env):
 
     def step(self, action: np.ndarray):
         action = np.asarray(action, dtype=np.float64)
+        if self._t == 0:
+            self._settle(action[:3], float(action[3]))
         self._frame = self.sim.step(action[:3], float(action[3]))
         true_pos = self._episode.eef_pos[self._t]
         distance_cm = float(np.linalg.norm(self._frame.eef_pos - true_pos) * 100.0)
@@ -99,6 +103,13 @@ class CrossRobotImitationEnv(gym.Env):
             "is_success": bool(terminated and mean_cm < self.success_threshold_cm),
         }
         return self._observation(), -distance_cm, terminated, False, info
+
+    def _settle(self, target: np.ndarray, gripper: float) -> None:
+        """`rtcn.replay.replay_trajectory`'s unrecorded min-jerk move from home to the first target."""
+        home = self._frame.eef_pos.astype(np.float64)
+        n = max(1, round(SETTLE_S * self.index.fps))
+        for s in min_jerk(np.arange(1, n + 1) / n):
+            self.sim.step(home + s * (target - home), gripper)
 
     def _observation(self) -> dict:
         t = min(self._t, len(self._episode.eef_pos) - 1)  # the terminal observation repeats the last frame

@@ -69,8 +69,9 @@ def write_figures(metrics: dict, result, out: Path) -> dict:
             f"-> {target}": result.imitations[target].images[cam],
         }
     )
-    drawn["video_mp4"] = video.write_mp4(frames, out / "side_by_side.mp4", fps)
-    drawn["video_gif"] = video.write_gif(frames, fig_dir / "side_by_side.gif", fps)
+    drawn["video_mp4"], drawn["video_gif"] = video.write_videos(
+        frames, out / "side_by_side.mp4", fig_dir / "side_by_side.gif", fps
+    )
     train_log = Path(metrics["policy"]["train_log"])
     curves = read_train_log(train_log, metrics["policy"]["log_freq"]) if train_log.is_file() else {}
     if curves:
@@ -133,9 +134,7 @@ def build_report(metrics: dict, figures: dict) -> Report:
         )
     report.add(
         Heading("Source x target"),
-        Figure(
-            figures["imitation_heatmap"], "Mean imitation error, source robot (rows) x target robot (columns)"
-        ),
+        Figure(figures["imitation_heatmap"], "Mean imitation error, source robot (rows) x target robot (columns)"),
         Figure(figures["floor_heatmap"], "Floor: the target robot replaying the source's true path"),
     )
     emb = agg["embedding"]
@@ -161,9 +160,7 @@ def build_report(metrics: dict, figures: dict) -> Report:
     )
     report.add(Heading("Training"))
     if "losses" in figures:
-        report.add(
-            Figure(figures["losses"], "lerobot-train losses: total, TCN and regression; held-out loss")
-        )
+        report.add(Figure(figures["losses"], "lerobot-train losses: total, TCN and regression; held-out loss"))
     else:
         report.add(Paragraph(f"No lerobot-train log ({LOG_FILE}) next to the checkpoint: no loss curves."))
     return report

@@ -17,11 +17,11 @@ from rtcn.episodes import Episode, load_episode
 from rtcn.errors import RtcnError
 from rtcn.eval.artifacts import write_artifacts
 from rtcn.eval.embedding_metrics import alignment_stats
-from rtcn.eval.follow import ArmPool, Followed
 from rtcn.eval.selection import DatasetIndex, check_robots, read_index, training_episodes
 from rtcn.metrics import error_stats_cm
 from rtcn.policies.tcn.inference import TCNRunner, load_tcn, resolve_checkpoint
 from rtcn.policies.tcn.train import LOG_FILE
+from rtcn.replay import ReplayResult, replay_trajectory
 from rtcn.robots import ROBOTS
 
 MEAN_POSITION = "mean_position"
@@ -43,7 +43,6 @@ class CrossRobotEvalConfig:
     baseline_policy: Path | None = None  # supervised-only checkpoint (tcn_weight=0)
     holdout_robot: str | None = None  # leave-one-robot-out: this robot is the only source
     device: str = "cpu"
-    seed: int = 0
 
 
 @dataclass
@@ -67,13 +66,17 @@ def load_checkpoint(path: Path, device: str) -> Checkpoint:
     return Checkpoint(path=resolved, runner=load_tcn(resolved, device=device), train_config=train_config)
 
 
-def choose_episodes(cfg: CrossRobotEvalConfig, index: DatasetIndex, trained: set[int]) -> list[int]:
-    """The source episodes to evaluate, after checking every user-given robot and episode index."""
+def source_robots(cfg: CrossRobotEvalConfig) -> list[str]:
+    """The robots to watch, after checking every robot name the user gave (targets too)."""
     check_robots(cfg.targets)
     if cfg.holdout_robot is not None:
-        sources = check_robots([cfg.holdout_robot])
-    else:
-        sources = check_robots(cfg.sources) if cfg.sources else list(ROBOTS)
+        return check_robots([cfg.holdout_robot])
+    return check_robots(cfg.sources) if cfg.sources else list(ROBOTS)
+
+
+def choose_episodes(cfg: CrossRobotEvalConfig, index: DatasetIndex, trained: set[int]) -> list[int]:
+    """The source episodes to evaluate: the given ones, else the held-out ones, else all; of the sources."""
+    sources = source_robots(cfg)
     if cfg.episodes:
         candidates = index.check_episodes(list(cfg.episodes))
     else:
@@ -101,14 +104,10 @@ class PathErrors:
         self._entries.append((kind, source, target, achieved, reference))
         return error_stats_cm(achieved, reference)
 
-    def pooled(
-        self, kind: str, source: str | None = None, target: str | None = None
-    ) -> dict[str, float] | None:
+    def pooled(self, kind: str, source: str | None = None, target: str | None = None) -> dict[str, float] | None:
         """Stats over every entry of `kind` matching `source` and `target` (None matches any)."""
         picked = [
-            (a, r)
-            for k, s, t, a, r in self._entries
-            if k == kind and source in (None, s) and target in (None, t)
+            (a, r) for k, s, t, a, r in self._entries if k == kind and source in (None, s) and target in (None, t)
         ]
         if not picked:
             return None
@@ -128,13 +127,14 @@ class EpisodeResult:
     episode: Episode
     predicted: np.ndarray
     embeddings: dict[str, np.ndarray]
-    imitations: dict[str, Followed] = field(default_factory=dict)  # target robot -> its imitation
+    imitations: dict[str, ReplayResult] = field(default_factory=dict)  # target robot -> its imitation
 
 
 def evaluate(cfg: CrossRobotEvalConfig) -> tuple[dict, EpisodeResult]:
     """Run every (source episode, target robot) pair; return metrics.json's content and the first episode's
     arrays (the report's sample; the others are dropped as they go, to bound memory)."""
     index = read_index(Path(cfg.root), cfg.repo_id)
+    source_robots(cfg)  # bad robot names fail before the slow checkpoint load
     main = load_checkpoint(cfg.policy, cfg.device)
     baseline = load_checkpoint(cfg.baseline_policy, cfg.device) if cfg.baseline_policy else None
     trained = training_episodes(main.train_config.get("dataset", {}), index) if main.train_config else set()
@@ -142,17 +142,16 @@ def evaluate(cfg: CrossRobotEvalConfig) -> tuple[dict, EpisodeResult]:
     cameras = [cam for cam in main.runner.cameras if cam in index.cameras]
     if not cameras:
         raise RtcnError(
-            f"the policy reads cameras {', '.join(main.runner.cameras)}; "
-            f"the dataset has {', '.join(index.cameras)}"
+            f"the policy reads cameras {', '.join(main.runner.cameras)}; the dataset has {', '.join(index.cameras)}"
         )
     gripper_cmd = float(main.runner.policy.config.held_gripper)
 
-    arms = ArmPool(cameras, index.image_size)
     sample: EpisodeResult | None = None
 
-    def replay(robot: str, path: np.ndarray, render: bool):
-        """Robot B follows `path` with the policy's held gripper command (the `rtcn_imitation` env's)."""
-        return arms.follow(robot, path, np.full(len(path), gripper_cmd), render=render)
+    def replay(robot: str, path: np.ndarray, render: bool) -> ReplayResult:
+        """Robot B follows `path` as `rtcn replay` does, with the policy's held gripper command."""
+        gripper = np.full(len(path), gripper_cmd)
+        return replay_trajectory(robot, path, gripper, cameras if render else [], index.image_size, fps=index.fps)
 
     mean_position = _training_mean_position(index, trained or set(range(len(index.robots))))
 
@@ -192,8 +191,7 @@ def evaluate(cfg: CrossRobotEvalConfig) -> tuple[dict, EpisodeResult]:
             imitation = replay(target, predicted, render=True)
             floor = replay(target, true, render=False)
             alignment = {
-                cam: alignment_stats(embeddings[cam], main.runner.embed(imitation.images[cam], cam))
-                for cam in cameras
+                cam: alignment_stats(embeddings[cam], main.runner.embed(imitation.images[cam], cam)) for cam in cameras
             }
             mean_align = _mean_alignment(list(alignment.values()))
             align_pairs.setdefault(("imitation", source, target), []).append(mean_align)
@@ -216,7 +214,6 @@ def evaluate(cfg: CrossRobotEvalConfig) -> tuple[dict, EpisodeResult]:
                 sample.imitations[target] = imitation
             progress.update()
     progress.close()
-    arms.close()
 
     sources = sorted({index.robots[ep] for ep in episodes}, key=ROBOTS.index)
     metrics = {

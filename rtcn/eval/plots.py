@@ -35,9 +35,7 @@ def plot_loss_curves(curves: dict[str, tuple[list[int], list[float]]], path: Pat
     return _save(fig, path)
 
 
-def plot_error_heatmap(
-    errors_cm: np.ndarray, sources: list[str], targets: list[str], path: Path, title: str
-) -> Path:
+def plot_error_heatmap(errors_cm: np.ndarray, sources: list[str], targets: list[str], path: Path, title: str) -> Path:
     """Source robot (rows) x target robot (columns) matrix of errors in cm, NaN where not evaluated."""
     errors_cm = np.asarray(errors_cm, dtype=np.float64)
     fig = Figure(figsize=(1.3 * len(targets) + 2.2, 1.1 * len(sources) + 1.6))

@@ -10,6 +10,7 @@ from pathlib import Path
 from lerobot.datasets import LeRobotDatasetMetadata
 
 from rtcn.dataset_features import EEF_POS, IMAGE_KEY_PREFIX, STATE, camera_from_key
+from rtcn.episodes import dataset_repo_id
 from rtcn.errors import RtcnError, check_choice
 from rtcn.robots import ROBOTS, robot_from_task
 
@@ -46,14 +47,13 @@ def read_index(root: Path, repo_id: str | None = None) -> DatasetIndex:
     root = Path(root)
     if not (root / "meta" / "info.json").is_file():
         raise RtcnError(f"no LeRobot dataset at {root} (no meta/info.json); make one with `rtcn collect`")
-    meta = LeRobotDatasetMetadata(repo_id or f"local/{root.name}", root=root)
+    meta = LeRobotDatasetMetadata(repo_id or dataset_repo_id(root), root=root)
     cameras = tuple(camera_from_key(k) for k in meta.features if k.startswith(IMAGE_KEY_PREFIX))
     missing = [k for k in REQUIRED_FEATURES if k not in meta.features]
     missing += [] if cameras else [f"{IMAGE_KEY_PREFIX}*"]
     if missing:
         raise RtcnError(
-            f"dataset {root} lacks the features rtcn eval needs: {', '.join(missing)} "
-            f"(has: {', '.join(meta.features)})"
+            f"dataset {root} lacks the features rtcn eval needs: {', '.join(missing)} (has: {', '.join(meta.features)})"
         )
     episodes = meta.episodes
     return DatasetIndex(

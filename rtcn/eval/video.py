@@ -1,10 +1,11 @@
-"""Side-by-side videos of the watched robot and its imitator: an mp4 to keep, a small GIF for the report."""
+"""Side-by-side videos of the watched robot and its imitator, each panel labelled with its robot."""
 
 from pathlib import Path
 
-import imageio.v3 as iio
 import numpy as np
 from PIL import Image, ImageDraw
+
+from rtcn import video
 
 LABEL_HEIGHT = 14
 
@@ -23,21 +24,10 @@ def side_by_side(panels: dict[str, np.ndarray]) -> np.ndarray:
     lengths = {len(v) for v in panels.values()}
     if len(lengths) != 1:
         raise ValueError(f"side-by-side panels need equal lengths, got {sorted(lengths)}")
-    return np.concatenate([_labelled(np.asarray(v, dtype=np.uint8), k) for k, v in panels.items()], axis=2)
+    return video.tile_views([_labelled(np.asarray(v, dtype=np.uint8), k) for k, v in panels.items()])
 
 
-def write_mp4(frames: np.ndarray, path: Path, fps: float) -> Path:
-    """H.264 through PyAV; frame size padded to even numbers as yuv420p requires."""
-    t, h, w, _ = frames.shape
-    frames = np.pad(frames, ((0, 0), (0, h % 2), (0, w % 2), (0, 0)))
-    path.parent.mkdir(parents=True, exist_ok=True)
-    iio.imwrite(path, frames, plugin="pyav", codec="libx264", fps=fps, out_pixel_format="yuv420p")
-    return path
-
-
-def write_gif(frames: np.ndarray, path: Path, fps: float, scale: int = 2) -> Path:
-    """Looping GIF, upscaled by `scale` (nearest) so 64 px renders stay readable in a report."""
-    frames = np.repeat(np.repeat(frames, scale, axis=1), scale, axis=2)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    iio.imwrite(path, frames, plugin="pillow", duration=1000.0 / fps, loop=0)
-    return path
+def write_videos(frames: np.ndarray, mp4: Path, gif: Path, fps: int, gif_scale: int = 2) -> tuple[Path, Path]:
+    """The mp4 as rendered, and a GIF upscaled `gif_scale` times (nearest) so 64 px renders stay readable."""
+    big = np.repeat(np.repeat(frames, gif_scale, axis=1), gif_scale, axis=2)
+    return video.write_mp4(mp4, frames, fps), video.write_gif(gif, big, fps)
