@@ -16,6 +16,7 @@ COMMAND_MODULES: list[str] = [
     "rtcn.collect_cli",
     "rtcn.replay_cli",
     "rtcn.demo",
+    "rtcn.hub.cli",
     "rtcn.eval.cli",
 ]
 

@@ -1,0 +1,90 @@
+"""`rtcn push`, `rtcn card` and `rtcn push-policy`: thin parsers over rtcn.hub's library functions."""
+
+import argparse
+from pathlib import Path
+
+from rtcn.hub.dataset_card import CardConfig, write_dataset_card
+from rtcn.hub.policy_push import PolicyPushConfig, push_policy
+from rtcn.hub.push import PushConfig, push_dataset
+
+LICENSE_HELP = "license identifier for the card (https://huggingface.co/docs/hub/repositories-licenses)"
+
+
+def _add_parser(subparsers: argparse._SubParsersAction, name: str, help: str) -> argparse.ArgumentParser:
+    return subparsers.add_parser(
+        name, help=help, description=help, formatter_class=argparse.ArgumentDefaultsHelpFormatter
+    )
+
+
+def run_push(args: argparse.Namespace) -> None:
+    url = push_dataset(
+        PushConfig(
+            root=args.root,
+            repo_id=args.repo_id,
+            private=args.private,
+            branch=args.branch,
+            tags=args.tags,
+            license=args.license,
+        )
+    )
+    print(f"pushed {args.root} to {url}")
+
+
+def run_card(args: argparse.Namespace) -> None:
+    repo_id = args.repo_id or f"USER/{args.root.name}"
+    path = write_dataset_card(args.root, CardConfig(repo_id=repo_id, license=args.license), args.output)
+    print(f"wrote the dataset card to {path}")
+
+
+def run_push_policy(args: argparse.Namespace) -> None:
+    url = push_policy(
+        PolicyPushConfig(
+            checkpoint=args.checkpoint,
+            repo_id=args.repo_id,
+            private=args.private,
+            branch=args.branch,
+            tags=args.tags,
+            license=args.license,
+            metrics=args.metrics,
+            dataset_repo_id=args.dataset_repo_id,
+        )
+    )
+    print(f"pushed {args.checkpoint} to {url}")
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    push = _add_parser(subparsers, "push", "Publish a collected dataset on the Hugging Face Hub, with its card.")
+    push.add_argument("--root", type=Path, required=True, help="dataset folder written by `rtcn collect`")
+    push.add_argument("--repo-id", required=True, help="Hub dataset to create or update, USER/NAME")
+    push.add_argument("--private", action="store_true", help="create the repository as private")
+    push.add_argument("--branch", default=None, help="push to this branch (created if missing) instead of main")
+    push.add_argument("--tags", nargs="*", default=[], help="extra card tags besides LeRobot's and rtcn's")
+    push.add_argument("--license", default="apache-2.0", help=LICENSE_HELP)
+    push.set_defaults(func=run_push)
+
+    card = _add_parser(subparsers, "card", "Write a dataset's Hub card locally, exactly as `rtcn push` uploads it.")
+    card.add_argument("--root", type=Path, required=True, help="dataset folder written by `rtcn collect`")
+    card.add_argument("--repo-id", default=None, help="repo id the card names (default: USER/<root folder name>)")
+    card.add_argument("--output", type=Path, default=None, help="card file (default: <root>/README.md)")
+    card.add_argument("--license", default="apache-2.0", help=LICENSE_HELP)
+    card.set_defaults(func=run_card)
+
+    policy = _add_parser(subparsers, "push-policy", "Publish a trained tcn checkpoint on the Hub, with its card.")
+    policy.add_argument(
+        "--checkpoint",
+        type=Path,
+        required=True,
+        help="lerobot-train output dir, a checkpoints/<step> dir or its pretrained_model/ folder",
+    )
+    policy.add_argument("--repo-id", required=True, help="Hub model repository to create or update, USER/NAME")
+    policy.add_argument("--metrics", type=Path, default=None, help="metrics.json of `rtcn eval`, for the card")
+    policy.add_argument(
+        "--dataset-repo-id",
+        default=None,
+        help="Hub dataset the policy trained on, for the card (default: the repo id in its train_config.json)",
+    )
+    policy.add_argument("--private", action="store_true", help="create the repository as private")
+    policy.add_argument("--branch", default=None, help="push to this branch instead of main")
+    policy.add_argument("--tags", nargs="*", default=[], help="extra card tags besides lerobot's and rtcn's")
+    policy.add_argument("--license", default="apache-2.0", help=LICENSE_HELP)
+    policy.set_defaults(func=run_push_policy)

@@ -1,0 +1,177 @@
+"""The Hub dataset card of a collected dataset: rtcn's description rendered into LeRobot's card template.
+
+`rtcn card` and `rtcn push` build the card with the same function, so what a user reads locally is
+byte for byte what `LeRobotDataset.push_to_hub` uploads as README.md.
+"""
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from huggingface_hub import DatasetCard
+from lerobot.datasets.utils import create_lerobot_dataset_card
+
+from rtcn.dataset_features import (
+    ACTION,
+    EEF_POS,
+    EEF_QUAT,
+    IMAGE_KEY_PREFIX,
+    ROBOT_INDEX,
+    STATE,
+    camera_from_key,
+)
+from rtcn.errors import RtcnError
+from rtcn.hub.summary import DatasetSummary, summarize
+from rtcn.hub.templates import render
+from rtcn.robots import ROBOTS
+
+DATASET_TEMPLATE = "rtcn_dataset.md"
+BASE_TAGS = ["rtcn", "robosuite", "simulation", "time-contrastive-networks", "imitation-from-video"]
+TCN_PAPER = "[Time-Contrastive Networks: Self-Supervised Learning from Video](https://arxiv.org/abs/1704.06888)"
+
+CITATIONS = """\
+@inproceedings{sermanet2018tcn,
+  title     = {Time-Contrastive Networks: Self-Supervised Learning from Video},
+  author    = {Sermanet, Pierre and Lynch, Corey and Chebotar, Yevgen and Hsu, Jasmine and Jang, Eric and
+               Schaal, Stefan and Levine, Sergey},
+  booktitle = {IEEE International Conference on Robotics and Automation (ICRA)},
+  year      = {2018},
+  url       = {https://arxiv.org/abs/1704.06888}
+}
+
+@article{zhu2020robosuite,
+  title   = {robosuite: A Modular Simulation Framework and Benchmark for Robot Learning},
+  author  = {Zhu, Yuke and Wong, Josiah and Mandlekar, Ajay and Mart{\\'i}n-Mart{\\'i}n, Roberto and
+             Joshi, Abhishek and Nasiriany, Soroush and Zhu, Yifeng},
+  journal = {arXiv preprint arXiv:2009.12293},
+  year    = {2020}
+}
+
+@misc{cadene2024lerobot,
+  title        = {LeRobot: State-of-the-art Machine Learning for Real-World Robotics in Pytorch},
+  author       = {Cadene, Remi and Alibert, Simon and Soare, Alexander and Gallouedec, Quentin and
+                  Zouitine, Adil and Palma, Steven and Kooijmans, Pepijn and Aractingi, Michel and
+                  Shukor, Mustafa and Aubakirova, Dana and Russi, Martino and Capuano, Francesco and
+                  Pascal, Caroline and Choghari, Jade and Moss, Jess and Wolf, Thomas},
+  howpublished = {\\url{https://github.com/huggingface/lerobot}},
+  year         = {2024}
+}"""
+
+# What each column means, in the frame and units a user needs; image columns are described per camera.
+FEATURE_MEANINGS: dict[str, str] = {
+    STATE: "7 arm joint positions (rad), then gripper opening normalised to [0, 1]",
+    EEF_POS: "achieved end-effector position (x, y, z), world frame, metres",
+    EEF_QUAT: "achieved end-effector orientation, world frame, quaternion (x, y, z, w)",
+    ROBOT_INDEX: "which arm: index into rtcn.robots.ROBOTS",
+    ACTION: "commanded absolute end-effector target (x, y, z), world frame, metres; gripper in [-1, 1]",
+    "timestamp": "seconds since the episode start",
+    "frame_index": "frame number within the episode",
+    "episode_index": "episode number",
+    "index": "frame number within the dataset",
+    "task_index": "index into meta/tasks.parquet (one task per robot)",
+}
+
+
+@dataclass
+class CardConfig:
+    """What the card states beyond the dataset's own figures."""
+
+    repo_id: str
+    license: str = "apache-2.0"
+    tags: list[str] = field(default_factory=list)
+
+
+def feature_rows(summary: DatasetSummary) -> list[dict[str, str]]:
+    rows = []
+    for key, feature in summary.features.items():
+        if key.startswith(IMAGE_KEY_PREFIX):
+            meaning = f"RGB frames of camera `{camera_from_key(key)}` (height, width, channels)"
+        elif key in FEATURE_MEANINGS:
+            meaning = FEATURE_MEANINGS[key]
+        else:
+            raise RtcnError(
+                f"{summary.root}: feature {key!r} is not an rtcn feature; valid: {sorted(FEATURE_MEANINGS)}"
+            )
+        shape = " x ".join(str(d) for d in feature["shape"])
+        rows.append({"key": key, "dtype": feature["dtype"], "shape": shape, "meaning": meaning})
+    return rows
+
+
+def train_command(repo_id: str) -> str:
+    return (
+        "lerobot-train --policy.discover_packages_path=rtcn --policy.type=tcn \\\n"
+        f"  --dataset.repo_id={repo_id} --policy.push_to_hub=false --output_dir=outputs/tcn"
+    )
+
+
+def describe(summary: DatasetSummary, config: CardConfig) -> str:
+    """rtcn's description section, rendered from dataset_cards/rtcn_dataset.md."""
+    collection = summary.collection
+    shortest, longest = summary.episode_lengths
+    first_robot = next(iter(summary.episodes_per_robot))  # counted in episode order: episode 0's robot
+    return render(
+        DATASET_TEMPLATE,
+        repo_id=config.repo_id,
+        rtcn_version=collection["rtcn_version"],
+        robots=list(summary.episodes_per_robot),
+        first_robot=first_robot,
+        replay_robot=next(robot for robot in ROBOTS if robot != first_robot),
+        episodes_per_robot=summary.episodes_per_robot,
+        total_episodes=summary.total_episodes,
+        total_frames=summary.total_frames,
+        frames_per_episode=str(shortest) if shortest == longest else f"{shortest} to {longest}",
+        fps=summary.fps,
+        seconds_per_episode=longest / summary.fps,
+        cameras=summary.cameras,
+        image_height=summary.image_shape[0],
+        image_width=summary.image_shape[1],
+        video_codec=summary.video_codec,
+        randomize=collection["randomize"],
+        workspace_low=collection["workspace"]["low"],
+        workspace_high=collection["workspace"]["high"],
+        eef_low=summary.eef_pos_range[0],
+        eef_high=summary.eef_pos_range[1],
+        controller=collection["controller"],
+        tracking_error_cm=collection.get("tracking_error_cm"),  # written by collectors that measure it
+        motion=collection.get("motion"),
+        seed=collection["seed"],
+        size_mb=summary.size_mb,
+        codebase_version=summary.codebase_version,
+        feature_rows=feature_rows(summary),
+        train_command=train_command(config.repo_id),
+    )
+
+
+def card_tags(summary: DatasetSummary, config: CardConfig) -> list[str]:
+    """Tags besides LeRobot's own "LeRobot": rtcn's, one per robot, then the user's, without repeats."""
+    robots = [robot.lower() for robot in summary.episodes_per_robot]
+    return list(dict.fromkeys(BASE_TAGS + robots + config.tags))
+
+
+def card_kwargs(summary: DatasetSummary, config: CardConfig) -> dict[str, Any]:
+    """Keyword arguments of `create_lerobot_dataset_card` beyond tags, info, license and repo id."""
+    return {
+        "dataset_description": describe(summary, config),
+        "paper": TCN_PAPER,
+        "citation_bibtex": CITATIONS,
+    }
+
+
+def build_dataset_card(summary: DatasetSummary, config: CardConfig) -> DatasetCard:
+    """The card exactly as `LeRobotDataset.push_to_hub` builds it from the same arguments."""
+    return create_lerobot_dataset_card(
+        tags=card_tags(summary, config),
+        dataset_info=summary.info,
+        license=config.license,
+        repo_id=config.repo_id,
+        **card_kwargs(summary, config),
+    )
+
+
+def write_dataset_card(root: Path, config: CardConfig, output: Path | None = None) -> Path:
+    """Render the card of the dataset at `root` into `output` (default `<root>/README.md`), no push."""
+    summary = summarize(root, config.repo_id)
+    output = Path(output) if output is not None else Path(root) / "README.md"
+    output.parent.mkdir(parents=True, exist_ok=True)
+    build_dataset_card(summary, config).save(output)
+    return output

@@ -1,0 +1,112 @@
+"""The Hub model card of a trained tcn checkpoint, rendered from what the checkpoint and its run left on disk.
+
+Figures come from the checkpoint's config.json (the policy) and train_config.json (dataset, steps,
+optimizer), the run's train.log (last logged losses) and, when given, an `rtcn eval` metrics.json
+(held-out errors); a missing source leaves its section saying so, never a made-up number.
+"""
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from huggingface_hub import ModelCard, ModelCardData
+
+from rtcn import __version__
+from rtcn.dataset_features import camera_from_key
+from rtcn.errors import RtcnError
+from rtcn.eval.train_log import read_train_log
+from rtcn.hub.dataset_card import CITATIONS
+from rtcn.hub.templates import render
+from rtcn.policies.tcn import TCNPolicy
+from rtcn.policies.tcn.train import LOG_FILE
+
+POLICY_TEMPLATE = "rtcn_policy.md"
+POLICY_TAGS = ["lerobot", "robotics", "tcn", "rtcn", "time-contrastive-networks", "robosuite"]
+TRAIN_CONFIG_FILE = "train_config.json"
+
+
+@dataclass
+class PolicyCardConfig:
+    repo_id: str
+    license: str = "apache-2.0"
+    tags: list[str] = field(default_factory=list)
+    metrics: Path | None = None  # metrics.json written by `rtcn eval` for this checkpoint
+    dataset_repo_id: str | None = None  # Hub dataset it trained on; default: train_config's dataset.repo_id
+
+
+def read_train_config(checkpoint: Path) -> dict[str, Any]:
+    path = checkpoint / TRAIN_CONFIG_FILE
+    return json.loads(path.read_text()) if path.is_file() else {}
+
+
+def training_summary(train_config: dict[str, Any], dataset_repo_id: str | None) -> dict[str, Any] | None:
+    if not train_config:
+        return None
+    return {
+        "dataset": dataset_repo_id or train_config["dataset"]["repo_id"],
+        "steps": train_config["steps"],
+        "batch_size": train_config["batch_size"],
+        "seed": train_config["seed"],
+        "optimizer": train_config["optimizer"]["type"],
+        "lr": train_config["optimizer"]["lr"],
+        "eval_split": train_config["dataset"].get("eval_split", 0.0),
+    }
+
+
+def last_losses(checkpoint: Path, train_config: dict[str, Any]) -> tuple[int | None, dict[str, float]]:
+    """(step, {curve: value}) at the last step the run's train.log recorded, if the log is next to the run."""
+    # A lerobot-train checkpoint sits at OUTPUT_DIR/checkpoints/<step>/pretrained_model.
+    log = checkpoint.parents[2] / LOG_FILE if len(checkpoint.parents) > 2 else None
+    if log is None or not log.is_file():
+        return None, {}
+    curves = read_train_log(log, int(train_config.get("log_freq", 1)))
+    if not curves:
+        return None, {}
+    last_step = max(steps[-1] for steps, _ in curves.values())
+    return last_step, {name: values[-1] for name, (steps, values) in curves.items() if steps[-1] == last_step}
+
+
+def evaluation_summary(metrics_path: Path | None) -> dict[str, Any] | None:
+    if metrics_path is None:
+        return None
+    if not Path(metrics_path).is_file():
+        raise RtcnError(f"--metrics {metrics_path} does not exist; pass the metrics.json `rtcn eval` wrote")
+    metrics = json.loads(Path(metrics_path).read_text())
+    try:
+        overall = metrics["aggregate"]["overall"]
+        evaluated, seen = metrics["evaluated_episodes"], metrics["episodes_seen_in_training"]
+    except KeyError as err:
+        raise RtcnError(f"{metrics_path} is not an `rtcn eval` metrics.json (no {err})") from err
+    errors = {key.removesuffix("_cm"): stats for key, stats in overall.items() if key.endswith("_cm") and stats}
+    return {"episodes": len(evaluated), "held_out": len(evaluated) - len(seen), "errors": errors}
+
+
+def build_policy_card(policy: TCNPolicy, checkpoint: Path, config: PolicyCardConfig) -> ModelCard:
+    train_config = read_train_config(checkpoint)
+    training = training_summary(train_config, config.dataset_repo_id)
+    losses_step, losses = last_losses(checkpoint, train_config)
+    card_data = ModelCardData(
+        license=config.license,
+        library_name="lerobot",
+        pipeline_tag="robotics",
+        tags=list(dict.fromkeys(POLICY_TAGS + config.tags)),
+        model_name=policy.config.type,
+        datasets=[training["dataset"]] if training else None,
+    )
+    text = render(
+        POLICY_TEMPLATE,
+        card_data=card_data.to_yaml(),
+        repo_id=config.repo_id,
+        rtcn_version=__version__,
+        policy=policy.config,
+        targets=policy.config.target_keys,
+        cameras={camera_from_key(key): ft.shape for key, ft in policy.config.image_features.items()},
+        n_parameters=sum(p.numel() for p in policy.parameters()),
+        training=training,
+        losses=losses,
+        losses_step=losses_step,
+        evaluation=evaluation_summary(config.metrics),
+        citations=CITATIONS,
+    )
+    return ModelCard(text)

@@ -1,0 +1,84 @@
+"""`rtcn push-policy`: publish a trained tcn checkpoint through LeRobot's hub mixin, with its model card.
+
+The same pieces lerobot-train pushes go up, in its order: the policy (config.json and weights), the pre-
+and post-processors, the training config, then the card. Each is its own commit, so a failure part-way
+says which are on the Hub.
+"""
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from huggingface_hub import HfApi
+
+from rtcn.errors import RtcnError
+from rtcn.hub.access import check_repo_id, hub_error, require_online, require_token
+from rtcn.hub.policy_card import TRAIN_CONFIG_FILE, PolicyCardConfig, build_policy_card
+from rtcn.policies.tcn.inference import load_tcn, resolve_checkpoint
+
+RETRY = "rerun the same `rtcn push-policy` command to finish (it reuses the repository)"
+
+
+@dataclass
+class PolicyPushConfig:
+    checkpoint: Path  # see rtcn.policies.tcn.inference.resolve_checkpoint for the accepted paths
+    repo_id: str
+    private: bool = False
+    branch: str | None = None
+    tags: list[str] = field(default_factory=list)
+    license: str = "apache-2.0"
+    metrics: Path | None = None
+    dataset_repo_id: str | None = None
+
+
+def push_policy(config: PolicyPushConfig) -> str:
+    """Load the checkpoint (so a broken one never goes up), then push it and its card; returns the repo URL."""
+    check_repo_id(config.repo_id)
+    require_online("rtcn push-policy")
+    require_token()
+    checkpoint = resolve_checkpoint(config.checkpoint)
+    runner = load_tcn(checkpoint)
+    card = build_policy_card(
+        runner.policy,
+        checkpoint,
+        PolicyCardConfig(
+            repo_id=config.repo_id,
+            license=config.license,
+            tags=config.tags,
+            metrics=config.metrics,
+            dataset_repo_id=config.dataset_repo_id,
+        ),
+    )
+    repo_id, branch = config.repo_id, config.branch
+    steps: list[tuple[str, Callable[[], object]]] = [
+        (
+            "the policy (config.json, model.safetensors)",
+            lambda: runner.policy.push_to_hub(repo_id, private=config.private, branch=branch),
+        ),
+        ("the preprocessor", lambda: runner.preprocessor.push_to_hub(repo_id, branch=branch)),
+        ("the postprocessor", lambda: runner.postprocessor.push_to_hub(repo_id, branch=branch)),
+    ]
+    if (checkpoint / TRAIN_CONFIG_FILE).is_file():
+        steps.append(
+            (
+                TRAIN_CONFIG_FILE,
+                lambda: HfApi().upload_file(
+                    path_or_fileobj=checkpoint / TRAIN_CONFIG_FILE,
+                    path_in_repo=TRAIN_CONFIG_FILE,
+                    repo_id=repo_id,
+                    revision=branch,
+                ),
+            )
+        )
+    steps.append(("the model card README.md", lambda: card.push_to_hub(repo_id, revision=branch)))
+
+    for done, (what, push) in enumerate(steps):
+        try:
+            push()
+        except Exception as err:
+            cause = hub_error(err, repo_id, repo_type="model")
+            if cause is None:
+                raise
+            uploaded = ", ".join(name for name, _ in steps[:done]) or "nothing"
+            raise RtcnError(f"{cause}; the push stopped at {what}; already uploaded: {uploaded}; {RETRY}") from err
+    return f"https://huggingface.co/{repo_id}"

@@ -1,0 +1,116 @@
+"""`rtcn push-policy` against the local Hub stand-in, on a checkpoint that lerobot-train really wrote.
+
+The Hub is unreachable from these machines: `HubStandIn` (tests/test_hub_standin.py) replaces the HTTP
+client at its boundary and writes the uploads into a folder laid out as the Hub repo, from which
+`TCNPolicy.from_pretrained(repo_id)` then downloads through the same stand-in.
+"""
+
+import json
+from pathlib import Path
+
+import httpx
+import numpy as np
+import pytest
+import torch
+from huggingface_hub import ModelCard
+from test_hub_standin import HubStandIn, install_hub_standin
+
+from rtcn.cli import main
+from rtcn.errors import RtcnError
+from rtcn.hub import PolicyPushConfig, push_policy
+from rtcn.policies.tcn import TCNPolicy
+from rtcn.policies.tcn.inference import load_tcn, resolve_checkpoint
+from rtcn.policies.tcn.train import run_training
+
+REPO_ID = "alice/rtcn_tcn"
+STEPS = 4
+
+
+@pytest.fixture
+def hub(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> HubStandIn:
+    return install_hub_standin(monkeypatch, tmp_path / "hub")
+
+
+@pytest.fixture(scope="module")
+def run_dir(tiny_dataset, tmp_path_factory) -> Path:
+    repo_id, root = tiny_dataset
+    out = tmp_path_factory.mktemp("tcn_run") / "run"
+    return run_training(root, repo_id, out, steps=STEPS, batch_size=4, overrides=["--log_freq=2"], quiet=True)
+
+
+def eval_metrics(tmp_path: Path) -> Path:
+    """A metrics.json shaped as `rtcn eval` writes it (only the parts the card reads)."""
+    stats = {"mean": 1.25, "median": 1.0, "p95": 3.5, "max": 4.75}
+    metrics = {
+        "evaluated_episodes": [0, 1, 2],
+        "episodes_seen_in_training": [0],
+        "aggregate": {"overall": {"prediction_cm": stats, "imitation_cm": stats, "imitation_over_floor": 2.0}},
+    }
+    path = tmp_path / "metrics.json"
+    path.write_text(json.dumps(metrics))
+    return path
+
+
+def test_push_policy_round_trips(hub: HubStandIn, run_dir: Path, tiny_dataset, tmp_path: Path) -> None:
+    url = push_policy(PolicyPushConfig(checkpoint=run_dir, repo_id=REPO_ID, metrics=eval_metrics(tmp_path)))
+    assert url == f"https://huggingface.co/{REPO_ID}"
+    checkpoint = resolve_checkpoint(run_dir)
+    repo = hub.repo_dir(REPO_ID)
+    uploaded = {p.name for p in repo.iterdir()}
+    assert {p.name for p in checkpoint.iterdir()} | {"README.md"} == uploaded
+
+    # from_pretrained by repo id downloads the same weights.
+    reloaded = TCNPolicy.from_pretrained(REPO_ID)
+    assert {call["filename"] for call in hub.called("hf_hub_download")} >= {"config.json", "model.safetensors"}
+    original = load_tcn(checkpoint)
+    for name, tensor in original.policy.state_dict().items():
+        torch.testing.assert_close(reloaded.state_dict()[name], tensor, rtol=0, atol=0, msg=name)
+    # The uploaded folder, processors included, predicts what the checkpoint predicts.
+    frames = {
+        cam: np.random.default_rng(0).integers(0, 256, (5, *ft.shape[1:], 3), dtype=np.uint8)
+        for cam, ft in zip(original.cameras, original.policy.config.image_features.values(), strict=True)
+    }
+    np.testing.assert_array_equal(load_tcn(repo).predict_eef(frames), original.predict_eef(frames))
+
+    # The card: Hub metadata, and figures from config.json, train_config.json, train.log and metrics.json.
+    card = ModelCard.load(repo / "README.md")
+    assert card.data.library_name == "lerobot" and card.data.pipeline_tag == "robotics"
+    assert {"lerobot", "tcn", "rtcn"} <= set(card.data.tags)
+    assert card.data.datasets == [tiny_dataset[0]]
+    config = json.loads((checkpoint / "config.json").read_text())
+    assert f"`{config['backbone']}`, embedding dim {config['embedding_dim']}" in card.text
+    assert f"| Steps | {STEPS} (batch size 4" in card.text
+    assert f"Last logged losses (step {STEPS}): `train/loss`" in card.text
+    assert "on 3 source episodes\n(2 not seen in training)" in card.text
+    assert "| prediction | 1.25 | 1.00 | 3.50 | 4.75 |" in card.text
+    assert f'load_tcn(snapshot_download("{REPO_ID}"))' in card.text
+
+
+def test_failure_mid_push_lists_what_is_uploaded(hub: HubStandIn, run_dir: Path) -> None:
+    hub.fail["upload_file"] = httpx.ConnectError("connection reset by peer")
+    with pytest.raises(RtcnError) as failure:
+        push_policy(PolicyPushConfig(checkpoint=run_dir, repo_id=REPO_ID))
+    message = str(failure.value)
+    assert "cannot reach the Hub" in message and "stopped at train_config.json" in message
+    assert (
+        "already uploaded: the policy (config.json, model.safetensors), the preprocessor, the postprocessor" in message
+    )
+    assert "rerun the same `rtcn push-policy`" in message
+
+
+def test_policy_push_errors(hub: HubStandIn, run_dir: Path, monkeypatch, tmp_path: Path, capsys) -> None:
+    with pytest.raises(RtcnError, match="repo id"):
+        push_policy(PolicyPushConfig(checkpoint=run_dir, repo_id="rtcn_tcn"))
+    with pytest.raises(RtcnError, match="no policy checkpoint"):
+        push_policy(PolicyPushConfig(checkpoint=tmp_path, repo_id=REPO_ID))
+    with pytest.raises(RtcnError, match="--metrics .* does not exist"):
+        push_policy(PolicyPushConfig(checkpoint=run_dir, repo_id=REPO_ID, metrics=tmp_path / "none.json"))
+    monkeypatch.setenv("HF_HUB_OFFLINE", "1")
+    assert main(["push-policy", "--checkpoint", str(run_dir), "--repo-id", REPO_ID]) == 2
+    assert "HF_HUB_OFFLINE is set" in capsys.readouterr().err
+    monkeypatch.delenv("HF_HUB_OFFLINE")
+    monkeypatch.delenv("HF_TOKEN")
+    monkeypatch.setattr("huggingface_hub.constants.HF_TOKEN_PATH", str(tmp_path / "no_token"))
+    with pytest.raises(RtcnError, match="hf auth login"):
+        push_policy(PolicyPushConfig(checkpoint=run_dir, repo_id=REPO_ID))
+    assert not [name for name, _ in hub.calls if name != "hf_hub_download"]
