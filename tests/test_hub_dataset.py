@@ -121,6 +121,18 @@ def test_load_by_repo_id_downloads_the_v3_revision(hub: HubStandIn, tiny_dataset
     assert_same_frames(LeRobotDataset("local/src", root=root), LeRobotDataset(REPO_ID, root=downloaded))
 
 
+def test_replay_by_repo_id_after_push(hub: HubStandIn, tiny_dataset, lerobot_home: Path, tmp_path, capsys) -> None:
+    """`rtcn replay --repo-id` with no --root: the pushed dataset comes back through LeRobot's download."""
+    push_dataset(PushConfig(root=tiny_dataset[1], repo_id=REPO_ID))
+    out = tmp_path / "replay"
+    assert main(["replay", "--repo-id", REPO_ID, "--episode", "0", "--robot", "Sawyer", "--out", str(out)]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    episode = LeRobotDataset("local/src", root=tiny_dataset[1]).meta.episodes[0]
+    assert summary["source_robot"] == robot_from_task(episode["tasks"][0])
+    assert summary["frames"] == episode["length"]
+    assert hub.called("snapshot_download") and Path(summary["video"]).is_file()
+
+
 def test_a_local_root_is_read_in_place(tiny_dataset) -> None:
     _, root = tiny_dataset
     assert resolve_dataset(None, root) == (f"local/{root.name}", root)
