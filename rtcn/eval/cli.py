@@ -20,7 +20,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--policy", type=Path, required=True, help="tcn checkpoint (pretrained_model dir or run dir)")
     parser.add_argument("--root", type=Path, required=True, help="LeRobot dataset written by `rtcn collect`")
     parser.add_argument("--out", type=Path, required=True, help="output folder for metrics.json and the report")
-    parser.add_argument("--repo-id", default=None, help="dataset repo id (default: the one the collection was written with)")
+    parser.add_argument(
+        "--repo-id", default=None, help="dataset repo id (default: the one the collection was written with)"
+    )
     parser.add_argument(
         "--episodes",
         type=int,
