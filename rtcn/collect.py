@@ -68,7 +68,7 @@ class CollectConfig:
         if root.exists() and (not root.is_dir() or any(root.iterdir())):
             raise RtcnError(f"--root {root} exists and is not empty; choose a new folder (resume is not supported yet)")
         parent = next(p for p in [root, *root.parents] if p.exists())
-        if not os.access(parent, os.W_OK):
+        if not parent.is_dir() or not os.access(parent, os.W_OK):
             raise RtcnError(f"--root {root} is not writable ({parent} denies writing)")
 
 

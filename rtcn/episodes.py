@@ -43,10 +43,14 @@ def open_dataset(root: Path | None, repo_id: str | None = None, episodes: list[i
     """LeRobotDataset at `root` (or downloaded by `repo_id`), with a clear error when it is not one."""
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
+    return LeRobotDataset(check_root(root, repo_id), root=root, episodes=episodes)
+
+
+def check_root(root: Path | None, repo_id: str | None = None) -> str:
+    """Return the repo id to open `root` with; raise if `root` is given but holds no LeRobotDataset."""
     if root is not None and not (Path(root) / "meta" / "info.json").exists():
         raise RtcnError(f"{root} is not a LeRobotDataset (no meta/info.json); collect one with `rtcn collect`")
-    repo_id = repo_id or dataset_repo_id(root)
-    return LeRobotDataset(repo_id, root=root, episodes=episodes)
+    return repo_id or dataset_repo_id(root)
 
 
 def check_episode(index: int, total: int) -> int:
@@ -59,7 +63,7 @@ def load_episode(root: Path | None, episode_index: int, repo_id: str | None = No
     """Decode every frame of one episode (all cameras) into memory."""
     from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata
 
-    meta = LeRobotDatasetMetadata(repo_id or dataset_repo_id(root), root=root)
+    meta = LeRobotDatasetMetadata(check_root(root, repo_id), root=root)
     check_episode(episode_index, meta.total_episodes)
     for key in (EEF_POS, ACTION, STATE):
         if key not in meta.features:

@@ -1,0 +1,88 @@
+"""The collector against the real simulator, renderer and LeRobotDataset."""
+
+import json
+
+import numpy as np
+import pytest
+from conftest import TINY_FRAMES, collect_tiny
+from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+from rtcn.dataset_features import ACTION, EEF_POS, EEF_QUAT, ROBOT_INDEX, STATE
+from rtcn.episodes import load_episode
+from rtcn.robots import ROBOTS, WORKSPACE, robot_from_task
+
+
+def test_tiny_dataset_loads_with_lerobot(tiny_dataset):
+    repo_id, root = tiny_dataset
+    ds = LeRobotDataset(repo_id, root=root)
+    assert ds.num_episodes == len(ROBOTS)
+    assert ds.num_frames == len(ROBOTS) * TINY_FRAMES
+    assert ds.fps == 20
+    item = ds[0]
+    for cam in ("front", "side"):
+        assert item[f"observation.images.{cam}"].shape == (3, 64, 64)
+    assert item[STATE].shape == (8,) and item[STATE].dtype.is_floating_point
+    assert item[EEF_POS].shape == (3,)
+    assert item[EEF_QUAT].shape == (4,)
+    assert item[ACTION].shape == (4,)
+    for ep in range(ds.num_episodes):
+        first = ds.meta.episodes[ep]["dataset_from_index"]
+        frame = ds[first]
+        assert robot_from_task(frame["task"]) == ROBOTS[int(frame[ROBOT_INDEX])] == ROBOTS[ep]
+
+
+def test_collection_meta_records_config_and_tracking(tiny_dataset):
+    _, root = tiny_dataset
+    meta = json.loads((root / "meta" / "rtcn_collection.json").read_text())
+    assert meta["robots"] == list(ROBOTS)
+    assert meta["controller"]["input_type"] == "absolute" and meta["controller"]["input_ref_frame"] == "world"
+    assert set(meta["tracking_error_cm"]) == set(ROBOTS)
+
+
+@pytest.mark.parametrize("episode", range(len(ROBOTS)))
+def test_episode_moves_and_tracks_its_absolute_commands(tiny_dataset, episode):
+    _, root = tiny_dataset
+    ep = load_episode(root, episode)
+    assert ep.robot == ROBOTS[episode]
+    span = np.linalg.norm(ep.eef_pos.max(0) - ep.eef_pos.min(0))
+    assert span > 0.02, f"{ep.robot} moved only {span * 100:.1f} cm"
+    # Commands are absolute world-frame targets: they sit on the achieved path, within tracking error.
+    gap = np.linalg.norm(ep.action[:, :3] - ep.eef_pos, axis=1)
+    assert gap.mean() < 0.02
+    # After the move from home, targets stay inside the shared workspace box.
+    assert all(WORKSPACE.contains(p, tol=0.15) for p in ep.action[:, :3])
+    assert set(np.unique(ep.action[:, 3])) <= {-1.0, 1.0}
+    assert np.all((ep.state[:, 7] >= 0) & (ep.state[:, 7] <= 1))
+
+
+def _frame_change(images: np.ndarray) -> float:
+    return float(np.abs(images[1:].astype(float) - images[:-1].astype(float)).mean() / 255)
+
+
+def test_every_frame_randomization_changes_images_and_none_does_not(tiny_dataset, tmp_path):
+    _, root = tiny_dataset
+    randomized = load_episode(root, 0).images["front"]
+    _, plain_root = collect_tiny(tmp_path / "plain", robots=["Panda"], frames=6, randomize="none")
+    plain = load_episode(plain_root, 0).images["front"]
+    assert _frame_change(randomized) > 0.05
+    assert _frame_change(plain) < 0.02
+
+
+def test_same_seed_same_actions_and_images(tmp_path):
+    runs = [collect_tiny(tmp_path / f"run{i}", robots=["Jaco"], frames=5, seed=7)[1] for i in range(2)]
+    a, b = (load_episode(r, 0) for r in runs)
+    np.testing.assert_array_equal(a.action, b.action)
+    np.testing.assert_array_equal(a.images["side"], b.images["side"])
+    other = load_episode(collect_tiny(tmp_path / "other", robots=["Jaco"], frames=5, seed=8)[1], 0)
+    assert not np.allclose(a.action, other.action)
+
+
+def test_two_workers_give_one_dataset_with_the_same_episodes(tmp_path, tiny_dataset):
+    _, root = collect_tiny(tmp_path / "par", robots=["Panda", "IIWA"], workers=2)
+    ds = LeRobotDataset("local/rtcn_tiny", root=root)
+    assert ds.num_episodes == 2
+    par = [load_episode(root, i) for i in range(2)]
+    assert [e.robot for e in par] == ["Panda", "IIWA"]
+    # Per-episode seeds do not depend on the worker split: same actions as the single-process collection.
+    serial = load_episode(tiny_dataset[1], ROBOTS.index("IIWA"))
+    np.testing.assert_array_equal(par[1].action, serial.action)

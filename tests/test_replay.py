@@ -1,0 +1,52 @@
+"""Replay of recorded world-frame paths, on the same arm and across arms."""
+
+import json
+
+import numpy as np
+import pytest
+
+from rtcn.cli import main
+from rtcn.replay import replay_episode, replay_trajectory
+
+
+def test_replay_on_own_robot_tracks_within_a_few_cm(tiny_dataset, tmp_path):
+    _, root = tiny_dataset
+    summary = replay_episode(root, 0, "Panda", tmp_path, show_progress=False)
+    assert summary["source_robot"] == "Panda"
+    assert summary["tracking_error_cm"]["mean"] < 2.0
+    assert summary["tracking_error_cm"]["max"] < 5.0
+    assert (tmp_path / "replay_ep000_Panda_on_Panda.mp4").stat().st_size > 0
+
+
+def test_replay_cli_prints_json_for_another_arm(tiny_dataset, tmp_path, capsys):
+    _, root = tiny_dataset
+    assert main(["replay", "--root", str(root), "--episode", "1", "--robot", "Jaco", "--out", str(tmp_path)]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["source_robot"] == "Sawyer" and summary["target_robot"] == "Jaco"
+    assert set(summary["tracking_error_cm"]) == {"mean", "median", "p95", "max"}
+
+
+def test_replay_trajectory_without_cameras_follows_a_line():
+    line = np.linspace([-0.15, -0.1, 1.0], [0.0, 0.1, 1.1], 30)
+    result = replay_trajectory("IIWA", line, cameras=[])
+    assert result.images == {}
+    assert np.linalg.norm(result.achieved - line, axis=1).mean() < 0.02
+
+
+@pytest.mark.parametrize(
+    "argv, expected",
+    [
+        (["--episode", "99", "--robot", "Panda"], "episode 99 is out of range"),
+        (["--episode", "0", "--robot", "UR5"], "unknown robot 'UR5'"),
+    ],
+)
+def test_replay_bad_input_gives_one_line_error(tiny_dataset, tmp_path, capsys, argv, expected):
+    _, root = tiny_dataset
+    assert main(["replay", "--root", str(root), "--out", str(tmp_path), *argv]) == 2
+    err = capsys.readouterr().err.strip()
+    assert expected in err and len(err.splitlines()) == 1
+
+
+def test_replay_of_a_folder_that_is_no_dataset(tmp_path, capsys):
+    assert main(["replay", "--root", str(tmp_path), "--episode", "0", "--robot", "Panda"]) == 2
+    assert "is not a LeRobotDataset" in capsys.readouterr().err
