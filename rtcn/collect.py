@@ -6,7 +6,6 @@ merged at the end with LeRobot's `aggregate_datasets`.
 """
 
 import json
-import logging
 import multiprocessing as mp
 import os
 import queue as queue_mod
@@ -156,7 +155,6 @@ def _write_jobs(
 
 def _worker(config: CollectConfig, jobs: list[EpisodeJob], root: Path, progress: mp.Queue) -> None:
     """Process entry: record `jobs` into the part dataset `root`; tracking errors go to a JSON beside it."""
-    logging.getLogger("robosuite").setLevel(logging.ERROR)
     try:
         tracking = _write_jobs(config, jobs, root, lambda: progress.put(1))
     except KeyboardInterrupt:
@@ -175,7 +173,6 @@ def collect_dataset(config: CollectConfig, show_progress: bool = True) -> Path:
     config.validate()
     root = Path(config.root)
     jobs = plan_jobs(config)
-    logging.getLogger("robosuite").setLevel(logging.ERROR)
     bar = tqdm(total=len(jobs), desc="collect episodes", unit="ep", disable=not show_progress)
     tracking: dict[str, list[dict[str, float]]] = {}
     try:

@@ -1,0 +1,80 @@
+"""Check that every arm reaches the shared workspace box gripper-down, and how tightly it tracks a smooth path.
+
+    python benchmarks/workspace_reach.py [--frames 400] [--baseline-kp 500]
+
+Static error: each of the box's 8 corners approached over 1.5 s, then held 1.5 s. Tracking error: a random
+min-jerk path through the box (rtcn's collector motion), at rtcn's kp and at a baseline kp, in the same run.
+"""
+
+import argparse
+import itertools
+
+import numpy as np
+
+from rtcn.metrics import error_stats_cm
+from rtcn.results import markdown_table, write_section
+from rtcn.robots import ROBOTS, WORKSPACE
+from rtcn.sim.env import DEFAULT_KP, ArmSim
+from rtcn.sim.trajectory import min_jerk, random_path
+
+
+def corner_errors_cm(sim: ArmSim, fps: int) -> list[float]:
+    errors = []
+    for corner in itertools.product(*zip(WORKSPACE.low, WORKSPACE.high, strict=True)):
+        corner = np.asarray(corner)
+        home = sim.reset().eef_pos.astype(np.float64)
+        n = round(1.5 * fps)
+        for s in np.concatenate([min_jerk(np.arange(1, n + 1) / n), np.ones(n)]):
+            frame = sim.step(home + s * (corner - home), -1.0)
+        errors.append(float(np.linalg.norm(frame.eef_pos - corner) * 100))
+    return errors
+
+
+def path_error_cm(sim: ArmSim, frames: int, fps: int, seed: int) -> dict[str, float]:
+    start = sim.reset().eef_pos
+    targets, gripper = random_path(start, frames, fps, WORKSPACE, np.random.default_rng(seed))
+    achieved = np.array([sim.step(targets[t], gripper[t]).eef_pos for t in range(frames)])
+    return error_stats_cm(achieved, targets)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--frames", type=int, default=400)
+    parser.add_argument("--baseline-kp", type=float, default=500.0)
+    parser.add_argument("--fps", type=int, default=20)
+    args = parser.parse_args()
+    rows = []
+    for robot in ROBOTS:
+        row = [robot]
+        with ArmSim(robot, [], 64, args.fps, kp=DEFAULT_KP, render=False) as sim:
+            corners = corner_errors_cm(sim, args.fps)
+            ours = path_error_cm(sim, args.frames, args.fps, seed=1)
+        with ArmSim(robot, [], 64, args.fps, kp=args.baseline_kp, render=False) as sim:
+            base = path_error_cm(sim, args.frames, args.fps, seed=1)
+        row += [f"{max(corners):.2f}", f"{ours['mean']:.2f}", f"{ours['p95']:.2f}", f"{base['mean']:.2f}"]
+        row += [f"{base['mean'] / ours['mean']:.1f}x"]
+        rows.append(row)
+        print(row, flush=True)
+    header = [
+        "robot",
+        "worst corner static error (cm)",
+        f"path mean (cm), kp {DEFAULT_KP:g}",
+        f"path p95 (cm), kp {DEFAULT_KP:g}",
+        f"path mean (cm), kp {args.baseline_kp:g}",
+        "improvement",
+    ]
+    body = (
+        f"Workspace box (world frame, m): low {WORKSPACE.low}, high {WORKSPACE.high}; absolute world-frame OSC_POSE, "
+        f"orientation held gripper-down, {args.frames}-frame random min-jerk path at {args.fps} Hz.\n\n"
+        + markdown_table(header, rows)
+    )
+    write_section(
+        "Workspace reach and tracking",
+        body,
+        command=f"python benchmarks/workspace_reach.py --frames {args.frames} --baseline-kp {args.baseline_kp:g}",
+    )
+    print(body)
+
+
+if __name__ == "__main__":
+    main()
