@@ -170,6 +170,17 @@ def test_offline_load_of_an_uncached_dataset(monkeypatch, lerobot_home: Path) ->
         resolve_dataset(REPO_ID, None)
 
 
+def test_offline_load_uses_the_cached_copy(tiny_dataset, monkeypatch, lerobot_home: Path) -> None:
+    """Real huggingface_hub in offline mode, on a cache laid out as a download leaves it (refs/ -> snapshots/)."""
+    repo_cache = lerobot_home / "hub" / f"datasets--{REPO_ID.replace('/', '--')}"
+    commit = "0123456789abcdef0123456789abcdef01234567"
+    shutil.copytree(tiny_dataset[1], repo_cache / "snapshots" / commit)
+    (repo_cache / "refs").mkdir()
+    (repo_cache / "refs" / "v3.0").write_text(commit)
+    monkeypatch.setenv("HF_HUB_OFFLINE", "1")
+    assert resolve_dataset(REPO_ID, None) == (REPO_ID, repo_cache / "snapshots" / commit)
+
+
 @pytest.mark.parametrize("repo_id", ["rtcn_tiny", "alice/rtcn/tiny", "alice/rtcn tiny", "/rtcn_tiny", "alice/a--b"])
 def test_malformed_repo_id(hub: HubStandIn, tiny_dataset, repo_id: str) -> None:
     with pytest.raises(RtcnError, match="repo id"):
@@ -220,6 +231,16 @@ def test_failure_after_the_upload_says_what_is_on_the_hub(hub: HubStandIn, tiny_
     hub.fail["create_tag"] = httpx.ReadTimeout("timed out")
     with pytest.raises(RtcnError, match="tagging v3.0: files and card are on the Hub, the v3.0 tag is not"):
         push_dataset(PushConfig(root=tiny_dataset[1], repo_id=REPO_ID))
+
+
+def test_branch_push_needs_a_first_push_to_main(hub: HubStandIn, tiny_dataset) -> None:
+    root = tiny_dataset[1]
+    with pytest.raises(RtcnError, match="creating the branch: nothing was uploaded.*push to main once first"):
+        push_dataset(PushConfig(root=root, repo_id=REPO_ID, branch="dev"))
+    push_dataset(PushConfig(root=root, repo_id=REPO_ID))
+    push_dataset(PushConfig(root=root, repo_id=REPO_ID, branch="dev"))
+    assert files_under(hub.repo_dir(REPO_ID, "dataset", "dev")) == files_under(root) | {"README.md"}
+    assert hub.tags[("dataset", REPO_ID)] == {"v3.0": "dev"}
 
 
 def test_refused_token_says_how_to_log_in(hub: HubStandIn, tiny_dataset) -> None:

@@ -72,11 +72,15 @@ class HubStandIn:
         prefix = "datasets/" if repo_type == "dataset" else ""
         return RepoUrl(f"{HUB_URL}/{prefix}{repo_id}")
 
-    def create_branch(self, repo_id: str, *, branch: str, repo_type: str | None = None, **kwargs: Any) -> None:
-        self._record("create_branch", repo_id=repo_id, branch=branch, repo_type=repo_type, **kwargs)
+    def create_branch(
+        self, repo_id: str, *, branch: str, revision: str | None = None, repo_type: str | None = None, **kwargs: Any
+    ) -> None:
+        """Branches from `revision` (a branch or tag), which must exist, as on the Hub."""
+        self._record("create_branch", repo_id=repo_id, branch=branch, revision=revision, repo_type=repo_type, **kwargs)
+        source = self._existing(repo_id, repo_type, revision)
         target = self.repo_dir(repo_id, repo_type, branch)
         if not target.exists():
-            shutil.copytree(self._existing(repo_id, repo_type), target)
+            shutil.copytree(source, target)
 
     def upload_folder(
         self,

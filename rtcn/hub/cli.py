@@ -42,7 +42,6 @@ def run_push_policy(args: argparse.Namespace) -> None:
             checkpoint=args.checkpoint,
             repo_id=args.repo_id,
             private=args.private,
-            branch=args.branch,
             tags=args.tags,
             license=args.license,
             metrics=args.metrics,
@@ -84,7 +83,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="Hub dataset the policy trained on, for the card (default: the repo id in its train_config.json)",
     )
     policy.add_argument("--private", action="store_true", help="create the repository as private")
-    policy.add_argument("--branch", default=None, help="push to this branch instead of main")
     policy.add_argument("--tags", nargs="*", default=[], help="extra card tags besides lerobot's and rtcn's")
     policy.add_argument("--license", default="apache-2.0", help=LICENSE_HELP)
     policy.set_defaults(func=run_push_policy)

@@ -24,7 +24,6 @@ class PolicyPushConfig:
     checkpoint: Path  # see rtcn.policies.tcn.inference.resolve_checkpoint for the accepted paths
     repo_id: str
     private: bool = False
-    branch: str | None = None
     tags: list[str] = field(default_factory=list)
     license: str = "apache-2.0"
     metrics: Path | None = None
@@ -49,14 +48,14 @@ def push_policy(config: PolicyPushConfig) -> str:
             dataset_repo_id=config.dataset_repo_id,
         ),
     )
-    repo_id, branch = config.repo_id, config.branch
+    repo_id = config.repo_id
     steps: list[tuple[str, Callable[[], object]]] = [
         (
             "the policy (config.json, model.safetensors)",
-            lambda: runner.policy.push_to_hub(repo_id, private=config.private, branch=branch),
+            lambda: runner.policy.push_to_hub(repo_id, private=config.private),
         ),
-        ("the preprocessor", lambda: runner.preprocessor.push_to_hub(repo_id, branch=branch)),
-        ("the postprocessor", lambda: runner.postprocessor.push_to_hub(repo_id, branch=branch)),
+        ("the preprocessor", lambda: runner.preprocessor.push_to_hub(repo_id)),
+        ("the postprocessor", lambda: runner.postprocessor.push_to_hub(repo_id)),
     ]
     if (checkpoint / TRAIN_CONFIG_FILE).is_file():
         steps.append(
@@ -66,11 +65,10 @@ def push_policy(config: PolicyPushConfig) -> str:
                     path_or_fileobj=checkpoint / TRAIN_CONFIG_FILE,
                     path_in_repo=TRAIN_CONFIG_FILE,
                     repo_id=repo_id,
-                    revision=branch,
                 ),
             )
         )
-    steps.append(("the model card README.md", lambda: card.push_to_hub(repo_id, revision=branch)))
+    steps.append(("the model card README.md", lambda: card.push_to_hub(repo_id)))
 
     for done, (what, push) in enumerate(steps):
         try:

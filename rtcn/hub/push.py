@@ -20,7 +20,11 @@ from rtcn.hub.summary import summarize
 # `LeRobotDataset.push_to_hub` calls in order (lerobot 0.6.1), each with what is on the Hub if it fails.
 PUSH_STEPS: tuple[tuple[str, str, str], ...] = (
     ("create_repo", "creating the repository", "nothing was uploaded"),
-    ("create_branch", "creating the branch", "the repository exists, nothing was uploaded"),
+    (
+        "create_branch",
+        "creating the branch",
+        f"nothing was uploaded (LeRobot branches from the {CODEBASE_VERSION} tag: push to main once first)",
+    ),
     (
         "upload_folder",
         "uploading the dataset files",
