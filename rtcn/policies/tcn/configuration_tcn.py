@@ -57,7 +57,9 @@ class TCNConfig(PreTrainedConfig):
 
     # Training-time image augmentation (off in eval mode).
     augment: bool = True
-    shift_pixels: int = 4  # random translation up to this many pixels (replicate padding)
+    # Random translation up to this many pixels (replicate padding). Kept small: with fixed cameras a shift
+    # moves the arm in the image as much as a real motion would, i.e. it is label noise for the regressor.
+    shift_pixels: int = 2
     color_jitter: float = 0.2  # brightness and contrast factors drawn from [1 - j, 1 + j]
 
     # Regression head.
@@ -76,7 +78,7 @@ class TCNConfig(PreTrainedConfig):
     npairs_temperature: float = 0.1
 
     # Training preset.
-    optimizer_lr: float = 1e-3
+    optimizer_lr: float = 3e-3  # sized for the small conv net; lower it for resnet18
     optimizer_weight_decay: float = 1e-4
 
     def __post_init__(self) -> None:

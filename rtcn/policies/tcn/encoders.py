@@ -28,7 +28,11 @@ class SpatialSoftArgmax(nn.Module):
         xs = torch.linspace(-1.0, 1.0, w, device=features.device, dtype=features.dtype)
         grid_y, grid_x = torch.meshgrid(ys, xs, indexing="ij")
         grid = torch.stack([grid_x.flatten(), grid_y.flatten()], dim=1)  # (H*W, 2)
-        attention = torch.softmax(features.flatten(2) / self.log_temperature.exp(), dim=-1)  # (N, C, H*W)
+        logits = features.flatten(2)  # (N, C, H*W)
+        # Standardise each map over space first: freshly initialised convs give near-flat maps whose
+        # softmax is uniform, so every image would start at the same keypoints and learn nothing.
+        logits = (logits - logits.mean(-1, keepdim=True)) / (logits.std(-1, keepdim=True) + 1e-6)
+        attention = torch.softmax(logits / self.log_temperature.exp(), dim=-1)
         return (attention @ grid).flatten(1)
 
 
