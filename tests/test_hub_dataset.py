@@ -203,8 +203,14 @@ def test_incomplete_dataset_is_refused(hub: HubStandIn, tiny_dataset, tmp_path: 
     collection_path = root / "meta/rtcn_collection.json"
     collection = json.loads(collection_path.read_text())
     collection_path.write_text(json.dumps({**collection, "episodes_per_robot": collection["episodes_per_robot"] + 1}))
-    with pytest.raises(RtcnError, match="incomplete.*asks for"):
+    with pytest.raises(RtcnError, match="incomplete.*asks for.*--allow-partial"):
         push_dataset(PushConfig(root=root, repo_id=REPO_ID))
+    assert hub.calls == []
+    # A collection stopped early is published on request; its card counts the episodes it really has.
+    push_dataset(PushConfig(root=root, repo_id=REPO_ID, allow_partial=True))
+    card = DatasetCard.load(hub.repo_dir(REPO_ID, "dataset") / "README.md")
+    assert f"| Episodes | {json.loads((root / 'meta/info.json').read_text())['total_episodes']} |" in card.text
+    hub.calls.clear()
     collection_path.write_text(json.dumps(collection))
     next((root / "videos").rglob("*.mp4")).unlink()
     with pytest.raises(RtcnError, match="incomplete.*needs videos/"):

@@ -7,6 +7,7 @@ from rtcn.hub.dataset_card import CardConfig, write_dataset_card
 from rtcn.hub.policy_push import PolicyPushConfig, push_policy
 from rtcn.hub.push import PushConfig, push_dataset
 
+PARTIAL_HELP = "accept a collection stopped early (fewer episodes than meta/rtcn_collection.json asked for)"
 LICENSE_HELP = "license identifier for the card (https://huggingface.co/docs/hub/repositories-licenses)"
 
 
@@ -25,6 +26,7 @@ def run_push(args: argparse.Namespace) -> None:
             branch=args.branch,
             tags=args.tags,
             license=args.license,
+            allow_partial=args.allow_partial,
         )
     )
     print(f"pushed {args.root} to {url}")
@@ -32,7 +34,8 @@ def run_push(args: argparse.Namespace) -> None:
 
 def run_card(args: argparse.Namespace) -> None:
     repo_id = args.repo_id or f"USER/{args.root.name}"
-    path = write_dataset_card(args.root, CardConfig(repo_id=repo_id, license=args.license), args.output)
+    config = CardConfig(repo_id=repo_id, license=args.license)
+    path = write_dataset_card(args.root, config, args.output, args.allow_partial)
     print(f"wrote the dataset card to {path}")
 
 
@@ -59,6 +62,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     push.add_argument("--branch", default=None, help="push to this branch (created if missing) instead of main")
     push.add_argument("--tags", nargs="*", default=[], help="extra card tags besides LeRobot's and rtcn's")
     push.add_argument("--license", default="apache-2.0", help=LICENSE_HELP)
+    push.add_argument("--allow-partial", action="store_true", help=PARTIAL_HELP)
     push.set_defaults(func=run_push)
 
     card = _add_parser(subparsers, "card", "Write a dataset's Hub card locally, exactly as `rtcn push` uploads it.")
@@ -66,6 +70,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     card.add_argument("--repo-id", default=None, help="repo id the card names (default: USER/<root folder name>)")
     card.add_argument("--output", type=Path, default=None, help="card file (default: <root>/README.md)")
     card.add_argument("--license", default="apache-2.0", help=LICENSE_HELP)
+    card.add_argument("--allow-partial", action="store_true", help=PARTIAL_HELP)
     card.set_defaults(func=run_card)
 
     policy = _add_parser(subparsers, "push-policy", "Publish a trained tcn checkpoint on the Hub, with its card.")

@@ -22,40 +22,12 @@ from rtcn.dataset_features import (
 )
 from rtcn.errors import RtcnError
 from rtcn.hub.summary import DatasetSummary, summarize
-from rtcn.hub.templates import render
+from rtcn.hub.templates import CITATIONS, render
 from rtcn.robots import ROBOTS
 
 DATASET_TEMPLATE = "rtcn_dataset.md"
 BASE_TAGS = ["rtcn", "robosuite", "simulation", "time-contrastive-networks", "imitation-from-video"]
 TCN_PAPER = "[Time-Contrastive Networks: Self-Supervised Learning from Video](https://arxiv.org/abs/1704.06888)"
-
-CITATIONS = """\
-@inproceedings{sermanet2018tcn,
-  title     = {Time-Contrastive Networks: Self-Supervised Learning from Video},
-  author    = {Sermanet, Pierre and Lynch, Corey and Chebotar, Yevgen and Hsu, Jasmine and Jang, Eric and
-               Schaal, Stefan and Levine, Sergey},
-  booktitle = {IEEE International Conference on Robotics and Automation (ICRA)},
-  year      = {2018},
-  url       = {https://arxiv.org/abs/1704.06888}
-}
-
-@article{zhu2020robosuite,
-  title   = {robosuite: A Modular Simulation Framework and Benchmark for Robot Learning},
-  author  = {Zhu, Yuke and Wong, Josiah and Mandlekar, Ajay and Mart{\\'i}n-Mart{\\'i}n, Roberto and
-             Joshi, Abhishek and Nasiriany, Soroush and Zhu, Yifeng},
-  journal = {arXiv preprint arXiv:2009.12293},
-  year    = {2020}
-}
-
-@misc{cadene2024lerobot,
-  title        = {LeRobot: State-of-the-art Machine Learning for Real-World Robotics in Pytorch},
-  author       = {Cadene, Remi and Alibert, Simon and Soare, Alexander and Gallouedec, Quentin and
-                  Zouitine, Adil and Palma, Steven and Kooijmans, Pepijn and Aractingi, Michel and
-                  Shukor, Mustafa and Aubakirova, Dana and Russi, Martino and Capuano, Francesco and
-                  Pascal, Caroline and Choghari, Jade and Moss, Jess and Wolf, Thomas},
-  howpublished = {\\url{https://github.com/huggingface/lerobot}},
-  year         = {2024}
-}"""
 
 # What each column means, in the frame and units a user needs; image columns are described per camera.
 FEATURE_MEANINGS: dict[str, str] = {
@@ -63,7 +35,7 @@ FEATURE_MEANINGS: dict[str, str] = {
     EEF_POS: "achieved end-effector position (x, y, z), world frame, metres",
     EEF_QUAT: "achieved end-effector orientation, world frame, quaternion (x, y, z, w)",
     ROBOT_INDEX: "which arm: index into rtcn.robots.ROBOTS",
-    ACTION: "commanded absolute end-effector target (x, y, z), world frame, metres; gripper in [-1, 1]",
+    ACTION: "commanded absolute end-effector target (x, y, z), world frame, metres; gripper (-1 open, 1 closed)",
     "timestamp": "seconds since the episode start",
     "frame_index": "frame number within the episode",
     "episode_index": "episode number",
@@ -168,9 +140,9 @@ def build_dataset_card(summary: DatasetSummary, config: CardConfig) -> DatasetCa
     )
 
 
-def write_dataset_card(root: Path, config: CardConfig, output: Path | None = None) -> Path:
+def write_dataset_card(root: Path, config: CardConfig, output: Path | None = None, allow_partial: bool = False) -> Path:
     """Render the card of the dataset at `root` into `output` (default `<root>/README.md`), no push."""
-    summary = summarize(root, config.repo_id)
+    summary = summarize(root, config.repo_id, allow_partial)
     output = Path(output) if output is not None else Path(root) / "README.md"
     output.parent.mkdir(parents=True, exist_ok=True)
     build_dataset_card(summary, config).save(output)

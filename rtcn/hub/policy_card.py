@@ -16,8 +16,7 @@ from rtcn import __version__
 from rtcn.dataset_features import camera_from_key
 from rtcn.errors import RtcnError
 from rtcn.eval.train_log import read_train_log
-from rtcn.hub.dataset_card import CITATIONS
-from rtcn.hub.templates import render
+from rtcn.hub.templates import CITATIONS, render
 from rtcn.policies.tcn import TCNPolicy
 from rtcn.policies.tcn.train import LOG_FILE
 

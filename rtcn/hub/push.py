@@ -48,6 +48,7 @@ class PushConfig:
     branch: str | None = None
     tags: list[str] = field(default_factory=list)
     license: str = "apache-2.0"
+    allow_partial: bool = False  # publish a collection stopped early (fewer episodes than it asked for)
 
 
 def failed_step(err: BaseException) -> tuple[str, str] | None:
@@ -77,7 +78,7 @@ def push_dataset(config: PushConfig) -> str:
     check_repo_id(config.repo_id)
     require_online("rtcn push")
     require_token()
-    summary = summarize(config.root, config.repo_id)
+    summary = summarize(config.root, config.repo_id, config.allow_partial)
     card = CardConfig(repo_id=config.repo_id, license=config.license, tags=config.tags)
     dataset = LeRobotDataset(config.repo_id, root=config.root)
     try:

@@ -68,8 +68,10 @@ def read_collection(root: Path) -> dict[str, Any]:
     return collection
 
 
-def check_complete(root: Path) -> None:
+def check_complete(root: Path, allow_partial: bool = False) -> None:
     """Raise unless `root` is a finalized dataset whose files hold every episode the collection asked for.
+
+    `allow_partial` accepts a collection stopped early (Ctrl-C keeps the finished episodes, finalized).
 
     Runs on the raw files before LeRobot opens the dataset: LeRobot falls back to downloading from the Hub
     when local metadata is missing, which would turn "not finalized" into a confusing network error.
@@ -103,18 +105,22 @@ def check_complete(root: Path) -> None:
             if not (root / video).is_file():
                 raise RtcnError(f"{root} is incomplete: episode {episode['episode_index']} needs {video}; {RECOLLECT}")
     expected = len(collection["robots"]) * collection["episodes_per_robot"]
-    if expected != len(episodes):
+    if expected != len(episodes) and not (allow_partial and len(episodes) < expected):
         raise RtcnError(
             f"{root} is incomplete: {COLLECTION_PATH} asks for {len(collection['robots'])} robots x "
             f"{collection['episodes_per_robot']} episodes = {expected}, the dataset holds {len(episodes)}; "
-            f"{RECOLLECT}"
+            f"{RECOLLECT}, or pass --allow-partial to publish the episodes it has"
         )
 
 
-def summarize(root: Path, repo_id: str) -> DatasetSummary:
-    """Check `root` is complete, then read its figures through LeRobot's metadata loader."""
+def uploaded_size_mb(root: Path) -> float:
+    return sum(path.stat().st_size for d in UPLOADED_DIRS for path in (root / d).rglob("*") if path.is_file()) / 2**20
+
+
+def summarize(root: Path, repo_id: str, allow_partial: bool = False) -> DatasetSummary:
+    """Check `root` is complete (see `check_complete`), then read its figures through LeRobot's metadata."""
     root = Path(root)
-    check_complete(root)
+    check_complete(root, allow_partial)
     meta = LeRobotDatasetMetadata(repo_id, root=root)
     lengths = list(meta.episodes["length"])
     robots = Counter(robot_from_task(tasks[0]) for tasks in meta.episodes["tasks"])
@@ -139,8 +145,7 @@ def summarize(root: Path, repo_id: str) -> DatasetSummary:
             [float(v) for v in eef_stats["min"]],
             [float(v) for v in eef_stats["max"]],
         ),
-        size_mb=sum(path.stat().st_size for d in UPLOADED_DIRS for path in (root / d).rglob("*") if path.is_file())
-        / 2**20,
+        size_mb=uploaded_size_mb(root),
         collection=read_collection(root),
         info=meta.info,
     )
