@@ -1,0 +1,235 @@
+"""End to end: a few-step lerobot-train checkpoint on the tiny dataset, evaluated by `rtcn eval` and by
+`lerobot-eval --env.type=rtcn_imitation`, plus the clear errors for bad input."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+import imageio.v3 as iio
+import numpy as np
+import pytest
+from lerobot.configs import PreTrainedConfig
+from lerobot.datasets import LeRobotDataset
+
+from rtcn.cli import main as rtcn_main
+from rtcn.envs.configuration import GYM_NAMESPACE, GYM_TASK
+from rtcn.errors import RtcnError
+from rtcn.eval.cross_robot import METRICS_FILE, CrossRobotEvalConfig, choose_episodes, run_eval
+from rtcn.eval.selection import read_index, training_episodes
+from rtcn.policies.tcn.train import run_training
+from rtcn.replay import replay_trajectory
+
+SOURCES = ["Panda", "Sawyer"]
+TARGETS = ["Sawyer"]  # Panda -> Sawyer across robots, Sawyer -> Sawyer on itself
+ENV_ID = f"{GYM_NAMESPACE}/{GYM_TASK}"
+FIGURES = ["imitation_heatmap", "floor_heatmap", "paths", "pca", "similarity", "losses"]
+
+
+@pytest.fixture(scope="module")
+def checkpoint(tiny_dataset, tmp_path_factory) -> Path:
+    """A 2-step tcn run through the real lerobot-train, logging every step (for the loss curves)."""
+    repo_id, root = tiny_dataset
+    out = tmp_path_factory.mktemp("eval_train") / "run"
+    overrides = ["--log_freq=1", "--save_freq=2", "--num_workers=0"]
+    run_training(root, repo_id, out, steps=2, batch_size=4, overrides=overrides, quiet=True)
+    return out / "checkpoints" / "last" / "pretrained_model"
+
+
+@pytest.fixture(scope="module")
+def eval_out(tiny_dataset, checkpoint, tmp_path_factory) -> Path:
+    """`rtcn eval` through the CLI; the same checkpoint doubles as the supervised baseline."""
+    _, root = tiny_dataset
+    out = tmp_path_factory.mktemp("eval") / "out"
+    argv = ["eval", "--policy", str(checkpoint), "--root", str(root), "--out", str(out)]
+    argv += ["--sources", *SOURCES, "--targets", *TARGETS, "--baseline-policy", str(checkpoint)]
+    assert rtcn_main(argv) == 0
+    return out
+
+
+def _finite_stats(stats: dict) -> bool:
+    return set(stats) == {"mean", "median", "p95", "max"} and all(np.isfinite(v) and v >= 0 for v in stats.values())
+
+
+def test_metrics_json_has_every_number(eval_out, tiny_dataset):
+    m = json.loads((eval_out / METRICS_FILE).read_text())
+    assert m["dataset"]["root"] == str(tiny_dataset[1]) and m["config"]["targets"] == TARGETS
+    # The tiny run trains on every episode: the eval says so instead of pretending they are held out.
+    assert m["episodes_seen_in_training"] == m["evaluated_episodes"]
+    assert [m["dataset"]["episode_robots"][e] for e in m["evaluated_episodes"]] == SOURCES
+    assert len(m["pairs"]) == len(SOURCES) * len(TARGETS)
+    for pair in m["pairs"]:
+        assert _finite_stats(pair["imitation_cm"]) and _finite_stats(pair["floor_cm"])
+        assert set(pair["baselines"]) == {"mean_position", "supervised"}
+        emb = pair["embedding"]["source_vs_imitation"]["mean"]
+        assert 0 <= emb["alignment_error"] <= 1 and -1 <= emb["kendall_tau"] <= 1
+    for ep in m["episodes"]:
+        assert _finite_stats(ep["prediction_cm"]) and "front_vs_side" in ep["embedding"]
+        # The baseline is the same checkpoint, so it must predict exactly what the policy predicts.
+        assert ep["baselines"]["supervised"]["prediction_cm"] == ep["prediction_cm"]
+    overall = m["aggregate"]["overall"]
+    for key in ("prediction", "imitation", "floor", "mean_position_prediction", "supervised_imitation"):
+        assert _finite_stats(overall[f"{key}_cm"])
+    assert overall["imitation_over_floor"] == pytest.approx(
+        overall["imitation_cm"]["mean"] / overall["floor_cm"]["mean"]
+    )
+    matrix = m["aggregate"]["matrix"]
+    assert np.isfinite(np.array(matrix["imitation_mean_cm"], dtype=float)).all()
+    assert np.array(matrix["floor_mean_cm"], dtype=float).shape == (len(SOURCES), len(TARGETS))
+    # Pooling is over frames: with equal-length episodes the pooled mean is the mean of the pair means.
+    pair_means = [p["imitation_cm"]["mean"] for p in m["pairs"]]
+    assert overall["imitation_cm"]["mean"] == pytest.approx(np.mean(pair_means))
+
+
+def test_figures_video_and_report_are_written(eval_out):
+    outputs = json.loads((eval_out / METRICS_FILE).read_text())["outputs"]
+    for name in FIGURES:
+        path = eval_out / outputs[name]
+        assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
+        assert iio.imread(path).std() > 0, f"{name} is blank"
+    frames = json.loads((eval_out / METRICS_FILE).read_text())["episodes"][0]["frames"]
+    mp4 = iio.imread(eval_out / outputs["video_mp4"], plugin="pyav")
+    gif = iio.imread(eval_out / outputs["video_gif"])
+    assert mp4.shape[0] == frames and mp4.shape[2] > mp4.shape[1]  # two panels side by side
+    assert gif.shape[0] > 1
+    report = (eval_out / "report.md").read_text()
+    for name in [*FIGURES, "video_gif"]:
+        assert f"]({outputs[name]})" in report
+    assert "measure fit, not generalisation" in report
+    assert '<img src="figures/imitation_heatmap.png"' in (eval_out / "report.html").read_text()
+
+
+def test_lerobot_eval_agrees_with_rtcn_eval(eval_out, checkpoint, tiny_dataset, tmp_path):
+    """The stock evaluator, on the same episode and pair, gives the same mean imitation error."""
+    repo_id, root = tiny_dataset
+    m = json.loads((eval_out / METRICS_FILE).read_text())
+    pair = next(p for p in m["pairs"] if (p["source"], p["target"]) == ("Panda", "Sawyer"))
+    out = tmp_path / "lerobot_eval"
+    cmd = [
+        sys.executable,
+        "-m",
+        "lerobot.scripts.lerobot_eval",
+        f"--policy.path={checkpoint}",
+        "--policy.device=cpu",
+        "--env.discover_packages_path=rtcn",
+        "--env.type=rtcn_imitation",
+        "--env.source_robot=Panda",
+        "--env.target_robot=Sawyer",
+        f"--env.root={root}",
+        f"--env.repo_id={repo_id}",
+        "--eval.n_episodes=1",
+        "--eval.batch_size=1",
+        "--seed=0",
+        f"--output_dir={out}",
+    ]
+    run = subprocess.run(cmd, capture_output=True, text=True, env={**os.environ, "MUJOCO_GL": "egl"})
+    assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
+    info = json.loads((out / "eval_info.json").read_text())
+    (sum_reward,) = info["per_task"][0]["metrics"]["sum_rewards"]
+    frames = next(e["frames"] for e in m["episodes"] if e["episode"] == pair["episode"])
+    assert -sum_reward / frames == pytest.approx(pair["imitation_cm"]["mean"], abs=1e-3)
+    assert list((out / "videos").rglob("*.mp4")), "lerobot-eval rendered no video"
+
+
+def test_imitation_env_steps_like_rtcn_replay(tiny_dataset):
+    """The env's reward is minus the cm distance to the source path, on the same physics as the eval."""
+    repo_id, root = tiny_dataset
+    env = gym.make(ENV_ID, root=root, repo_id=repo_id, source_robot="Jaco", target_robot="IIWA")
+    index = read_index(root, repo_id)
+    obs, info = env.reset(seed=0)
+    assert info["episode_index"] == index.episodes_of(["Jaco"])[0]
+    assert set(obs["pixels"]) == set(index.cameras) and obs["agent_pos"].shape == (8,)
+    unwrapped = env.unwrapped
+    true = unwrapped._episode.eef_pos
+    rewards, done = [], False
+    while not done:
+        _, reward, done, _, info = env.step(np.concatenate([true[len(rewards)], [-1.0]]))
+        rewards.append(reward)
+    assert len(rewards) == len(true) and info["mean_distance_cm"] == pytest.approx(-np.mean(rewards))
+    replay = replay_trajectory("IIWA", true, np.full(len(true), -1.0), [], index.image_size, fps=index.fps)
+    expected = np.linalg.norm(replay.achieved - true, axis=1) * 100
+    np.testing.assert_allclose(-np.array(rewards), expected, atol=1e-4)
+    assert env.render().shape[1] == 2 * index.image_size
+    env.close()
+
+
+def test_training_split_and_default_episodes(tiny_dataset):
+    index = read_index(tiny_dataset[1], tiny_dataset[0])
+    assert training_episodes({"episodes": None, "eval_split": 0.0}, index) == set(range(len(index.robots)))
+    # One episode per robot: a 0.5 split holds out each robot's only episode.
+    assert training_episodes({"episodes": None, "eval_split": 0.5}, index) == set()
+    cfg = CrossRobotEvalConfig(policy=Path("unused"), root=index.root, out=Path("unused"))
+    assert choose_episodes(cfg, index, trained={0, 1}) == [2, 3]  # default: the held-out ones
+    assert choose_episodes(cfg, index, trained=set(range(4))) == [0, 1, 2, 3]  # none held out: all
+    holdout = CrossRobotEvalConfig(policy=Path("unused"), root=index.root, out=Path("unused"), holdout_robot="Jaco")
+    assert choose_episodes(holdout, index, trained=set()) == index.episodes_of(["Jaco"])
+
+
+def test_holdout_robot_gets_its_own_table(tiny_dataset, checkpoint, tmp_path):
+    repo_id, root = tiny_dataset
+    cfg = CrossRobotEvalConfig(policy=checkpoint, root=root, out=tmp_path, repo_id=repo_id, targets=["Jaco"])
+    cfg.holdout_robot = "Jaco"
+    m = run_eval(cfg)
+    assert m["holdout"] == {"robot": "Jaco", "robot_seen_in_training": True}
+    assert list(m["aggregate"]["by_source"]) == ["Jaco"]
+    report = (tmp_path / "report.md").read_text()
+    assert "## Leave-one-robot-out: Jaco as the source" in report and "not a true leave-one-robot-out" in report
+
+
+# --- bad input ------------------------------------------------------------------------------------
+
+
+def _cfg(root, policy, out, **kw) -> CrossRobotEvalConfig:
+    return CrossRobotEvalConfig(policy=Path(policy), root=Path(root), out=Path(out), **kw)
+
+
+def test_non_tcn_checkpoint_is_refused(tiny_dataset, tmp_path):
+    act = tmp_path / "act"
+    PreTrainedConfig.get_choice_class("act")().save_pretrained(act)
+    with pytest.raises(RtcnError, match=r"holds a 'act' policy, not a 'tcn' one"):
+        run_eval(_cfg(tiny_dataset[1], act, tmp_path / "out"))
+    with pytest.raises(RtcnError, match="no policy checkpoint"):
+        run_eval(_cfg(tiny_dataset[1], tmp_path / "nothing", tmp_path / "out"))
+
+
+def test_dataset_without_rtcn_features_is_refused(tmp_path, checkpoint):
+    root = tmp_path / "plain"
+    features = {"action": {"dtype": "float32", "shape": (4,), "names": ["x", "y", "z", "g"]}}
+    ds = LeRobotDataset.create("local/plain", fps=20, root=root, features=features, use_videos=False)
+    for _ in range(2):
+        ds.add_frame({"action": np.zeros(4, np.float32), "task": "Panda: random end-effector motion"})
+    ds.save_episode()
+    ds.finalize()
+    with pytest.raises(RtcnError, match=r"lacks the features rtcn eval needs: observation.eef_pos"):
+        run_eval(_cfg(root, checkpoint, tmp_path / "out"))
+    with pytest.raises(RtcnError, match="no LeRobot dataset at"):
+        run_eval(_cfg(tmp_path / "missing", checkpoint, tmp_path / "out"))
+
+
+def test_unknown_robot_and_episode_out_of_range(tiny_dataset, checkpoint, tmp_path, capsys):
+    repo_id, root = tiny_dataset
+    with pytest.raises(RtcnError, match=r"unknown robot 'Baxter'; valid: Panda, Sawyer, IIWA, Jaco"):
+        run_eval(_cfg(root, checkpoint, tmp_path, targets=["Baxter"]))
+    with pytest.raises(RtcnError, match=r"unknown robot 'UR5'"):
+        run_eval(_cfg(root, checkpoint, tmp_path, holdout_robot="UR5"))
+    with pytest.raises(RtcnError, match=r"episode 99 out of range; .* has episodes 0\.\.3"):
+        run_eval(_cfg(root, checkpoint, tmp_path, episodes=[99]))
+    with pytest.raises(RtcnError, match=r"no episodes of source robot\(s\) Jaco among episodes \[0\]"):
+        run_eval(_cfg(root, checkpoint, tmp_path, episodes=[0], sources=["Jaco"]))
+    # The CLI prints the same as one line and exits 2.
+    argv = ["eval", "--policy", str(checkpoint), "--root", str(root), "--out", str(tmp_path), "--targets", "R2D2"]
+    assert rtcn_main(argv) == 2
+    assert capsys.readouterr().err.strip() == (
+        "rtcn eval: error: unknown robot 'R2D2'; valid: Panda, Sawyer, IIWA, Jaco"
+    )
+    with pytest.raises(RtcnError, match=r"episodes \[0\] are not Jaco episodes"):
+        gym.make(
+            ENV_ID,
+            root=root,
+            repo_id=repo_id,
+            source_robot="Jaco",
+            target_robot="Panda",
+            episodes=[0],
+        )
