@@ -18,6 +18,7 @@ COMMAND_MODULES: list[str] = [
     "rtcn.demo",
     "rtcn.hub.cli",
     "rtcn.eval.cli",
+    "rtcn.policies.tcn.cli",
 ]
 
 

@@ -26,9 +26,7 @@ def color_jitter(images: Tensor, strength: float) -> Tensor:
     if strength == 0:
         return images
     n = images.shape[0]
-    brightness, contrast = 1 + strength * (
-        2 * torch.rand(2, n, 1, 1, 1, device=images.device, dtype=images.dtype) - 1
-    )
+    brightness, contrast = 1 + strength * (2 * torch.rand(2, n, 1, 1, 1, device=images.device, dtype=images.dtype) - 1)
     mean = images.mean(dim=(1, 2, 3), keepdim=True)
     return ((images - mean) * contrast + mean * brightness).clamp(0.0, 1.0)
 

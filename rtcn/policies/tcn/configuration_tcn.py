@@ -103,8 +103,7 @@ class TCNConfig(PreTrainedConfig):
             raise RtcnError("tcn_weight and regression_weight are both 0: nothing to train")
         if self.shift_pixels < 0 or not 0 <= self.color_jitter < 1:
             raise RtcnError(
-                f"need shift_pixels >= 0 and 0 <= color_jitter < 1, "
-                f"got {self.shift_pixels} and {self.color_jitter}"
+                f"need shift_pixels >= 0 and 0 <= color_jitter < 1, got {self.shift_pixels} and {self.color_jitter}"
             )
 
     @property
@@ -156,9 +155,7 @@ class TCNConfig(PreTrainedConfig):
             raise RtcnError(f"the tcn policy needs a camera; dataset features: {', '.join(features)}")
         for key in self.target_keys:
             if key not in features:
-                raise RtcnError(
-                    f"the dataset has no {key!r} (the regression target); features: {', '.join(features)}"
-                )
+                raise RtcnError(f"the dataset has no {key!r} (the regression target); features: {', '.join(features)}")
         if self.tcn_loss in MULTI_VIEW_LOSSES and len(self.image_features) < 2:
             raise RtcnError(
                 f"tcn_loss {self.tcn_loss!r} needs two or more cameras, the dataset has "
@@ -166,7 +163,5 @@ class TCNConfig(PreTrainedConfig):
             )
         # Only the cameras and the regression targets go through the normaliser (robot_index is an id).
         self.input_features = {
-            key: ft
-            for key, ft in features.items()
-            if ft.type is FeatureType.VISUAL or key in self.target_keys
+            key: ft for key, ft in features.items() if ft.type is FeatureType.VISUAL or key in self.target_keys
         }

@@ -139,13 +139,9 @@ class TCNPolicy(PreTrainedPolicy):
                 loss, acc = npairs_loss(z[:, 0, a], z[:, 0, p], cfg.npairs_temperature)
             elif cfg.tcn_loss == "mv_triplet":
                 always = torch.ones_like(real[:, :1])
-                loss, acc = triplet_loss(
-                    z[:, 0, a], z[:, :1, p], z[:, neg, a], always, real[:, neg], cfg.margin
-                )
+                loss, acc = triplet_loss(z[:, 0, a], z[:, :1, p], z[:, neg, a], always, real[:, neg], cfg.margin)
             else:
-                loss, acc = triplet_loss(
-                    z[:, 0, a], z[:, pos, a], z[:, neg, a], real[:, pos], real[:, neg], cfg.margin
-                )
+                loss, acc = triplet_loss(z[:, 0, a], z[:, pos, a], z[:, neg, a], real[:, pos], real[:, neg], cfg.margin)
             losses.append(loss)
             accuracies.append(acc)
         return torch.stack(losses).mean(), torch.stack(accuracies).mean()
