@@ -55,7 +55,7 @@ def run_push_policy(args: argparse.Namespace) -> None:
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    push = _add_parser(subparsers, "push", "Publish a collected dataset on the Hugging Face Hub, with its card.")
+    push = _add_parser(subparsers, "push", "publish a collected dataset on the Hugging Face Hub, with its card")
     push.add_argument("--root", type=Path, required=True, help="dataset folder written by `rtcn collect`")
     push.add_argument("--repo-id", required=True, help="Hub dataset to create or update, USER/NAME")
     push.add_argument("--private", action="store_true", help="create the repository as private")
@@ -65,15 +65,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     push.add_argument("--allow-partial", action="store_true", help=PARTIAL_HELP)
     push.set_defaults(func=run_push)
 
-    card = _add_parser(subparsers, "card", "Write a dataset's Hub card locally, exactly as `rtcn push` uploads it.")
+    card = _add_parser(subparsers, "card", "write a dataset's Hub card locally, exactly as `rtcn push` uploads it")
     card.add_argument("--root", type=Path, required=True, help="dataset folder written by `rtcn collect`")
-    card.add_argument("--repo-id", default=None, help="repo id the card names (default: USER/<root folder name>)")
-    card.add_argument("--output", type=Path, default=None, help="card file (default: <root>/README.md)")
+    card.add_argument("--repo-id", default=None, help="repo id the card names; unset: USER/<root folder name>")
+    card.add_argument("--output", type=Path, default=None, help="card file; unset: <root>/README.md")
     card.add_argument("--license", default="apache-2.0", help=LICENSE_HELP)
     card.add_argument("--allow-partial", action="store_true", help=PARTIAL_HELP)
     card.set_defaults(func=run_card)
 
-    policy = _add_parser(subparsers, "push-policy", "Publish a trained tcn checkpoint on the Hub, with its card.")
+    policy = _add_parser(
+        subparsers, "push-policy", "publish a trained tcn checkpoint on the Hugging Face Hub, with its card"
+    )
     policy.add_argument(
         "--checkpoint",
         type=Path,
@@ -85,7 +87,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     policy.add_argument(
         "--dataset-repo-id",
         default=None,
-        help="Hub dataset the policy trained on, for the card (default: the repo id in its train_config.json)",
+        help="Hub dataset the policy trained on, named on the card; unset: the repo id in its train_config.json",
     )
     policy.add_argument("--private", action="store_true", help="create the repository as private")
     policy.add_argument("--tags", nargs="*", default=[], help="extra card tags besides lerobot's and rtcn's")
