@@ -110,15 +110,10 @@ def build_report(metrics: dict, figures: dict) -> Report:
     report.add(Heading("Overall"), Table(["error (cm)", *STATS], rows))
     report.add(Paragraph(f"Imitation error / floor (means): {overall['imitation_over_floor']:.2f}."))
 
-    header = ["source robot", "prediction", "imitation", "floor", *(f"{b} prediction" for b in baselines)]
-    rows = [
-        [
-            source,
-            *(_fmt((s[k] or {}).get("mean")) for k in ("prediction_cm", "imitation_cm", "floor_cm")),
-            *(_fmt((s[f"{b}_prediction_cm"] or {}).get("mean")) for b in baselines),
-        ]
-        for source, s in agg["by_source"].items()
-    ]
+    columns = {k: k for k in ("prediction", "imitation", "floor")}  # metrics key -> column label
+    columns |= {f"{b}_{k}": f"{b} {k}" for b in baselines for k in ("prediction", "imitation")}
+    header = ["source robot", *columns.values()]
+    rows = [[src, *(_fmt((s[f"{k}_cm"] or {}).get("mean")) for k in columns)] for src, s in agg["by_source"].items()]
     report.add(Heading("By source robot (mean cm)"), Table(header, rows))
     if "holdout" in metrics:
         holdout = metrics["holdout"]
