@@ -1,0 +1,130 @@
+"""The tcn policy without the training loop: losses on hand-made embeddings, config checks, save/load."""
+
+import numpy as np
+import pytest
+import torch
+from lerobot.utils.feature_utils import dataset_to_policy_features
+
+from rtcn.dataset_features import EEF_POS, STATE, image_key, make_features
+from rtcn.errors import RtcnError
+from rtcn.policies.tcn import TCNConfig, TCNPolicy
+from rtcn.policies.tcn.losses import npairs_loss, triplet_loss
+from rtcn.policies.tcn.train import train_command
+
+CAMERAS = ["front", "side"]
+
+
+def make_policy(cameras=CAMERAS, drop=(), **overrides) -> TCNPolicy:
+    features = {k: v for k, v in dataset_to_policy_features(make_features(cameras, 32)).items() if k not in drop}
+    stats = {
+        EEF_POS: {"mean": np.array([0.0, 0.0, 1.0]), "std": np.array([0.1, 0.1, 0.1])},
+        STATE: {"mean": np.zeros(8), "std": np.ones(8)},
+    }
+    config = TCNConfig(device="cpu", input_features=features, **overrides)
+    return TCNPolicy(config, dataset_stats=stats)
+
+
+def training_batch(policy: TCNPolicy, batch_size: int = 4) -> dict[str, torch.Tensor]:
+    k = len(policy.config.observation_delta_indices)
+    batch = {key: torch.rand(batch_size, k, 3, 32, 32) for key in policy.config.camera_keys}
+    batch[EEF_POS] = torch.randn(batch_size, k, 3)
+    batch[STATE] = torch.randn(batch_size, k, 8)
+    pad = torch.zeros(batch_size, k, dtype=torch.bool)
+    pad[0, -1] = True  # one clamped frame: must be ignored, not crash
+    batch[f"{EEF_POS}_is_pad"] = pad
+    return batch
+
+
+def test_triplet_loss_zero_when_positive_is_anchor_and_negative_far():
+    anchor = torch.tensor([[1.0, 0.0], [0.0, 1.0]])
+    far = -anchor
+    ones = torch.ones(2, 1, dtype=torch.bool)
+    loss, acc = triplet_loss(anchor, anchor[:, None], far[:, None], ones, ones, margin=0.2)
+    assert loss.item() == 0.0 and acc.item() == 1.0
+    swapped_loss, swapped_acc = triplet_loss(anchor, far[:, None], anchor[:, None], ones, ones, margin=0.2)
+    assert swapped_loss.item() == pytest.approx(4.2) and swapped_acc.item() == 0.0
+
+
+def test_triplet_loss_ignores_padded_candidates():
+    anchor = torch.tensor([[1.0, 0.0]])
+    negatives = torch.stack([-anchor, anchor], dim=1)  # the second "negative" equals the anchor...
+    positive = anchor[:, None]
+    loss, acc = triplet_loss(
+        anchor, positive, negatives, torch.ones(1, 1, dtype=torch.bool), torch.tensor([[True, False]]), 0.2
+    )
+    assert loss.item() == 0.0 and acc.item() == 1.0  # ...but it is padding, so it does not count
+    loss_all, _ = triplet_loss(
+        anchor, positive, negatives, torch.ones(1, 1, dtype=torch.bool), torch.ones(1, 2).bool(), 0.2
+    )
+    assert loss_all.item() > 0.0
+
+
+def test_npairs_loss_prefers_matching_pairs():
+    anchor = torch.eye(4)
+    loss, acc = npairs_loss(anchor, anchor, temperature=0.1)
+    shuffled_loss, shuffled_acc = npairs_loss(anchor, anchor.roll(1, dims=0), temperature=0.1)
+    assert acc.item() == 1.0 and shuffled_acc.item() == 0.0
+    assert torch.isfinite(loss) and loss.item() < shuffled_loss.item()
+
+
+@pytest.mark.parametrize("tcn_loss", ["triplet", "mv_triplet", "npairs"])
+@pytest.mark.parametrize("backbone", ["conv_softargmax", "resnet18"])
+def test_forward_finite_and_trains(tcn_loss, backbone):
+    policy = make_policy(tcn_loss=tcn_loss, backbone=backbone, regress_state=True)
+    policy.train()
+    loss, logs = policy.forward(training_batch(policy))
+    assert set(logs) == {"tcn_loss", "reg_loss", "eef_err_cm", "triplet_acc"}
+    assert torch.isfinite(loss) and all(np.isfinite(v) for v in logs.values())
+    loss.backward()
+    assert all(p.grad is not None and torch.isfinite(p.grad).all() for p in policy.encoder.parameters())
+
+
+def test_delta_indices_follow_the_loss():
+    assert TCNConfig(device="cpu", pos_window=2, neg_window=5).observation_delta_indices == [0, -1, 1, -2, 2, -5, 5]
+    assert TCNConfig(device="cpu", tcn_loss="mv_triplet", neg_window=5).observation_delta_indices == [0, -5, 5]
+    assert TCNConfig(device="cpu", tcn_loss="npairs").observation_delta_indices == [0]
+
+
+def test_save_load_gives_identical_outputs(tmp_path):
+    policy = make_policy(backbone="conv_softargmax")
+    policy.save_pretrained(tmp_path)
+    loaded = TCNPolicy.from_pretrained(tmp_path)
+    assert loaded.config.tcn_loss == policy.config.tcn_loss and loaded.config.backbone == policy.config.backbone
+    batch = {image_key(cam): torch.rand(3, 3, 32, 32) for cam in CAMERAS}
+    policy.eval()
+    expected = policy.select_action(batch)
+    assert expected.shape == (3, 4)
+    torch.testing.assert_close(loaded.select_action(batch), expected, rtol=0, atol=0)
+    torch.testing.assert_close(loaded.target_mean, policy.target_mean)
+
+
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        ({"tcn_loss": "contrastive"}, "unknown tcn_loss 'contrastive'"),
+        ({"backbone": "vit"}, "unknown backbone 'vit'"),
+        ({"pos_window": 6, "neg_window": 6}, "pos_window"),
+        ({"tcn_weight": 0, "regression_weight": 0}, "nothing to train"),
+    ],
+)
+def test_bad_config_fails_with_clear_message(overrides, message):
+    with pytest.raises(RtcnError, match=message):
+        TCNConfig(device="cpu", **overrides)
+
+
+def test_dataset_without_eef_pos_is_refused():
+    with pytest.raises(RtcnError, match="observation.eef_pos"):
+        make_policy(drop=(EEF_POS,))
+
+
+def test_multi_view_loss_needs_two_cameras():
+    with pytest.raises(RtcnError, match="two or more cameras"):
+        make_policy(cameras=["front"], tcn_loss="npairs")
+    make_policy(cameras=["front"], tcn_loss="triplet")  # single-view is fine with one camera
+
+
+def test_train_command_rejects_unknown_loss():
+    with pytest.raises(RtcnError, match="unknown loss 'tcn'"):
+        train_command("data", "local/x", "out", loss="tcn")
+    argv = train_command("data", "local/x", "out", loss="supervised", overrides=["--log_freq=1"])
+    assert "--policy.tcn_weight=0" in argv and argv[-1] == "--log_freq=1"
