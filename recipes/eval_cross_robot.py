@@ -1,8 +1,8 @@
 """Evaluate several tcn checkpoints on one dataset with `rtcn eval`'s library code, and compare them.
 
-Each `--policy NAME=CKPT` is evaluated on the episodes it did not train on (every source robot, every
-target robot); each `--loo ROBOT=NAME=CKPT` (a checkpoint trained without ROBOT) is evaluated with ROBOT
-as the only source. Every run writes its own OUT/<run>/ (metrics.json, report.md, figures); the
+Each `--policy NAME=CKPT` is evaluated on the episodes it did not train on, or on `--episodes` (every
+source robot, every target robot); each `--loo ROBOT=NAME=CKPT` (a checkpoint trained without ROBOT) is
+evaluated with ROBOT as the only source, on the same episodes. Every run writes its own OUT/<run>/ (metrics.json, report.md, figures); the
 comparison table goes to OUT/comparison.md and, with --results-title, into docs/RESULTS.md.
 
     python recipes/eval_cross_robot.py --root data/bench --out outputs/bench_eval \
@@ -32,6 +32,13 @@ def main() -> None:
     parser.add_argument("--out", type=Path, required=True, help="one subfolder per eval run, plus comparison.md")
     parser.add_argument("--policy", action="append", default=[], help="NAME=CHECKPOINT, evaluated on held-out episodes")
     parser.add_argument("--loo", action="append", default=[], help="ROBOT=NAME=CHECKPOINT trained without ROBOT")
+    parser.add_argument(
+        "--episodes",
+        type=int,
+        nargs="+",
+        default=None,
+        help="source episodes for every run (default: each one's held-out)",
+    )
     parser.add_argument("--device", default="cpu", help="torch device for the policies")
     parser.add_argument("--results-title", default=None, help="also write the table under this docs/RESULTS.md heading")
     args = parser.parse_args()
@@ -43,7 +50,9 @@ def main() -> None:
         label = name if holdout is None else f"{name}, leave {holdout} out"
         run_dir = args.out / (name if holdout is None else f"{name}_loo_{holdout}")
         start = time.monotonic()
-        cfg = CrossRobotEvalConfig(policy=ckpt, root=args.root, out=run_dir, holdout_robot=holdout, device=args.device)
+        cfg = CrossRobotEvalConfig(
+            policy=ckpt, root=args.root, out=run_dir, episodes=args.episodes, holdout_robot=holdout, device=args.device
+        )
         runs[label] = run_eval(cfg)
         lines.append(f"- {label}: `{run_dir}/report.md` ({time.monotonic() - start:.0f} s)")
     table = comparison_table(runs)

@@ -69,7 +69,7 @@ def test_report_renders_the_same_blocks_to_markdown_and_html(tmp_path):
     report = Report("Eval <smoke>")
     report.add(
         Heading("Imitation"),
-        Paragraph("errors in cm"),
+        Paragraph("errors in cm, see `metrics.json` and [the video](side_by_side.mp4)"),
         Table(["pair", "mean"], [["Panda -> Sawyer", "1.23"]]),
         Figure("figures/heat.png", "imitation error"),
     )
@@ -81,3 +81,4 @@ def test_report_renders_the_same_blocks_to_markdown_and_html(tmp_path):
     assert text == to_html(report)
     assert "<title>Eval &lt;smoke&gt;</title>" in text
     assert '<img src="figures/heat.png"' in text and "<td>1.23</td>" in text
+    assert '<code>metrics.json</code> and <a href="side_by_side.mp4">the video</a>' in text

@@ -4,6 +4,7 @@ Keeping one block list means the two renderings can never disagree about what th
 """
 
 import html
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -67,6 +68,12 @@ _CSS = (
 )
 
 
+def _inline_html(text: str) -> str:
+    """Escape, then render the two inline Markdown forms the report uses: `code` and [text](link)."""
+    text = re.sub(r"`([^`]+)`", r"<code>\1</code>", html.escape(text))
+    return re.sub(r"\[([^\]]+)\]\(([^)]+)\)", r'<a href="\2">\1</a>', text)
+
+
 def to_html(report: Report) -> str:
     esc = html.escape
     parts = [
@@ -79,7 +86,7 @@ def to_html(report: Report) -> str:
             case Heading(text, level):
                 parts.append(f"<h{level}>{esc(text)}</h{level}>")
             case Paragraph(text):
-                parts.append(f"<p>{esc(text)}</p>")
+                parts.append(f"<p>{_inline_html(text)}</p>")
             case Table(header, rows):
                 head = "".join(f"<th>{esc(h)}</th>" for h in header)
                 body = "".join("<tr>" + "".join(f"<td>{esc(c)}</td>" for c in row) + "</tr>" for row in rows)
