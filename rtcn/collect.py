@@ -130,6 +130,8 @@ def _write_jobs(
         root=root,
         robot_type="robosuite",
         use_videos=True,
+        # Encode frames as they arrive instead of writing PNGs and encoding at save_episode: 4x less writing time.
+        streaming_encoding=True,
     )
     tracking: dict[str, list[dict[str, float]]] = {}
     sim: ArmSim | None = None
