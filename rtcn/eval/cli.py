@@ -17,35 +17,43 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         ),
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
-    parser.add_argument("--policy", type=Path, required=True, help="tcn checkpoint (pretrained_model dir or run dir)")
-    parser.add_argument("--root", type=Path, required=True, help="LeRobot dataset written by `rtcn collect`")
-    parser.add_argument("--out", type=Path, required=True, help="output folder for metrics.json and the report")
     parser.add_argument(
-        "--repo-id", default=None, help="dataset repo id (default: the one the collection was written with)"
+        "--policy", type=Path, required=True, metavar="CKPT", help="tcn checkpoint (pretrained_model dir or run dir)"
+    )
+    parser.add_argument("--root", type=Path, required=True, metavar="DIR", help="dataset written by `rtcn collect`")
+    parser.add_argument("--out", type=Path, required=True, metavar="DIR", help="folder for metrics.json and the report")
+    parser.add_argument(
+        "--repo-id", default=None, help="dataset repo id; unset: the one the collection was written with"
     )
     parser.add_argument(
         "--episodes",
         type=int,
         nargs="+",
         default=None,
-        help="source episode indices (default: those the policy did not train on, or all if none)",
+        metavar="N",
+        help="source episode indices; unset: those the policy did not train on (all, if it trained on every one)",
     )
     parser.add_argument(
         "--sources",
         nargs="+",
         default=None,
-        help=f"source robots to watch, of {', '.join(ROBOTS)} (default: all)",
+        metavar="ROBOT",
+        help=f"source robots to watch, of {', '.join(ROBOTS)}; unset: all",
     )
-    parser.add_argument("--targets", nargs="+", default=list(ROBOTS), help="target robots that imitate")
+    parser.add_argument(
+        "--targets", nargs="+", default=list(ROBOTS), metavar="ROBOT", help="target robots that imitate"
+    )
     parser.add_argument(
         "--baseline-policy",
         type=Path,
         default=None,
-        help="supervised-only tcn checkpoint (tcn_weight=0) to compare",
+        metavar="CKPT",
+        help="supervised-only tcn checkpoint (tcn_weight=0) to compare against",
     )
     parser.add_argument(
         "--holdout-robot",
         default=None,
+        metavar="ROBOT",
         help="leave-one-robot-out: evaluate only this robot as the source and report it as its own table",
     )
     parser.add_argument("--device", default="cpu", help="torch device for the policy")
