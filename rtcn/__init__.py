@@ -1,3 +1,9 @@
 """rtcn: robot-to-robot imitation from video with Time-Contrastive Networks, inside LeRobot."""
 
+import logging
+
 __version__ = "0.1.0"
+
+# robosuite logs a page of warnings at import and per env (no private macro file, no robosuite_models,
+# controller parts a single arm lacks); none applies to rtcn. Errors still show.
+logging.getLogger("robosuite_logs").addFilter(lambda record: record.levelno >= logging.ERROR)

@@ -3,18 +3,19 @@
 import argparse
 from pathlib import Path
 
+from rtcn.cli import add_command
 from rtcn.collect import CollectConfig, collect_dataset
 from rtcn.robots import ROBOTS
 from rtcn.sim.cameras import CAMERAS
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser(
+    p = add_command(
+        subparsers,
         "collect",
         help="record random end-effector motions of the arms into a LeRobotDataset v3",
         description="Drive the arms along smooth random world-frame end-effector paths under domain randomization, "
         "render several synchronized cameras and write one LeRobotDataset v3 holding every robot.",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
     d = CollectConfig(root=Path("."), repo_id="x/y")
     p.add_argument(

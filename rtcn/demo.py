@@ -12,6 +12,7 @@ from pathlib import Path
 import imageio.v3 as iio
 import numpy as np
 
+from rtcn.cli import add_command
 from rtcn.collect import CollectConfig, collect_dataset
 from rtcn.episodes import load_episode, open_dataset
 from rtcn.replay import replay_episode
@@ -106,11 +107,11 @@ p95 {err["p95"]:.2f} cm, max {err["max"]:.2f} cm. Video: `{Path(replay["video"])
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     d = DemoConfig()
-    p = subparsers.add_parser(
+    p = add_command(
+        subparsers,
         "demo",
         help="run the whole pipeline on a tiny default and write outputs/demo/report.md",
         description="Smoke run of rtcn on tiny data (what `make demo` runs). Real numbers: recipes/benchmark.sh.",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
     p.add_argument("--out", type=Path, default=d.out, help="output folder (replaced)")
     p.add_argument("--episodes", type=int, default=d.episodes, help="episodes per robot")

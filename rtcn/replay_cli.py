@@ -4,17 +4,18 @@ import argparse
 import json
 from pathlib import Path
 
+from rtcn.cli import add_command
 from rtcn.replay import REPLAY_SOURCES, replay_episode
 from rtcn.robots import ROBOTS
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser(
+    p = add_command(
+        subparsers,
         "replay",
         help="replay an episode's world-frame end-effector path on another (or the same) arm",
         description="Replay episode K's recorded end-effector trajectory on TARGET with absolute world-frame control, "
         "write a video (recorded views above, replay below) and print the tracking error as JSON.",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
     p.add_argument("--root", type=Path, help="dataset folder (from rtcn collect)")
     p.add_argument("--repo-id", help="dataset repo id; with no --root it is loaded through LeRobot's cache")

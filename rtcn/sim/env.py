@@ -4,7 +4,6 @@ The seed paper recorded robosuite's default *delta* commands and could not learn
 command is an absolute world-frame end-effector position, the gripper held pointing down.
 """
 
-import logging
 import os
 from dataclasses import dataclass
 
@@ -18,7 +17,6 @@ from robosuite.controllers import load_composite_controller_config  # noqa: E402
 from robosuite.environments.manipulation.manipulation_env import ManipulationEnv  # noqa: E402
 from robosuite.models.arenas import TableArena  # noqa: E402
 from robosuite.models.tasks import ManipulationTask  # noqa: E402
-from robosuite.utils.log_utils import ROBOSUITE_DEFAULT_LOGGER  # noqa: E402
 from scipy.spatial.transform import Rotation  # noqa: E402
 
 from rtcn.dataset_features import N_ARM_JOINTS  # noqa: E402
@@ -26,8 +24,6 @@ from rtcn.errors import check_choice, check_positive  # noqa: E402
 from rtcn.robots import ROBOTS  # noqa: E402
 from rtcn.sim.cameras import CAMERAS, camera_pose  # noqa: E402
 
-# robosuite warns on every env about controller parts a single arm lacks (head, torso, legs...).
-ROBOSUITE_DEFAULT_LOGGER.setLevel(logging.ERROR)
 # Images upright (OpenCV convention) instead of OpenGL's bottom-up rows.
 robosuite.macros.IMAGE_CONVENTION = "opencv"
 
