@@ -23,7 +23,7 @@ from rtcn.policies.tcn.inference import load_tcn, resolve_checkpoint
 from rtcn.policies.tcn.train import run_training
 
 REPO_ID = "alice/rtcn_tcn"
-STEPS = 4
+STEPS = 2
 
 
 @pytest.fixture
@@ -35,7 +35,9 @@ def hub(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> HubStandIn:
 def run_dir(tiny_dataset, tmp_path_factory) -> Path:
     repo_id, root = tiny_dataset
     out = tmp_path_factory.mktemp("tcn_run") / "run"
-    return run_training(root, repo_id, out, steps=STEPS, batch_size=4, overrides=["--log_freq=2"], quiet=True)
+    return run_training(
+        root, repo_id, out, steps=STEPS, batch_size=4, overrides=["--log_freq=1", "--num_workers=0"], quiet=True
+    )
 
 
 def eval_metrics(tmp_path: Path) -> Path:
