@@ -3,18 +3,13 @@
 import argparse
 from pathlib import Path
 
+from rtcn.cli import add_command
 from rtcn.hub.dataset_card import CardConfig, write_dataset_card
 from rtcn.hub.policy_push import PolicyPushConfig, push_policy
 from rtcn.hub.push import PushConfig, push_dataset
 
 PARTIAL_HELP = "accept a collection stopped early (fewer episodes than meta/rtcn_collection.json asked for)"
 LICENSE_HELP = "license identifier for the card (https://huggingface.co/docs/hub/repositories-licenses)"
-
-
-def _add_parser(subparsers: argparse._SubParsersAction, name: str, help: str) -> argparse.ArgumentParser:
-    return subparsers.add_parser(
-        name, help=help, description=help, formatter_class=argparse.ArgumentDefaultsHelpFormatter
-    )
 
 
 def run_push(args: argparse.Namespace) -> None:
@@ -55,7 +50,14 @@ def run_push_policy(args: argparse.Namespace) -> None:
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    push = _add_parser(subparsers, "push", "publish a collected dataset on the Hugging Face Hub, with its card")
+    push = add_command(
+        subparsers,
+        "push",
+        "publish a collected dataset on the Hugging Face Hub, with its card",
+        "Check that the dataset is finalized and complete, then upload data/, meta/ and videos/ with "
+        "LeRobotDataset.push_to_hub, its card as README.md, and tag the v3.0 revision LeRobot loads. "
+        "Needs a write token (`hf auth login`).",
+    )
     push.add_argument("--root", type=Path, required=True, help="dataset folder written by `rtcn collect`")
     push.add_argument("--repo-id", required=True, help="Hub dataset to create or update, USER/NAME")
     push.add_argument("--private", action="store_true", help="create the repository as private")
@@ -65,7 +67,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     push.add_argument("--allow-partial", action="store_true", help=PARTIAL_HELP)
     push.set_defaults(func=run_push)
 
-    card = _add_parser(subparsers, "card", "write a dataset's Hub card locally, exactly as `rtcn push` uploads it")
+    card = add_command(
+        subparsers,
+        "card",
+        "write a dataset's Hub card locally, exactly as `rtcn push` uploads it",
+        "Render the dataset card from the dataset's own files (the card `rtcn push` uploads), without pushing.",
+    )
     card.add_argument("--root", type=Path, required=True, help="dataset folder written by `rtcn collect`")
     card.add_argument("--repo-id", default=None, help="repo id the card names; unset: USER/<root folder name>")
     card.add_argument("--output", type=Path, default=None, help="card file; unset: <root>/README.md")
@@ -73,8 +80,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     card.add_argument("--allow-partial", action="store_true", help=PARTIAL_HELP)
     card.set_defaults(func=run_card)
 
-    policy = _add_parser(
-        subparsers, "push-policy", "publish a trained tcn checkpoint on the Hugging Face Hub, with its card"
+    policy = add_command(
+        subparsers,
+        "push-policy",
+        "publish a trained tcn checkpoint on the Hugging Face Hub, with its card",
+        "Load the checkpoint, then push the policy, its processors and train_config.json with LeRobot's hub "
+        "mixin, and a model card from its config, its train.log and (with --metrics) the `rtcn eval` errors.",
     )
     policy.add_argument(
         "--checkpoint",
