@@ -17,7 +17,7 @@ from test_hub_standin import HubStandIn, install_hub_standin
 
 from rtcn.cli import main
 from rtcn.errors import RtcnError
-from rtcn.hub import PolicyPushConfig, push_policy
+from rtcn.hub import PolicyPushConfig, push_policy, resolve_policy
 from rtcn.policies.tcn import TCNPolicy
 from rtcn.policies.tcn.inference import load_tcn, resolve_checkpoint
 from rtcn.policies.tcn.train import run_training
@@ -67,12 +67,15 @@ def test_push_policy_round_trips(hub: HubStandIn, run_dir: Path, tiny_dataset, t
     original = load_tcn(checkpoint)
     for name, tensor in original.policy.state_dict().items():
         torch.testing.assert_close(reloaded.state_dict()[name], tensor, rtol=0, atol=0, msg=name)
-    # The uploaded folder, processors included, predicts what the checkpoint predicts.
+    # Downloaded by repo id, processors included, it predicts what the checkpoint predicts.
     frames = {
         cam: np.random.default_rng(0).integers(0, 256, (5, *ft.shape[1:], 3), dtype=np.uint8)
         for cam, ft in zip(original.cameras, original.policy.config.image_features.values(), strict=True)
     }
-    np.testing.assert_array_equal(load_tcn(repo).predict_eef(frames), original.predict_eef(frames))
+    downloaded = resolve_policy(REPO_ID)
+    assert hub.called("snapshot_download")[-1]["repo_type"] == "model"
+    np.testing.assert_array_equal(load_tcn(downloaded).predict_eef(frames), original.predict_eef(frames))
+    assert resolve_policy(checkpoint) == checkpoint
 
     # The card: Hub metadata, and figures from config.json, train_config.json, train.log and metrics.json.
     card = ModelCard.load(repo / "README.md")
@@ -98,6 +101,13 @@ def test_failure_mid_push_lists_what_is_uploaded(hub: HubStandIn, run_dir: Path)
         "already uploaded: the policy (config.json, model.safetensors), the preprocessor, the postprocessor" in message
     )
     assert "rerun the same `rtcn push-policy`" in message
+
+
+def test_resolve_policy_errors(hub: HubStandIn, tmp_path: Path) -> None:
+    with pytest.raises(RtcnError, match="neither a local folder nor a Hub repo id"):
+        resolve_policy(tmp_path / "missing")
+    with pytest.raises(RtcnError, match="model alice/none was not found on the Hub"):
+        resolve_policy("alice/none")
 
 
 def test_policy_push_errors(hub: HubStandIn, run_dir: Path, monkeypatch, tmp_path: Path, capsys) -> None:

@@ -208,7 +208,8 @@ class HubStandIn:
         )
         source = self._existing(repo_id, repo_type, revision)
         folder = f"{repo_type or 'model'}s--{repo_id.replace('/', '--')}"
-        target = Path(local_dir) if local_dir else Path(cache_dir) / folder / "snapshots" / (revision or "main")
+        cache = Path(cache_dir) if cache_dir else self.folder / "download_cache"
+        target = Path(local_dir) if local_dir else cache / folder / "snapshots" / (revision or "main")
         files = [p.relative_to(source).as_posix() for p in sorted(source.rglob("*")) if p.is_file()]
         for name in filter_repo_objects(files, allow_patterns=allow_patterns, ignore_patterns=ignore_patterns):
             (target / name).parent.mkdir(parents=True, exist_ok=True)

@@ -1,4 +1,4 @@
-"""Find a dataset from `--root` or `--repo-id`: every command that reads a dataset takes either.
+"""Find a dataset from `--root` or `--repo-id`, and a policy from a path or a Hub repo id.
 
 With only a repo id the dataset comes through LeRobot, which downloads it into its cache under
 `HF_LEROBOT_HOME`; offline, the cached copy is used as is.
@@ -52,6 +52,25 @@ def resolve_dataset(repo_id: str | None, root: Path | None) -> tuple[str, Path]:
         return repo_id, download_dataset(repo_id)
     except Exception as err:
         failure = hub_error(err, repo_id)
+        if failure is None:
+            raise
+        raise failure from err
+
+
+def resolve_policy(checkpoint: str | Path) -> Path:
+    """Local folder of a policy: `checkpoint` itself when it exists, else the Hub model repo it names.
+
+    A repo pushed by `rtcn push-policy` downloads into the Hugging Face cache; offline, the cached copy is used.
+    """
+    if Path(checkpoint).exists():
+        return Path(checkpoint)
+    if str(checkpoint).count("/") != 1:
+        raise RtcnError(f"no policy at {checkpoint}: it is neither a local folder nor a Hub repo id USER/NAME")
+    repo_id = check_repo_id(str(checkpoint))
+    try:
+        return Path(snapshot_download(repo_id, repo_type="model", local_files_only=is_offline()))
+    except Exception as err:
+        failure = hub_error(err, repo_id, repo_type="model")
         if failure is None:
             raise
         raise failure from err
