@@ -243,7 +243,7 @@ def _has_episodes(root: Path) -> bool:
 
 def _write_collection_meta(config: CollectConfig, root: Path, tracking: dict[str, list[dict[str, float]]]) -> None:
     meta = asdict(config)
-    meta["root"] = str(root)
+    del meta["root"]  # a local path: it would go public with the dataset
     meta["episodes_per_robot"] = meta.pop("episodes")
     meta["rtcn_version"] = __version__
     meta["workspace"] = {"low": list(WORKSPACE.low), "high": list(WORKSPACE.high), "frame": "world", "unit": "m"}

@@ -8,6 +8,7 @@ import numpy as np
 
 from rtcn.dataset_features import ACTION, EEF_POS, IMAGE_KEY_PREFIX, STATE, camera_from_key
 from rtcn.errors import RtcnError
+from rtcn.hub.load import resolve_dataset
 from rtcn.robots import robot_from_task
 
 DEFAULT_REPO_ID = "local/rtcn"
@@ -31,26 +32,27 @@ class Episode:
         return list(self.images)
 
 
-def dataset_repo_id(root: Path | None) -> str:
-    """The repo id a collection was written with (LeRobot needs one even for a local root)."""
-    if root is None:
-        raise RtcnError("give a dataset: --root DIR (from rtcn collect) or --repo-id USER/NAME")
-    meta = Path(root) / "meta" / "rtcn_collection.json"
-    return json.loads(meta.read_text())["repo_id"] if meta.exists() else DEFAULT_REPO_ID
+def _collection_repo_id(root: Path | None) -> str | None:
+    """The repo id a local collection was written with (LeRobot wants one even for a local root)."""
+    meta = Path(root) / "meta" / "rtcn_collection.json" if root is not None else None
+    return json.loads(meta.read_text())["repo_id"] if meta is not None and meta.exists() else None
+
+
+def dataset_repo_id(root: Path) -> str:
+    return _collection_repo_id(root) or DEFAULT_REPO_ID
 
 
 def open_dataset(root: Path | None, repo_id: str | None = None, episodes: list[int] | None = None):
-    """LeRobotDataset at `root` (or downloaded by `repo_id`), with a clear error when it is not one."""
+    """LeRobotDataset at `root`, or downloaded by `repo_id` (rtcn.hub.resolve_dataset gives clear errors)."""
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-    return LeRobotDataset(check_root(root, repo_id), root=root, episodes=episodes)
+    repo_id, root = locate_dataset(root, repo_id)
+    return LeRobotDataset(repo_id, root=root, episodes=episodes)
 
 
-def check_root(root: Path | None, repo_id: str | None = None) -> str:
-    """Return the repo id to open `root` with; raise if `root` is given but holds no LeRobotDataset."""
-    if root is not None and not (Path(root) / "meta" / "info.json").exists():
-        raise RtcnError(f"{root} is not a LeRobotDataset (no meta/info.json); collect one with `rtcn collect`")
-    return repo_id or dataset_repo_id(root)
+def locate_dataset(root: Path | None, repo_id: str | None = None) -> tuple[str, Path]:
+    """(repo id, local root) from `--root` and/or `--repo-id`; a local collection keeps its recorded repo id."""
+    return resolve_dataset(repo_id or _collection_repo_id(root), root)
 
 
 def check_episode(index: int, total: int) -> int:
@@ -63,7 +65,8 @@ def load_episode(root: Path | None, episode_index: int, repo_id: str | None = No
     """Decode every frame of one episode (all cameras) into memory."""
     from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata
 
-    meta = LeRobotDatasetMetadata(check_root(root, repo_id), root=root)
+    repo_id, root = locate_dataset(root, repo_id)
+    meta = LeRobotDatasetMetadata(repo_id, root=root)
     check_episode(episode_index, meta.total_episodes)
     for key in (EEF_POS, ACTION, STATE):
         if key not in meta.features:

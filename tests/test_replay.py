@@ -49,4 +49,4 @@ def test_replay_bad_input_gives_one_line_error(tiny_dataset, tmp_path, capsys, a
 
 def test_replay_of_a_folder_that_is_no_dataset(tmp_path, capsys):
     assert main(["replay", "--root", str(tmp_path), "--episode", "0", "--robot", "Panda"]) == 2
-    assert "is not a LeRobotDataset" in capsys.readouterr().err
+    assert "is not a LeRobot dataset" in capsys.readouterr().err

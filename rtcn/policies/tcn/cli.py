@@ -3,7 +3,7 @@
 import argparse
 from pathlib import Path
 
-from rtcn.episodes import check_root
+from rtcn.episodes import locate_dataset
 
 from .selection import select_best_checkpoint
 from .train import LOSSES, run_training
@@ -17,7 +17,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "lerobot-train flags go after `--`, e.g. `-- --dataset.eval_split=0.2 --eval_steps=100`.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
-    p.add_argument("--root", type=Path, required=True, help="dataset folder (from rtcn collect)")
+    p.add_argument("--root", type=Path, help="dataset folder (from rtcn collect); or give --repo-id alone")
     p.add_argument("--repo-id", default=None, help="dataset repo id (default: the one the collection recorded)")
     p.add_argument("--output-dir", type=Path, required=True, help="new folder for checkpoints and train.log")
     p.add_argument("--steps", type=int, default=2000, help="optimizer steps")
@@ -41,8 +41,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run_train(args: argparse.Namespace) -> None:
-    repo_id = args.repo_id or check_root(args.root)
-    out = run_training(args.root, repo_id, args.output_dir, args.steps, args.batch_size, args.loss, args.overrides)
+    repo_id, root = locate_dataset(args.root, args.repo_id)
+    out = run_training(root, repo_id, args.output_dir, args.steps, args.batch_size, args.loss, args.overrides)
     print(f"checkpoints in {out / 'checkpoints'}; log in {out / 'train.log'}")
 
 
