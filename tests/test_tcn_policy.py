@@ -26,7 +26,9 @@ def make_policy(cameras=CAMERAS, drop=(), **overrides) -> TCNPolicy:
 
 def training_batch(policy: TCNPolicy, batch_size: int = 4) -> dict[str, torch.Tensor]:
     k = len(policy.config.observation_delta_indices)
-    batch = {key: torch.rand(batch_size, k, 3, 32, 32) for key in policy.config.camera_keys}
+    # Like LeRobot: a video decoded at a single delta index has no frame axis.
+    image_shape = (batch_size, k, 3, 32, 32) if k > 1 else (batch_size, 3, 32, 32)
+    batch = {key: torch.rand(image_shape) for key in policy.config.camera_keys}
     batch[EEF_POS] = torch.randn(batch_size, k, 3)
     batch[STATE] = torch.randn(batch_size, k, 8)
     pad = torch.zeros(batch_size, k, dtype=torch.bool)

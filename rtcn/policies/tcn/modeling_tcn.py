@@ -96,7 +96,9 @@ class TCNPolicy(PreTrainedPolicy):
 
     def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict[str, float]]:
         cfg = self.config
-        images = torch.stack([batch[key] for key in cfg.camera_keys], dim=2)  # (B, K, V, 3, H, W)
+        # LeRobot drops the frame axis of videos decoded at a single delta index (n-pairs loads only t).
+        images = [batch[key] if batch[key].dim() == 5 else batch[key][:, None] for key in cfg.camera_keys]
+        images = torch.stack(images, dim=2)  # (B, K, V, 3, H, W)
         b, k, v = images.shape[:3]
         flat = images.flatten(0, 2)
         if self.training and cfg.augment:

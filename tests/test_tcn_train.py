@@ -1,0 +1,91 @@
+"""The tcn policy inside the real lerobot-train loop, on datasets the real collector recorded."""
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+from conftest import collect_tiny
+
+from rtcn.episodes import load_episode
+from rtcn.errors import RtcnError
+from rtcn.metrics import error_stats_cm
+from rtcn.policies.tcn.inference import load_tcn
+from rtcn.policies.tcn.selection import held_out_episodes, select_best_checkpoint
+from rtcn.policies.tcn.train import run_training
+from rtcn.robots import ROBOTS
+
+# A narrower net and fewer frames per triplet keep each step cheap on two cores.
+SMALL = ["--policy.conv_channels=16", "--policy.pos_window=1", "--policy.neg_window=5"]
+
+
+@pytest.fixture(scope="module")
+def two_episode_dataset(tmp_path_factory):
+    """Panda x 2 episodes: enough for lerobot-train's per-task eval split to hold one out."""
+    return collect_tiny(tmp_path_factory.mktemp("two") / "dataset", "local/rtcn_two", robots=["Panda"], episodes=2)
+
+
+def test_trains_on_four_robots_and_checkpoint_predicts(tiny_dataset, tmp_path):
+    repo_id, root = tiny_dataset
+    out = run_training(root, repo_id, tmp_path / "run", steps=3, batch_size=4, overrides=[*SMALL, "--log_freq=1"])
+    log = (out / "train.log").read_text()
+    for metric in ("tcn_loss:", "reg_loss:", "eef_err_cm:", "triplet_acc:"):
+        assert metric in log
+    assert (out / "checkpoints" / "000003" / "pretrained_model" / "model.safetensors").is_file()
+
+    runner = load_tcn(out)
+    assert runner.cameras == ["front", "side"]
+    for index, robot in enumerate(ROBOTS):
+        episode = load_episode(root, index, repo_id)
+        assert episode.robot == robot
+        predicted = runner.predict_eef(episode.images)
+        assert predicted.shape == (len(episode), 3) and np.isfinite(predicted).all()
+        # One camera alone also predicts (the imitation input may be a single view).
+        assert runner.predict_eef({"front": episode.images["front"]}).shape == (len(episode), 3)
+    embeddings = runner.embed(episode.images["side"], "side")
+    assert embeddings.shape == (len(episode), 32)
+    np.testing.assert_allclose(np.linalg.norm(embeddings, axis=1), 1.0, rtol=1e-5)
+    with pytest.raises(RtcnError, match="unknown camera 'top'"):
+        runner.embed(episode.images["side"], "top")
+    with pytest.raises(RtcnError, match="uint8"):
+        runner.embed(episode.images["side"][:, :32], "side")
+
+    not_tcn = tmp_path / "act_model"
+    shutil.copytree(out / "checkpoints" / "last" / "pretrained_model", not_tcn)
+    config = json.loads((not_tcn / "config.json").read_text())
+    (not_tcn / "config.json").write_text(json.dumps(config | {"type": "act"}))
+    with pytest.raises(RtcnError, match="holds a 'act' policy"):
+        load_tcn(not_tcn)
+
+
+def test_overfits_one_episode_below_mean_position_baseline(tiny_dataset, tmp_path):
+    repo_id, root = tiny_dataset
+    overrides = ["--dataset.episodes=[0]", "--policy.augment=false", "--log_freq=50", *SMALL]
+    out = run_training(root, repo_id, tmp_path / "run", steps=150, batch_size=8, overrides=overrides, quiet=True)
+    episode = load_episode(root, 0, repo_id)
+    model = error_stats_cm(load_tcn(out).predict_eef(episode.images), episode.eef_pos)["mean"]
+    mean_position = np.repeat(episode.eef_pos.mean(axis=0, keepdims=True), len(episode), axis=0)
+    baseline = error_stats_cm(mean_position, episode.eef_pos)["mean"]
+    assert model < 0.3 * baseline, (model, baseline)
+
+
+def test_held_out_loss_and_best_checkpoint(two_episode_dataset, tmp_path):
+    repo_id, root = two_episode_dataset
+    overrides = [*SMALL, "--dataset.eval_split=0.5", "--eval_steps=2", "--save_freq=2", "--log_freq=2"]
+    out = run_training(root, repo_id, tmp_path / "run", steps=4, batch_size=4, loss="supervised", overrides=overrides)
+    log = (out / "train.log").read_text()
+    assert "step 2: eval_loss=" in log and "step 4: eval_loss=" in log
+
+    train_config = json.loads((out / "checkpoints" / "last" / "pretrained_model" / "train_config.json").read_text())
+    assert held_out_episodes(train_config) == [1]
+    best, scores = select_best_checkpoint(out)
+    assert [s.step for s in scores] == [2, 4]
+    assert best.eef_err_cm == min(s.eef_err_cm for s in scores) and np.isfinite(best.eef_err_cm)
+    assert load_tcn(best.path).policy.config.tcn_weight == 0
+
+
+def test_bad_policy_flag_fails_at_start(tiny_dataset, tmp_path):
+    repo_id, root = tiny_dataset
+    with pytest.raises(RtcnError, match="pos_window"):
+        run_training(root, repo_id, tmp_path / "run", steps=2, overrides=["--policy.pos_window=9"], quiet=True)
+    assert not (tmp_path / "run" / "checkpoints").exists()
