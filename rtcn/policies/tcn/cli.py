@@ -5,7 +5,7 @@ from pathlib import Path
 
 from rtcn.episodes import locate_dataset
 
-from .selection import select_best_checkpoint
+from .selection import select_best_checkpoint, write_scores
 from .train import LOSSES, run_training
 
 
@@ -50,4 +50,6 @@ def run_best_checkpoint(args: argparse.Namespace) -> None:
     best, scores = select_best_checkpoint(args.run_dir, args.episodes)
     for score in scores:
         print(f"step {score.step:>7}: held-out eef error {score.eef_err_cm:6.2f} cm")
-    print(f"best: {best.path} ({best.eef_err_cm:.2f} cm at step {best.step})")
+    print(
+        f"best: {best.path} ({best.eef_err_cm:.2f} cm at step {best.step}); saved to {write_scores(args.run_dir, best, scores)}"
+    )

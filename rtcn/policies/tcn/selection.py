@@ -6,7 +6,7 @@ cm, so each saved checkpoint is loaded and run on the episodes `--dataset.eval_s
 
 import json
 import math
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +19,7 @@ from rtcn.metrics import error_stats_cm
 from .inference import load_tcn
 
 TRAIN_CONFIG = "train_config.json"
+SCORES_FILE = "best_checkpoint.json"  # written next to checkpoints/ by write_scores
 
 
 @dataclass
@@ -81,3 +82,11 @@ def select_best_checkpoint(
     """The checkpoint with the lowest held-out eef error (earliest on ties), and all the scores."""
     scores = score_checkpoints(run_dir, episodes)
     return min(scores, key=lambda s: (s.eef_err_cm, s.step)), scores
+
+
+def write_scores(run_dir: str | Path, best: CheckpointScore, scores: list[CheckpointScore]) -> Path:
+    """Save the selection as `<run_dir>/best_checkpoint.json` (best path first) for the eval to pick up."""
+    path = Path(run_dir) / SCORES_FILE
+    rows = [asdict(s) | {"path": str(s.path)} for s in scores]
+    path.write_text(json.dumps({"best": asdict(best) | {"path": str(best.path)}, "scores": rows}, indent=2))
+    return path
