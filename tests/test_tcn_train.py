@@ -2,6 +2,8 @@
 
 import json
 import shutil
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -12,7 +14,7 @@ from rtcn.errors import RtcnError
 from rtcn.metrics import error_stats_cm
 from rtcn.policies.tcn.inference import load_tcn
 from rtcn.policies.tcn.selection import held_out_episodes, select_best_checkpoint
-from rtcn.policies.tcn.train import run_training
+from rtcn.policies.tcn.train import run_training, train_command
 from rtcn.robots import ROBOTS
 
 # A narrower net and fewer frames per triplet keep each step cheap on two cores.
@@ -89,3 +91,16 @@ def test_bad_policy_flag_fails_at_start(tiny_dataset, tmp_path):
     with pytest.raises(RtcnError, match="pos_window"):
         run_training(root, repo_id, tmp_path / "run", steps=2, overrides=["--policy.pos_window=9"], quiet=True)
     assert not (tmp_path / "run" / "checkpoints").exists()
+
+
+def test_found_without_discovery_flag(tiny_dataset, tmp_path):
+    """With plugins/lerobot_policy_tcn installed, lerobot-train knows --policy.type=tcn with no discovery flag."""
+    pytest.importorskip("lerobot_policy_tcn")
+    repo_id, root = tiny_dataset
+    argv = train_command(root, repo_id, tmp_path / "run", overrides=["--policy.pos_window=9"])
+    argv = [arg for arg in argv[1:] if not arg.startswith("--policy.discover_packages_path")]
+    proc = subprocess.run(
+        [sys.executable, "-m", "lerobot.scripts.lerobot_train", *argv], capture_output=True, text=True
+    )
+    # Our own config check ran, so the type resolved to TCNConfig (an unknown type fails differently).
+    assert proc.returncode != 0 and "pos_window (9) must be smaller" in proc.stdout + proc.stderr
