@@ -1,0 +1,100 @@
+#!/usr/bin/env bash
+# Accuracy benchmark: collect 4 arms x 40 episodes x 120 frames (2 cameras, randomized every frame), train
+# single-view TCN, multi-view TCN and the supervised-only baseline on the training episodes (plus TCN and
+# supervised without one arm), evaluate all on the held-out episodes and leave-one-robot-out, and write the
+# comparison table and wall times to docs/RESULTS.md.
+#
+#   bash recipes/benchmark.sh                                    # the real run, a few hours on 2 CPU cores
+#   EPISODES=2 FRAMES=24 STEPS=2 EVAL_STEPS=1 RESULTS_TITLE= OUT=/tmp/bench bash recipes/benchmark.sh  # smoke
+#
+# Budget on 2 cores (64 px, batch 8): about 2.4 s per training step, so 5 runs x STEPS=500 take ~1.7 h;
+# collection ~0.5 h with 2 workers; evals ~1.2 h (224 (episode, target) pairs, each 3 replays of 140 frames, ~19 s).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+OUT=${OUT:-outputs/benchmark}
+EPISODES=${EPISODES:-40}        # per arm
+FRAMES=${FRAMES:-120}
+IMAGE_SIZE=${IMAGE_SIZE:-64}
+WORKERS=${WORKERS:-2}
+STEPS=${STEPS:-500}
+BATCH=${BATCH:-8}
+EVAL_SPLIT=${EVAL_SPLIT:-0.1}   # the last ceil(EPISODES * EVAL_SPLIT) episodes of each arm are held out
+EVAL_STEPS=${EVAL_STEPS:-100}   # held-out loss every this many training steps
+HOLDOUT=${HOLDOUT:-Jaco}        # the arm left out for leave-one-robot-out
+RESULTS_TITLE=${RESULTS_TITLE-"Benchmark: cross-robot imitation (${EPISODES} episodes x ${FRAMES} frames per arm, ${STEPS} steps)"}
+REPO_ID=local/rtcn_benchmark
+PY=${PY:-.venv/bin/python}
+RTCN=${RTCN:-.venv/bin/rtcn}
+export MUJOCO_GL=${MUJOCO_GL:-egl}
+
+DATA="$OUT/dataset"
+TIMES="$OUT/wall_times.md"
+mkdir -p "$OUT"
+[ -f "$TIMES" ] || printf '| stage | wall time (min) |\n|---|---|\n' > "$TIMES"  # a resumed run appends
+stage() {  # stage NAME CMD...: run CMD, log its wall time
+  local name=$1 start=$SECONDS
+  shift
+  echo "=== $name"
+  "$@"
+  printf '| %s | %.1f |\n' "$name" "$(echo "($SECONDS - $start) / 60" | bc -l)" >> "$TIMES"
+}
+
+if [ ! -f "$DATA/meta/rtcn_collection.json" ]; then
+  rm -rf "$DATA"  # an unfinished collection: start over
+  stage "collect" "$RTCN" collect --root "$DATA" --repo-id "$REPO_ID" --episodes "$EPISODES" --frames "$FRAMES" \
+    --image-size "$IMAGE_SIZE" --cameras front side --randomize every-frame --workers "$WORKERS"
+fi
+
+# Episode lists from LeRobot's own split rule: held out (every arm), and training episodes without $HOLDOUT.
+read -r HELDOUT NO_HOLDOUT < <("$PY" - "$DATA" "$EVAL_SPLIT" "$HOLDOUT" <<'PYEOF'
+import sys
+from rtcn.eval.selection import read_index, training_episodes
+index = read_index(sys.argv[1])
+trained = training_episodes({"episodes": None, "eval_split": float(sys.argv[2])}, index)
+held_out = [e for e in range(len(index.robots)) if e not in trained]
+others = [e for e in range(len(index.robots)) if index.robots[e] != sys.argv[3]]
+print(" ".join(map(str, held_out)).replace(" ", ","), ",".join(map(str, others)))
+PYEOF
+)
+
+train() {  # train NAME LOSS [EPISODES]: one lerobot-train run of the tcn policy, log saved as train.log
+  local name=$1 loss=$2 episodes=${3:-}
+  [ -e "$OUT/train/$name/checkpoints/last" ] && { echo "=== train $name: done before, kept"; return; }
+  rm -rf "${OUT:?}/train/$name"  # an unfinished run: start over
+  stage "train $name" "$PY" - "$DATA" "$REPO_ID" "$OUT/train/$name" "$STEPS" "$BATCH" "$loss" \
+    "--dataset.eval_split=$EVAL_SPLIT" "--eval_steps=$EVAL_STEPS" "--log_freq=$(( STEPS < 20 ? 1 : STEPS / 20 ))" \
+    "--save_freq=$STEPS" "--num_workers=1" ${episodes:+"--dataset.episodes=[$episodes]"} <<'PYEOF'
+import sys
+from rtcn.policies.tcn.train import run_training
+root, repo_id, out, steps, batch, loss, *overrides = sys.argv[1:]
+run_training(root, repo_id, out, steps=int(steps), batch_size=int(batch), loss=loss, overrides=overrides)
+PYEOF
+}
+
+train tcn triplet
+train mv_tcn mv_triplet
+train supervised supervised
+train "tcn_no_$HOLDOUT" triplet "$NO_HOLDOUT"
+train "supervised_no_$HOLDOUT" supervised "$NO_HOLDOUT"
+
+stage "eval (all runs)" "$PY" recipes/eval_cross_robot.py --root "$DATA" --out "$OUT/eval" \
+  --episodes ${HELDOUT//,/ } \
+  --policy "tcn=$OUT/train/tcn" --policy "mv_tcn=$OUT/train/mv_tcn" --policy "supervised=$OUT/train/supervised" \
+  --loo "$HOLDOUT=tcn=$OUT/train/tcn_no_$HOLDOUT" --loo "$HOLDOUT=supervised=$OUT/train/supervised_no_$HOLDOUT"
+
+cat "$TIMES"
+if [ -n "$RESULTS_TITLE" ]; then
+  "$PY" - "$RESULTS_TITLE" "$OUT" "$EVAL_SPLIT" <<'PYEOF'
+import sys
+from pathlib import Path
+from rtcn.results import write_section
+title, out, split = sys.argv[1], Path(sys.argv[2]), float(sys.argv[3])
+settings = (
+    f"Held-out episodes: LeRobot's split, the last {split:.0%} of each arm. Leave-one-robot-out rows: policies "
+    "trained without that arm, evaluated with it as the only source on the same held-out episodes."
+)
+body = f"{settings}\n\n{(out / 'eval' / 'comparison.md').read_text()}\nWall times:\n\n{(out / 'wall_times.md').read_text()}"
+print(f"wrote {write_section(title, body, command='bash recipes/benchmark.sh')}")
+PYEOF
+fi
