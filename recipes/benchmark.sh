@@ -4,11 +4,12 @@
 # supervised without one arm), evaluate all on the held-out episodes and leave-one-robot-out, and write the
 # comparison table and wall times to docs/RESULTS.md.
 #
-#   bash recipes/benchmark.sh                                    # the real run, a few hours on 2 CPU cores
+#   bash recipes/benchmark.sh                                    # the real run, about 6 hours on 2 CPU cores
 #   EPISODES=2 FRAMES=24 STEPS=2 EVAL_STEPS=1 RESULTS_TITLE= OUT=/tmp/bench bash recipes/benchmark.sh  # smoke
 #
-# Budget on 2 cores (64 px, batch 8): about 2.4 s per training step, so 5 runs x STEPS=500 take ~1.7 h;
-# collection ~0.5 h with 2 workers; evals ~1.2 h (224 (episode, target) pairs, each 3 replays of 140 frames, ~19 s).
+# Budget on 2 cores, from the smoke run and the training logs: collection ~1.7 frames/s with 2 workers (64 px,
+# randomized every frame), so 19200 frames take ~3 h; training ~2.4 s per step (64 px, batch 8), so 5 runs x
+# STEPS=500 take ~1.7 h; evals ~1.2 h (224 (episode, target) pairs, each 3 replays of 140 frames, ~19 s).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
