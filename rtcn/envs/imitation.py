@@ -24,6 +24,8 @@ from rtcn.sim.trajectory import min_jerk
 
 
 class CrossRobotImitationEnv(gym.Env):
+    """One source episode per rollout; one persistent target `ArmSim`, reset (deterministically) per rollout."""
+
     metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
 
     def __init__(
