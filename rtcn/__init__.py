@@ -7,3 +7,15 @@ __version__ = "0.1.0"
 # robosuite logs a page of warnings at import and per env (no private macro file, no robosuite_models,
 # controller parts a single arm lacks); none applies to rtcn. Errors still show.
 logging.getLogger("robosuite_logs").addFilter(lambda record: record.levelno >= logging.ERROR)
+
+
+def _quiet_libav() -> None:
+    """LeRobot hands video logging back to libav's default printer, which prints encoder statistics per file."""
+    try:
+        import av.logging
+    except ImportError:
+        return
+    av.logging.set_libav_level(av.logging.ERROR)
+
+
+_quiet_libav()

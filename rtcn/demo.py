@@ -1,4 +1,4 @@
-"""`rtcn demo`: the whole job on a tiny default, written to outputs/demo/ as a markdown report.
+"""`rtcn demo`: the whole job on a tiny default (collect, replay, train, cross-robot eval) in outputs/demo/.
 
 A smoke run: tiny data, a few seconds of motion per arm. Real numbers come from recipes/benchmark.sh.
 """
@@ -15,6 +15,8 @@ import numpy as np
 from rtcn.cli import add_command
 from rtcn.collect import CollectConfig, collect_dataset
 from rtcn.episodes import load_episode, open_dataset
+from rtcn.eval.cross_robot import CrossRobotEvalConfig, run_eval
+from rtcn.policies.tcn.train import run_training
 from rtcn.replay import replay_episode
 from rtcn.robots import ROBOTS
 
@@ -27,6 +29,8 @@ class DemoConfig:
     image_size: int = 96
     workers: int = 1
     seed: int = 0
+    train_steps: int = 60
+    batch_size: int = 8
 
 
 def contact_sheet(root: Path, out: Path, frames_per_robot: int = 4) -> Path:
@@ -50,12 +54,13 @@ def contact_sheet(root: Path, out: Path, frames_per_robot: int = 4) -> Path:
 
 
 def run_demo(config: DemoConfig) -> Path:
+    """Collect, replay, train with lerobot-train, evaluate cross-robot; report in `config.out`/report.md."""
     out = Path(config.out)
     if out.exists():
         shutil.rmtree(out)
     out.mkdir(parents=True)
     root = out / "dataset"
-    print(f"[1/3] collecting {len(ROBOTS)} arms x {config.episodes} episodes x {config.frames} frames")
+    print(f"[1/5] collecting {len(ROBOTS)} arms x {config.episodes} episodes x {config.frames} frames")
     collect_dataset(
         CollectConfig(
             root=root,
@@ -67,22 +72,48 @@ def run_demo(config: DemoConfig) -> Path:
             seed=config.seed,
         )
     )
-    print("[2/3] replaying Panda episode 0 on Sawyer (the ground-truth-replay floor)")
+    print("[2/5] replaying Panda episode 0 on Sawyer (the ground-truth-replay floor)")
     replay = replay_episode(root, 0, "Sawyer", out / "replay")
-    print("[3/3] writing the report")
+    print(
+        f"[3/5] training the tcn policy with lerobot-train ({config.train_steps} steps, last episode of each arm held out)"
+    )
+    run_dir = run_training(
+        root,
+        "local/rtcn_demo",
+        out / "train",
+        steps=config.train_steps,
+        batch_size=config.batch_size,
+        overrides=[
+            f"--dataset.eval_split={1 / config.episodes}",
+            f"--eval_steps={max(1, config.train_steps // 3)}",
+            f"--log_freq={max(1, config.train_steps // 6)}",
+            f"--save_freq={config.train_steps}",
+            "--num_workers=0",
+        ],
+        quiet=True,
+    )
+    print("[4/5] cross-robot eval on the held-out episodes: every source arm x every target arm")
+    metrics = run_eval(CrossRobotEvalConfig(policy=run_dir, root=root, out=out / "eval"))
+    print("[5/5] writing the report")
+    write_report(config, out, root, replay, metrics)
+    report = out / "report.md"
+    print(f"report: {report}")
+    return report
+
+
+def write_report(config: DemoConfig, out: Path, root: Path, replay: dict, metrics: dict) -> None:
     sheet = contact_sheet(root, out / "contact_sheet.png")
     collection = json.loads((root / "meta" / "rtcn_collection.json").read_text())
     err = replay["tracking_error_cm"]
     tracking = "\n".join(
         f"| {robot} | {v['mean']:.2f} | {v['p95']:.2f} |" for robot, v in collection["tracking_error_cm"].items()
     )
-    report = out / "report.md"
-    report.write_text(
+    (out / "report.md").write_text(
         f"""# rtcn demo (smoke run)
 
-This is a tiny smoke run ({config.episodes} episodes x {config.frames} frames per arm, {config.image_size} px):
-it shows the pipeline works end to end, not how well it works. For real numbers run `recipes/benchmark.sh`
-(see docs/RESULTS.md).
+This is a tiny smoke run ({config.episodes} episodes x {config.frames} frames per arm, {config.image_size} px,
+{config.train_steps} training steps): it shows that the pipeline runs end to end, not how well it works; its
+errors are those of a barely trained policy. For real numbers run `recipes/benchmark.sh` (docs/RESULTS.md).
 
 ## Dataset
 `{root}`: {len(ROBOTS) * config.episodes} episodes, cameras {", ".join(collection["cameras"])},
@@ -99,10 +130,13 @@ Tracking error of the collecting arm (commanded vs achieved end-effector, cm):
 ## Ground-truth replay: Panda episode 0 on Sawyer
 Sawyer replaying Panda's recorded end-effector path: mean {err["mean"]:.2f} cm, median {err["median"]:.2f} cm,
 p95 {err["p95"]:.2f} cm, max {err["max"]:.2f} cm. Video: `{Path(replay["video"]).relative_to(out)}`.
+
+## Training and cross-robot eval
+lerobot-train run: `train/` (log: `train/train.log`). The eval report, with the 4x4 imitation-error heatmap,
+loss curves, predicted vs true paths, embedding plots and the side-by-side video: [eval/report.md](eval/report.md)
+(metrics: `eval/metrics.json`, {len(metrics.get("pairs", []))} source-target pairs).
 """
     )
-    print(f"report: {report}")
-    return report
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -119,4 +153,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--image-size", type=int, default=d.image_size, help="image side in pixels")
     p.add_argument("--workers", type=int, default=d.workers, help="collection processes")
     p.add_argument("--seed", type=int, default=d.seed, help="collection seed")
-    p.set_defaults(func=lambda a: run_demo(DemoConfig(a.out, a.episodes, a.frames, a.image_size, a.workers, a.seed)))
+    p.add_argument("--train-steps", type=int, default=d.train_steps, help="lerobot-train optimizer steps")
+    p.add_argument("--batch-size", type=int, default=d.batch_size, help="lerobot-train batch size")
+    p.set_defaults(
+        func=lambda a: run_demo(
+            DemoConfig(a.out, a.episodes, a.frames, a.image_size, a.workers, a.seed, a.train_steps, a.batch_size)
+        )
+    )
