@@ -8,6 +8,7 @@ from lerobot.utils.feature_utils import dataset_to_policy_features
 from rtcn.dataset_features import EEF_POS, STATE, image_key, make_features
 from rtcn.errors import RtcnError
 from rtcn.policies.tcn import TCNConfig, TCNPolicy
+from rtcn.policies.tcn.augment import augment_images, random_shift
 from rtcn.policies.tcn.losses import npairs_loss, triplet_loss
 from rtcn.policies.tcn.train import train_command
 
@@ -130,3 +131,19 @@ def test_train_command_rejects_unknown_loss():
         train_command("data", "local/x", "out", loss="tcn")
     argv = train_command("data", "local/x", "out", loss="supervised", overrides=["--log_freq=1"])
     assert "--policy.tcn_weight=0" in argv and argv[-1] == "--log_freq=1"
+
+
+def test_random_shift_is_a_whole_pixel_translation():
+    images = torch.rand(6, 3, 16, 16)
+    shifted = random_shift(images, 2)
+    for image, out in zip(images, shifted, strict=True):
+        matches = [
+            (dy, dx)
+            for dy in range(-2, 3)
+            for dx in range(-2, 3)
+            if torch.equal(out[:, 2:-2, 2:-2], image[:, 2 + dy : 14 + dy, 2 + dx : 14 + dx])
+        ]
+        assert matches, "the centre of each shifted image is the input moved by whole pixels"
+    assert torch.equal(random_shift(images, 0), images)
+    jittered = augment_images(images, 2, 0.5)
+    assert jittered.shape == images.shape and 0.0 <= jittered.min() and jittered.max() <= 1.0
