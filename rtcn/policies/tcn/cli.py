@@ -3,6 +3,7 @@
 import argparse
 from pathlib import Path
 
+from rtcn.cli import add_command
 from rtcn.episodes import locate_dataset
 
 from .selection import select_best_checkpoint, write_scores
@@ -10,12 +11,12 @@ from .train import LOSSES, run_training
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser(
+    p = add_command(
+        subparsers,
         "train",
         help="train the tcn policy with the stock lerobot-train loop",
         description="Run lerobot-train with --policy.type=tcn on a collected dataset (CPU, offline). Extra "
         "lerobot-train flags go after `--`, e.g. `-- --dataset.eval_split=0.2 --eval_steps=100`.",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
     p.add_argument("--root", type=Path, help="dataset folder (from rtcn collect); or give --repo-id alone")
     p.add_argument("--repo-id", default=None, help="dataset repo id (default: the one the collection recorded)")
@@ -26,12 +27,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("overrides", nargs="*", help="extra lerobot-train --key=value flags (after --)")
     p.set_defaults(func=run_train)
 
-    p = subparsers.add_parser(
+    p = add_command(
+        subparsers,
         "best-checkpoint",
         help="pick the checkpoint of a run with the lowest held-out end-effector error",
         description="Load every checkpoint of a lerobot-train run, predict the episodes its "
         "--dataset.eval_split held out and report the mean end-effector error (cm) of each.",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
     p.add_argument("--run-dir", type=Path, required=True, help="the lerobot-train --output_dir")
     p.add_argument(
