@@ -59,18 +59,14 @@ print(" ".join(map(str, held_out)).replace(" ", ","), ",".join(map(str, others))
 PYEOF
 )
 
-train() {  # train NAME LOSS [EPISODES]: one lerobot-train run of the tcn policy, log saved as train.log
+train() {  # train NAME LOSS [EPISODES]: one lerobot-train run of the tcn policy (`rtcn train` saves train.log)
   local name=$1 loss=$2 episodes=${3:-}
   [ -e "$OUT/train/$name/checkpoints/last" ] && { echo "=== train $name: done before, kept"; return; }
   rm -rf "${OUT:?}/train/$name"  # an unfinished run: start over
-  stage "train $name" "$PY" - "$DATA" "$REPO_ID" "$OUT/train/$name" "$STEPS" "$BATCH" "$loss" \
-    "--dataset.eval_split=$EVAL_SPLIT" "--eval_steps=$EVAL_STEPS" "--log_freq=$(( STEPS < 20 ? 1 : STEPS / 20 ))" \
-    "--save_freq=$STEPS" "--num_workers=1" ${episodes:+"--dataset.episodes=[$episodes]"} <<'PYEOF'
-import sys
-from rtcn.policies.tcn.train import run_training
-root, repo_id, out, steps, batch, loss, *overrides = sys.argv[1:]
-run_training(root, repo_id, out, steps=int(steps), batch_size=int(batch), loss=loss, overrides=overrides)
-PYEOF
+  stage "train $name" "$RTCN" train --root "$DATA" --repo-id "$REPO_ID" --output-dir "$OUT/train/$name" \
+    --loss "$loss" --steps "$STEPS" --batch-size "$BATCH" -- "--dataset.eval_split=$EVAL_SPLIT" \
+    "--eval_steps=$EVAL_STEPS" "--log_freq=$(( STEPS < 20 ? 1 : STEPS / 20 ))" "--save_freq=$STEPS" \
+    "--num_workers=1" ${episodes:+"--dataset.episodes=[$episodes]"}
 }
 
 train tcn triplet

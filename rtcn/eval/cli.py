@@ -3,11 +3,13 @@
 import argparse
 from pathlib import Path
 
+from rtcn.cli import add_command
 from rtcn.robots import ROBOTS
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    parser = subparsers.add_parser(
+    parser = add_command(
+        subparsers,
         "eval",
         help="cross-robot imitation eval of a tcn checkpoint: metrics.json, figures, report",
         description=(
@@ -15,7 +17,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "video, replay it on the target in robosuite, and measure prediction, imitation and floor "
             "errors (cm), baselines, and embedding alignment. Writes OUT/metrics.json and OUT/report.md."
         ),
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
     parser.add_argument(
         "--policy", type=Path, required=True, metavar="CKPT", help="tcn checkpoint (pretrained_model dir or run dir)"
