@@ -5,7 +5,6 @@ cm, so each saved checkpoint is loaded and run on the episodes `--dataset.eval_s
 """
 
 import json
-import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -14,6 +13,7 @@ from tqdm import tqdm
 
 from rtcn.episodes import Episode, load_episode
 from rtcn.errors import RtcnError
+from rtcn.eval.selection import read_index, training_episodes
 from rtcn.metrics import error_stats_cm
 
 from .inference import load_tcn
@@ -43,20 +43,13 @@ def checkpoint_dirs(run_dir: str | Path) -> list[tuple[int, Path]]:
 
 
 def held_out_episodes(train_config: dict) -> list[int]:
-    """The episodes lerobot-train held out: the last ceil(n * eval_split) of each task (here: each robot)."""
-    from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata
-
+    """The episodes lerobot-train held out (the last ceil(n * eval_split) of each robot's), from its config."""
     dataset = train_config["dataset"]
-    split = dataset.get("eval_split", 0.0)
-    if not split:
+    if not dataset.get("eval_split"):
         raise RtcnError("the run was trained without --dataset.eval_split, so no episode was held out")
-    meta = LeRobotDatasetMetadata(dataset["repo_id"], root=dataset["root"])
-    episodes = dataset["episodes"] or list(range(meta.total_episodes))
-    by_task: dict[str, list[int]] = {}
-    for ep in episodes:
-        tasks = meta.episodes[ep]["tasks"]
-        by_task.setdefault(tasks[0] if tasks else "", []).append(ep)
-    return sorted(ep for eps in by_task.values() for ep in eps[len(eps) - math.ceil(len(eps) * split) :])
+    index = read_index(Path(dataset["root"]), dataset["repo_id"])
+    trained = training_episodes(dataset, index)
+    return [ep for ep in dataset.get("episodes") or range(len(index.robots)) if ep not in trained]
 
 
 def score_checkpoints(run_dir: str | Path, episodes: list[int] | None = None) -> list[CheckpointScore]:
