@@ -22,7 +22,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--repo-id", default=None, help="dataset repo id (default: the one the collection recorded)")
     p.add_argument("--output-dir", type=Path, required=True, help="new folder for checkpoints and train.log")
     p.add_argument("--steps", type=int, default=2000, help="optimizer steps")
-    p.add_argument("--batch-size", type=int, default=16, help="samples (anchor frames) per step")
+    p.add_argument("--batch-size", type=int, default=8, help="samples (anchor frames) per step")
     p.add_argument("--loss", default="triplet", choices=LOSSES, help="time-contrastive loss, or regression only")
     p.add_argument("overrides", nargs="*", help="extra lerobot-train --key=value flags (after --)")
     p.set_defaults(func=run_train)
