@@ -54,13 +54,13 @@ def bare_samples_per_s(root: Path, repo_id: str, steps: int, batch_size: int) ->
     return steps * batch_size / (time.perf_counter() - start)
 
 
-def loop_samples_per_s(log: str, batch_size: int) -> tuple[float, float]:
-    """(samples/s, share of each step spent waiting for data) over the log windows after the first."""
+def loop_timings(log: str) -> tuple[float, float]:
+    """Mean (update_s, data_s) per step over the log windows after the first (start-up)."""
     windows = np.array([[float(u), float(d)] for u, d in _WINDOW.findall(log)][1:])
     if len(windows) == 0:
         raise RuntimeError("lerobot-train logged fewer than two windows; raise --steps")
     update, data = windows.mean(axis=0)
-    return batch_size / (update + data), data / (update + data)
+    return float(update), float(data)
 
 
 def main() -> None:
@@ -88,7 +88,7 @@ def measure(args: argparse.Namespace, work: Path) -> str:
     repo_id, root = locate_dataset(root)
 
     bare = bare_samples_per_s(root, repo_id, args.steps, args.batch_size)
-    rows: list[list[object]] = [["bare model (tensors in memory)", "-", "-", bare, "-", "-"]]
+    rows: list[list[object]] = [["bare model, own loop (tensors in memory)", "-", "-", bare, "-", "-", "-"]]
     for backend in args.backends:
         for workers in args.workers:
             out = work / f"run_{backend}_{workers}"
@@ -96,18 +96,23 @@ def measure(args: argparse.Namespace, work: Path) -> str:
             run_training(root, repo_id, out, args.steps, args.batch_size, overrides=overrides, quiet=True)
             log = (out / "train.log").read_text()
             used = "pyav (fallback)" if backend != "pyav" and "Falling back to 'pyav'" in log else backend
-            sps, data_share = loop_samples_per_s(log, args.batch_size)
-            rows.append(["lerobot-train", used, workers, sps, f"{data_share:.0%}", f"{bare / sps - 1:+.0%}"])
+            update, data = loop_timings(log)
+            sps = args.batch_size / (update + data)
+            rows.append(["lerobot-train", used, workers, sps, update, data, f"{data / update:+.0%}"])
 
     config = TCNConfig(device="cpu")
     frames = len(config.observation_delta_indices)
-    table = markdown_table(["path", "video backend", "workers", "samples/s", "data wait", "loop cost vs bare"], rows)
+    header = ["path", "video backend", "workers", "samples/s", "model s/step", "data wait s/step", "loop cost"]
+    table = markdown_table(header, rows)
     return (
         f"Default tcn config (conv_softargmax, triplet: {frames} frames x 2 cameras per sample), batch "
         f"{args.batch_size}, {args.steps} steps per row, on {torch.get_num_threads()} torch threads. "
-        "Goal: the loop costs at most +30% on top of the bare model. 'data wait' is the share of each loop step "
-        "spent waiting for the batch (decoding, sampling, normalisation). Rows run one after the other on a shared "
-        "2-core machine, so single rows vary by about +-10%; a negative cost is that noise.\n\n" + table
+        "Goal: the loop costs at most +30% on top of the bare model. 'model s/step' is lerobot-train's own "
+        "`updt_s` (forward + backward + optimizer on a batch already in memory: the bare model, timed on the same "
+        "steps), 'data wait' its `data_s` (decoding, sampling, normalisation not hidden by workers); loop cost = "
+        "data wait / model time. The first row trains the same model in a plain loop in this process, as a cross-"
+        "check; on a shared 2-core machine its two intra-op threads contend with other jobs, so it can come out "
+        "slower than the update step inside lerobot-train.\n\n" + table
     )
 
 
