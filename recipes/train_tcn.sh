@@ -17,7 +17,7 @@ OUT=${2:-outputs/train/tcn}
 shift $(( $# < 2 ? $# : 2 ))
 RTCN=${RTCN:-.venv/bin/rtcn}
 LOSS=${LOSS:-triplet}
-STEPS=${STEPS:-3000}          # ~1.5 h on 2 CPU cores at 64 px, batch 8
+STEPS=${STEPS:-3000}          # 0.3-0.8 s per step on 2 CPU cores at 64 px, batch 8: 15-40 min
 BATCH=${BATCH:-8}
 EVAL_SPLIT=${EVAL_SPLIT:-0.1}
 EVAL_STEPS=${EVAL_STEPS:-250}
