@@ -20,6 +20,7 @@ from tqdm.auto import tqdm
 from rtcn import __version__
 from rtcn.dataset_features import ACTION, EEF_POS, EEF_QUAT, ROBOT_INDEX, STATE, image_key, make_features
 from rtcn.errors import RtcnError, check_choice, check_positive
+from rtcn.hub.access import check_repo_id
 from rtcn.robots import ROBOTS, WORKSPACE, robot_index, robot_task
 from rtcn.sim.cameras import CAMERAS
 from rtcn.sim.env import DEFAULT_KP, ArmSim
@@ -61,8 +62,7 @@ class CollectConfig:
         for name in ("episodes", "frames", "image_size", "workers", "fps", "kp"):
             check_positive(f"--{name.replace('_', '-')}", getattr(self, name))
         RandomizeSchedule.parse(self.randomize)
-        if "/" not in self.repo_id or self.repo_id.count("/") != 1 or not all(self.repo_id.split("/")):
-            raise RtcnError(f"repo id must look like USER/NAME, got {self.repo_id!r}")
+        check_repo_id(self.repo_id)
         root = Path(self.root)
         if root.exists() and (not root.is_dir() or any(root.iterdir())):
             raise RtcnError(f"--root {root} exists and is not empty; choose a new folder (resume is not supported yet)")

@@ -30,6 +30,14 @@ class ReplayResult:
     images: dict[str, np.ndarray]  # camera -> (T, H, W, 3) uint8
 
 
+def settle(sim: ArmSim, target: np.ndarray, gripper: float, fps: int) -> None:
+    """Unrecorded min-jerk move from where the arm is to `target`, so a replay starts on the path."""
+    start = sim.frame().eef_pos.astype(np.float64)
+    n = max(1, round(SETTLE_S * fps))
+    for s in min_jerk(np.arange(1, n + 1) / n):
+        sim.step(start + s * (np.asarray(target, dtype=np.float64) - start), gripper)
+
+
 def replay_trajectory(
     robot: str,
     targets: np.ndarray,
@@ -47,10 +55,7 @@ def replay_trajectory(
     gripper = np.full(len(targets), -1.0) if gripper is None else np.asarray(gripper, dtype=np.float64)
     schedule = RandomizeSchedule.parse(randomize)
     with ArmSim(robot, list(cameras), image_size, fps, kp=kp) as sim:
-        home = sim.frame().eef_pos.astype(np.float64)
-        settle = max(1, round(SETTLE_S * fps))
-        for s in min_jerk(np.arange(1, settle + 1) / settle):
-            sim.step(home + s * (targets[0] - home), gripper[0])
+        settle(sim, targets[0], gripper[0], fps)
         randomizer = DomainRandomizer(sim.sim, sim.cameras, seed) if schedule.every else None
         achieved, frames = [], {cam: [] for cam in cameras}
         for t in tqdm(range(len(targets)), desc=f"replay on {robot}", unit="frame", disable=not show_progress):

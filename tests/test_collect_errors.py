@@ -46,4 +46,4 @@ def test_refuses_unwritable_root(tmp_path, capsys):
 
 def test_refuses_malformed_repo_id(tmp_path, capsys):
     assert main(["collect", "--root", str(tmp_path / "ds"), "--repo-id", "no-slash"]) == 2
-    assert "repo id must look like USER/NAME, got 'no-slash'" in capsys.readouterr().err
+    assert "repo id 'no-slash' must be USER/NAME" in capsys.readouterr().err

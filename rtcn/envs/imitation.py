@@ -17,10 +17,9 @@ from rtcn.episodes import Episode, load_episode
 from rtcn.errors import RtcnError
 from rtcn.eval.selection import check_robots, read_index
 from rtcn.eval.video import side_by_side
-from rtcn.replay import SETTLE_S
+from rtcn.replay import settle
 from rtcn.robots import robot_task
 from rtcn.sim.env import ArmSim
-from rtcn.sim.trajectory import min_jerk
 
 
 class CrossRobotImitationEnv(gym.Env):
@@ -90,7 +89,7 @@ class CrossRobotImitationEnv(gym.Env):
     def step(self, action: np.ndarray):
         action = np.asarray(action, dtype=np.float64)
         if self._t == 0:
-            self._settle(action[:3], float(action[3]))
+            settle(self.sim, action[:3], float(action[3]), self.index.fps)
         self._frame = self.sim.step(action[:3], float(action[3]))
         true_pos = self._episode.eef_pos[self._t]
         distance_cm = float(np.linalg.norm(self._frame.eef_pos - true_pos) * 100.0)
@@ -105,13 +104,6 @@ class CrossRobotImitationEnv(gym.Env):
             "is_success": bool(terminated and mean_cm < self.success_threshold_cm),
         }
         return self._observation(), -distance_cm, terminated, False, info
-
-    def _settle(self, target: np.ndarray, gripper: float) -> None:
-        """`rtcn.replay.replay_trajectory`'s unrecorded min-jerk move from home to the first target."""
-        home = self._frame.eef_pos.astype(np.float64)
-        n = max(1, round(SETTLE_S * self.index.fps))
-        for s in min_jerk(np.arange(1, n + 1) / n):
-            self.sim.step(home + s * (target - home), gripper)
 
     def _observation(self) -> dict:
         t = min(self._t, len(self._episode.eef_pos) - 1)  # the terminal observation repeats the last frame
