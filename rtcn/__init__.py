@@ -1,6 +1,7 @@
 """rtcn: robot-to-robot imitation from video with Time-Contrastive Networks, inside LeRobot."""
 
 import logging
+import os
 
 __version__ = "0.1.0"
 
@@ -19,3 +20,5 @@ def _quiet_libav() -> None:
 
 
 _quiet_libav()
+# SVT-AV1 (LeRobot's default video encoder) prints a 20-line banner per video; 1 = errors only.
+os.environ.setdefault("SVT_LOG", "1")
