@@ -4,12 +4,14 @@
 # supervised without one arm), evaluate all on the held-out episodes and leave-one-robot-out, and write the
 # comparison table and wall times to docs/RESULTS.md.
 #
-#   bash recipes/benchmark.sh                                    # the real run, about 6 hours on 2 CPU cores
+#   bash recipes/benchmark.sh                                    # the real run, about 3-4 hours on 2 CPU cores
 #   EPISODES=2 FRAMES=24 STEPS=2 EVAL_STEPS=1 RESULTS_TITLE= OUT=/tmp/bench bash recipes/benchmark.sh  # smoke
 #
-# Budget on 2 cores, from the smoke run and the training logs: collection ~1.7 frames/s with 2 workers (64 px,
-# randomized every frame), so 19200 frames take ~3 h; training ~2.4 s per step (64 px, batch 8), so 5 runs x
-# STEPS=500 take ~1.7 h; evals ~1.2 h (224 (episode, target) pairs, each 3 replays of 140 frames, ~19 s).
+# Budget on 2 cores, measured on a run of 4 arms x 20 episodes x 60 frames (docs/RESULTS.md has its stage
+# times): collection ~15 frames/s with 2 workers (64 px, randomized every frame), so the 19200 frames here take
+# ~25 min; training 0.4-1 s per step (batch 8, 64 px; the multi-view loss is faster), so 5 runs x 3000 steps take
+# ~2-3 h; the evals ~10 s per (episode, target) pair, 224 pairs: ~40 min. 600 steps per run were far too few: losses had barely
+# moved from the mean-position level, so the default is 3000 (raise it if you have the time).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -18,10 +20,10 @@ EPISODES=${EPISODES:-40}        # per arm
 FRAMES=${FRAMES:-120}
 IMAGE_SIZE=${IMAGE_SIZE:-64}
 WORKERS=${WORKERS:-2}
-STEPS=${STEPS:-500}
+STEPS=${STEPS:-3000}
 BATCH=${BATCH:-8}
 EVAL_SPLIT=${EVAL_SPLIT:-0.1}   # the last ceil(EPISODES * EVAL_SPLIT) episodes of each arm are held out
-EVAL_STEPS=${EVAL_STEPS:-100}   # held-out loss every this many training steps
+EVAL_STEPS=${EVAL_STEPS:-500}   # held-out loss every this many training steps
 HOLDOUT=${HOLDOUT:-Jaco}        # the arm left out for leave-one-robot-out
 RESULTS_TITLE=${RESULTS_TITLE-"Benchmark: cross-robot imitation (${EPISODES} episodes x ${FRAMES} frames per arm, ${STEPS} steps)"}
 REPO_ID=local/rtcn_benchmark
@@ -82,7 +84,9 @@ stage "eval (all runs)" "$PY" recipes/eval_cross_robot.py --root "$DATA" --out "
 
 cat "$TIMES"
 if [ -n "$RESULTS_TITLE" ]; then
-  "$PY" - "$RESULTS_TITLE" "$OUT" "$EVAL_SPLIT" <<'PYEOF'
+  SETTINGS="EPISODES=$EPISODES FRAMES=$FRAMES IMAGE_SIZE=$IMAGE_SIZE WORKERS=$WORKERS STEPS=$STEPS BATCH=$BATCH"
+  SETTINGS="$SETTINGS EVAL_SPLIT=$EVAL_SPLIT EVAL_STEPS=$EVAL_STEPS HOLDOUT=$HOLDOUT OUT=$OUT"
+  "$PY" - "$RESULTS_TITLE" "$OUT" "$EVAL_SPLIT" "$SETTINGS" <<'PYEOF'
 import sys
 from pathlib import Path
 from rtcn.results import write_section
@@ -92,6 +96,6 @@ settings = (
     "trained without that arm, evaluated with it as the only source on the same held-out episodes."
 )
 body = f"{settings}\n\n{(out / 'eval' / 'comparison.md').read_text()}\nWall times:\n\n{(out / 'wall_times.md').read_text()}"
-print(f"wrote {write_section(title, body, command='bash recipes/benchmark.sh')}")
+print(f"wrote {write_section(title, body, command=f'{sys.argv[4]} bash recipes/benchmark.sh')}")
 PYEOF
 fi
