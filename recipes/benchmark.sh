@@ -4,7 +4,7 @@
 # supervised without one arm), evaluate all on the held-out episodes and leave-one-robot-out, and write the
 # comparison table and wall times to docs/RESULTS.md.
 #
-#   bash recipes/benchmark.sh                                    # the real run, about 3-4 hours on 2 CPU cores
+#   bash recipes/benchmark.sh                                    # the real run, about 3-5 hours on 2 CPU cores
 #   EPISODES=2 FRAMES=24 STEPS=2 EVAL_STEPS=1 RESULTS_TITLE= OUT=/tmp/bench bash recipes/benchmark.sh  # smoke
 #
 # Budget on 2 cores, measured on a run of 4 arms x 20 episodes x 60 frames (docs/RESULTS.md has its stage
