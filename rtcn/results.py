@@ -1,5 +1,6 @@
 """Write a benchmark's table into docs/RESULTS.md under its own heading, with the command that made it."""
 
+import os
 import re
 import sys
 from datetime import UTC, datetime
@@ -19,9 +20,7 @@ def markdown_table(header: list[str], rows: list[list[object]]) -> str:
 
 def write_section(title: str, body: str, command: str | None = None, path: Path = RESULTS_PATH) -> Path:
     """Replace (or append) the `## title` section of the results file; other sections are kept."""
-    command = command or " ".join(
-        [Path(sys.argv[0]).name if sys.argv[0].endswith(".py") else sys.argv[0]] + sys.argv[1:]
-    )
+    command = command or " ".join(["python", os.path.relpath(sys.argv[0]), *sys.argv[1:]])
     stamp = datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC")
     section = f"## {title}\n\nCommand: `{command}` ({stamp})\n\n{body.strip()}\n"
     text = path.read_text() if path.exists() else "# Results\n\nEvery number here was measured by the command shown.\n"
