@@ -96,6 +96,7 @@ def record_episode(sim: ArmSim, job: EpisodeJob, config: CollectConfig) -> tuple
         frame.eef_pos, config.frames, config.fps, WORKSPACE, np.random.default_rng(seed), config.motion
     )
     rows, achieved = [], []
+    index, task = np.array([robot_index(job.robot)], dtype=np.int64), robot_task(job.robot)
     for t in range(config.frames):
         if randomizer is not None and schedule.due(t):
             randomizer.randomize()
@@ -106,9 +107,9 @@ def record_episode(sim: ArmSim, job: EpisodeJob, config: CollectConfig) -> tuple
             STATE: frame.state,
             EEF_POS: frame.eef_pos,
             EEF_QUAT: frame.eef_quat,
-            ROBOT_INDEX: np.array([robot_index(job.robot)], dtype=np.int64),
+            ROBOT_INDEX: index,
             ACTION: np.concatenate([targets[t], [gripper[t]]]).astype(np.float32),
-            "task": robot_task(job.robot),
+            "task": task,
         }
         rows.append(row)
     if randomizer is not None:
