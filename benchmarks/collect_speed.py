@@ -13,8 +13,9 @@ import tempfile
 import time
 from pathlib import Path
 
+from results import markdown_table, write_section
+
 from rtcn.collect import CollectConfig, EpisodeJob, _split, collect_dataset, plan_jobs, record_episode
-from rtcn.results import markdown_table, write_section
 from rtcn.sim.env import ArmSim
 
 

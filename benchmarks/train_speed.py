@@ -19,12 +19,12 @@ import torch
 from lerobot.datasets import LeRobotDataset, LeRobotDatasetMetadata
 from lerobot.datasets.factory import resolve_delta_timestamps
 from lerobot.policies.factory import make_policy, make_pre_post_processors
+from results import markdown_table, write_section
 
 from rtcn.collect import CollectConfig, collect_dataset
-from rtcn.episodes import locate_dataset
+from rtcn.data.episodes import locate_dataset
 from rtcn.policies.tcn import TCNConfig
-from rtcn.policies.tcn.train import run_training
-from rtcn.results import markdown_table, write_section
+from rtcn.runs.train import run_training
 
 _WINDOW = re.compile(r"updt_s:([0-9.]+) data_s:([0-9.]+)")
 

@@ -10,9 +10,9 @@ import argparse
 import itertools
 
 import numpy as np
+from results import markdown_table, write_section
 
 from rtcn.metrics import error_stats_cm
-from rtcn.results import markdown_table, write_section
 from rtcn.robots import ROBOTS, WORKSPACE
 from rtcn.sim.env import DEFAULT_KP, ArmSim
 from rtcn.sim.trajectory import min_jerk, random_path

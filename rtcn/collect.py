@@ -18,9 +18,9 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from rtcn import __version__
-from rtcn.dataset_features import ACTION, EEF_POS, EEF_QUAT, ROBOT_INDEX, STATE, image_key, make_features
+from rtcn.data.features import ACTION, EEF_POS, EEF_QUAT, ROBOT_INDEX, STATE, image_key, make_features
 from rtcn.errors import RtcnError, check_choice, check_positive
-from rtcn.hub.access import check_repo_id
+from rtcn.hub_access import check_repo_id
 from rtcn.robots import ROBOTS, WORKSPACE, robot_index, robot_task
 from rtcn.sim.cameras import CAMERAS
 from rtcn.sim.env import DEFAULT_KP, ArmSim

@@ -1,13 +1,32 @@
-"""Shared fixtures: tiny datasets collected for real (robosuite + EGL rendering + LeRobotDataset v3)."""
+"""Shared fixtures: tiny datasets collected for real (robosuite + EGL rendering + LeRobotDataset v3), and a
+local stand-in for the Hugging Face Hub (the `hub` fixture).
+
+The Hub is unreachable from these machines, so `HubStandIn` replaces the HTTP client at its boundary:
+`huggingface_hub.HfApi` where LeRobot instantiates it (the class LeRobot's own tests patch), plus the few
+module-level functions that reach the Hub without going through such an instance (`upload_file` behind
+`DatasetCard.push_to_hub`, the card's YAML validation request, `snapshot_download` and `hf_hub_download`).
+It records every call and writes uploaded files into `<folder>/<repo_type>s/<repo_id>/` (other branches in
+`<repo_id>@<branch>/`), laid out as the repository is on the Hub. Everything above that boundary, LeRobot's
+push and load code and rtcn's, runs for real. tests/test_hub_standin.py checks it behaves like the Hub.
+"""
 
 import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
 
+import shutil  # noqa: E402
+from dataclasses import dataclass, field  # noqa: E402
 from pathlib import Path  # noqa: E402
+from typing import Any  # noqa: E402
 
+import httpx  # noqa: E402
 import pytest  # noqa: E402
+from huggingface_hub import CommitInfo, DatasetCard, RepoUrl  # noqa: E402
+from huggingface_hub.errors import EntryNotFoundError, RepositoryNotFoundError, RevisionNotFoundError  # noqa: E402
+from huggingface_hub.hf_api import GitRefInfo, GitRefs  # noqa: E402
+from huggingface_hub.utils import filter_repo_objects  # noqa: E402
+from huggingface_hub.utils._paths import DEFAULT_IGNORE_PATTERNS  # noqa: E402
 
 from rtcn.collect import CollectConfig, collect_dataset  # noqa: E402
 
@@ -26,3 +45,247 @@ def collect_tiny(root: Path, repo_id: str = TINY_REPO_ID, **overrides) -> tuple[
 def tiny_dataset(tmp_path_factory) -> tuple[str, Path]:
     """4 robots x 1 episode x 20 frames, 64 px, cameras front + side, randomized every frame."""
     return collect_tiny(tmp_path_factory.mktemp("tiny") / "dataset")
+
+
+HUB_URL = "https://huggingface.co"
+
+
+def not_found(error: type[Exception], message: str) -> Exception:
+    """A Hub 404 as huggingface_hub raises it."""
+    return error(message, response=httpx.Response(404, request=httpx.Request("GET", HUB_URL)))
+
+
+@dataclass
+class HubStandIn:
+    """Records every Hub call and keeps the uploaded repositories as folders under `folder`."""
+
+    folder: Path
+    calls: list[tuple[str, dict[str, Any]]] = field(default_factory=list)
+    tags: dict[tuple[str, str], dict[str, str]] = field(default_factory=dict)  # repo -> {tag: branch}
+    fail: dict[str, Exception] = field(default_factory=dict)  # method name -> error it raises (once)
+
+    def __call__(self, *args: Any, **kwargs: Any) -> "HubStandIn":
+        """Stands in for `HfApi(...)`: every client instance is this one recorder."""
+        return self
+
+    def _record(self, name: str, **kwargs: Any) -> None:
+        self.calls.append((name, kwargs))
+        if name in self.fail:
+            raise self.fail.pop(name)
+
+    def called(self, name: str) -> list[dict[str, Any]]:
+        return [kwargs for call, kwargs in self.calls if call == name]
+
+    def repo_dir(self, repo_id: str, repo_type: str | None = None, revision: str | None = None) -> Path:
+        repo_type = repo_type or "model"
+        revision = self.tags.get((repo_type, repo_id), {}).get(revision, revision)
+        name = repo_id if revision in (None, "main") else f"{repo_id}@{revision}"
+        return self.folder / f"{repo_type}s" / name
+
+    def _existing(self, repo_id: str, repo_type: str | None, revision: str | None = None) -> Path:
+        path = self.repo_dir(repo_id, repo_type, revision)
+        if not self.repo_dir(repo_id, repo_type).is_dir():
+            raise not_found(RepositoryNotFoundError, f"{repo_type or 'model'} {repo_id} not found")
+        if not path.is_dir():
+            raise not_found(RevisionNotFoundError, f"{repo_id} has no revision {revision}")
+        return path
+
+    # Write side.
+    def create_repo(self, repo_id: str, *, repo_type: str | None = None, **kwargs: Any) -> RepoUrl:
+        self._record("create_repo", repo_id=repo_id, repo_type=repo_type, **kwargs)
+        self.repo_dir(repo_id, repo_type).mkdir(parents=True, exist_ok=True)
+        prefix = "datasets/" if repo_type == "dataset" else ""
+        return RepoUrl(f"{HUB_URL}/{prefix}{repo_id}")
+
+    def create_branch(
+        self, repo_id: str, *, branch: str, revision: str | None = None, repo_type: str | None = None, **kwargs: Any
+    ) -> None:
+        """Branches from `revision` (a branch or tag), which must exist, as on the Hub."""
+        self._record("create_branch", repo_id=repo_id, branch=branch, revision=revision, repo_type=repo_type, **kwargs)
+        source = self._existing(repo_id, repo_type, revision)
+        target = self.repo_dir(repo_id, repo_type, branch)
+        if not target.exists():
+            shutil.copytree(source, target)
+
+    def upload_folder(
+        self,
+        *,
+        repo_id: str,
+        folder_path: str | Path,
+        repo_type: str | None = None,
+        revision: str | None = None,
+        allow_patterns: list[str] | str | None = None,
+        ignore_patterns: list[str] | str | None = None,
+        **kwargs: Any,
+    ) -> CommitInfo:
+        self._record(
+            "upload_folder",
+            repo_id=repo_id,
+            folder_path=folder_path,
+            repo_type=repo_type,
+            revision=revision,
+            allow_patterns=allow_patterns,
+            ignore_patterns=ignore_patterns,
+            **kwargs,
+        )
+        folder_path = Path(folder_path)
+        ignore = [ignore_patterns] if isinstance(ignore_patterns, str) else list(ignore_patterns or [])
+        files = [p.relative_to(folder_path).as_posix() for p in sorted(folder_path.rglob("*")) if p.is_file()]
+        target = self._existing(repo_id, repo_type, revision)
+        for name in filter_repo_objects(
+            files, allow_patterns=allow_patterns, ignore_patterns=ignore + DEFAULT_IGNORE_PATTERNS
+        ):
+            (target / name).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(folder_path / name, target / name)
+        return self._commit(repo_id, repo_type)
+
+    def upload_file(
+        self,
+        *,
+        path_or_fileobj: str | Path,
+        path_in_repo: str,
+        repo_id: str,
+        repo_type: str | None = None,
+        revision: str | None = None,
+        **kwargs: Any,
+    ) -> CommitInfo:
+        self._record(
+            "upload_file",
+            path_or_fileobj=path_or_fileobj,
+            path_in_repo=path_in_repo,
+            repo_id=repo_id,
+            repo_type=repo_type,
+            revision=revision,
+            **kwargs,
+        )
+        target = self._existing(repo_id, repo_type, revision) / path_in_repo
+        target.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(path_or_fileobj, target)
+        return self._commit(repo_id, repo_type)
+
+    def _commit(self, repo_id: str, repo_type: str | None) -> CommitInfo:
+        prefix = "datasets/" if repo_type == "dataset" else ""
+        oid = f"{len(self.calls):040d}"
+        return CommitInfo(
+            commit_url=f"{HUB_URL}/{prefix}{repo_id}/commit/{oid}",
+            commit_message="",
+            commit_description="",
+            oid=oid,
+        )
+
+    def create_tag(
+        self,
+        repo_id: str,
+        *,
+        tag: str,
+        revision: str | None = None,
+        repo_type: str | None = None,
+        **kwargs: Any,
+    ) -> None:
+        self._record("create_tag", repo_id=repo_id, tag=tag, revision=revision, repo_type=repo_type, **kwargs)
+        self._existing(repo_id, repo_type, revision)
+        self.tags.setdefault((repo_type or "model", repo_id), {})[tag] = revision or "main"
+
+    def delete_tag(self, repo_id: str, *, tag: str, repo_type: str | None = None, **kwargs: Any) -> None:
+        self._record("delete_tag", repo_id=repo_id, tag=tag, repo_type=repo_type, **kwargs)
+        if self.tags.get((repo_type or "model", repo_id), {}).pop(tag, None) is None:
+            raise not_found(RevisionNotFoundError, f"{repo_id} has no tag {tag}")
+
+    def validate_card(self, card: DatasetCard, repo_type: str | None = None) -> None:
+        """`RepoCard.validate` posts the card to the Hub; here the YAML must parse, as the Hub requires."""
+        self._record("validate_card", repo_type=repo_type, content=str(card))
+        type(card)(str(card))
+
+    # Read side.
+    def list_repo_refs(self, repo_id: str, *, repo_type: str | None = None, **kwargs: Any) -> GitRefs:
+        self._record("list_repo_refs", repo_id=repo_id, repo_type=repo_type, **kwargs)
+        self._existing(repo_id, repo_type)
+        tags = self.tags.get((repo_type or "model", repo_id), {})
+        sha = "0" * 40
+        return GitRefs(
+            branches=[GitRefInfo(name="main", ref="refs/heads/main", target_commit=sha)],
+            converts=[],
+            tags=[GitRefInfo(name=tag, ref=f"refs/tags/{tag}", target_commit=sha) for tag in tags],
+        )
+
+    def snapshot_download(
+        self,
+        repo_id: str,
+        *,
+        repo_type: str | None = None,
+        revision: str | None = None,
+        cache_dir: str | Path | None = None,
+        local_dir: str | Path | None = None,
+        allow_patterns: list[str] | str | None = None,
+        ignore_patterns: list[str] | str | None = None,
+        **kwargs: Any,
+    ) -> str:
+        self._record(
+            "snapshot_download",
+            repo_id=repo_id,
+            repo_type=repo_type,
+            revision=revision,
+            cache_dir=cache_dir,
+            local_dir=local_dir,
+            allow_patterns=allow_patterns,
+            ignore_patterns=ignore_patterns,
+            **kwargs,
+        )
+        source = self._existing(repo_id, repo_type, revision)
+        folder = f"{repo_type or 'model'}s--{repo_id.replace('/', '--')}"
+        cache = Path(cache_dir) if cache_dir else self.folder / "download_cache"
+        target = Path(local_dir) if local_dir else cache / folder / "snapshots" / (revision or "main")
+        files = [p.relative_to(source).as_posix() for p in sorted(source.rglob("*")) if p.is_file()]
+        for name in filter_repo_objects(files, allow_patterns=allow_patterns, ignore_patterns=ignore_patterns):
+            (target / name).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(source / name, target / name)
+        return str(target)
+
+    def hf_hub_download(
+        self,
+        repo_id: str,
+        filename: str,
+        *,
+        repo_type: str | None = None,
+        revision: str | None = None,
+        **kwargs: Any,
+    ) -> str:
+        self._record("hf_hub_download", repo_id=repo_id, filename=filename, repo_type=repo_type, revision=revision)
+        path = self._existing(repo_id, repo_type, revision) / filename
+        if not path.is_file():
+            raise not_found(EntryNotFoundError, f"{repo_id} has no file {filename}")
+        return str(path)
+
+
+def install_hub_standin(monkeypatch: pytest.MonkeyPatch, folder: Path) -> HubStandIn:
+    """Route every Hub request LeRobot and huggingface_hub make on rtcn's paths to a new stand-in."""
+    hub = HubStandIn(folder)
+    for module in (
+        "lerobot.datasets.lerobot_dataset",
+        "lerobot.datasets.utils",
+        "lerobot.utils.hub",
+        "rtcn.hub.policy_push",
+    ):
+        monkeypatch.setattr(f"{module}.HfApi", hub)
+    monkeypatch.setattr("huggingface_hub.repocard.upload_file", hub.upload_file)
+    monkeypatch.setattr(
+        "huggingface_hub.repocard.RepoCard.validate",
+        lambda card, repo_type=None: hub.validate_card(card, repo_type),
+    )
+    for module in (
+        "lerobot.datasets.lerobot_dataset",
+        "lerobot.datasets.dataset_metadata",
+        "rtcn.data.locate",
+        "rtcn.runs.checkpoint",
+    ):
+        monkeypatch.setattr(f"{module}.snapshot_download", hub.snapshot_download)
+    for module in ("lerobot.configs.policies", "lerobot.policies.pretrained", "lerobot.processor.pipeline"):
+        monkeypatch.setattr(f"{module}.hf_hub_download", hub.hf_hub_download)
+    monkeypatch.setenv("HF_TOKEN", "hf_standin_token")
+    monkeypatch.delenv("HF_HUB_OFFLINE", raising=False)
+    return hub
+
+
+@pytest.fixture
+def hub(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> HubStandIn:
+    return install_hub_standin(monkeypatch, tmp_path / "hub")

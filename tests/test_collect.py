@@ -7,8 +7,8 @@ import pytest
 from conftest import TINY_FRAMES, collect_tiny
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-from rtcn.dataset_features import ACTION, EEF_POS, EEF_QUAT, ROBOT_INDEX, STATE
-from rtcn.episodes import load_episode
+from rtcn.data.episodes import load_episode
+from rtcn.data.features import ACTION, EEF_POS, EEF_QUAT, ROBOT_INDEX, STATE
 from rtcn.robots import ROBOTS, WORKSPACE, robot_from_task
 
 

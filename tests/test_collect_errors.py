@@ -2,7 +2,7 @@
 
 import pytest
 
-from rtcn.cli import main
+from rtcn.cli.main import main
 
 
 @pytest.mark.parametrize(

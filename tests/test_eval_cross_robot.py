@@ -14,13 +14,14 @@ import pytest
 from lerobot.configs import PreTrainedConfig
 from lerobot.datasets import LeRobotDataset
 
-from rtcn.cli import main as rtcn_main
+from rtcn.cli.main import main as rtcn_main
+from rtcn.data.index import read_index
 from rtcn.envs.configuration import GYM_NAMESPACE, GYM_TASK
 from rtcn.errors import RtcnError
 from rtcn.eval.cross_robot import METRICS_FILE, CrossRobotEvalConfig, choose_episodes, run_eval
-from rtcn.eval.selection import read_index, training_episodes
-from rtcn.policies.tcn.train import run_training
-from rtcn.replay import replay_trajectory
+from rtcn.runs.checkpoint import training_episodes
+from rtcn.runs.train import run_training
+from rtcn.sim.replay import replay_trajectory
 
 SOURCES = ["Panda", "Sawyer"]
 TARGETS = ["Sawyer"]  # Panda -> Sawyer across robots, Sawyer -> Sawyer on itself

@@ -4,9 +4,10 @@ import imageio.v3 as iio
 import numpy as np
 import pytest
 
-from rtcn.eval import plots, video
+from rtcn import video
+from rtcn.eval import plots
 from rtcn.eval.report import Figure, Heading, Paragraph, Report, Table, to_html, to_markdown, write_report
-from rtcn.eval.train_log import parse_train_log
+from rtcn.runs.train_log import parse_train_log
 
 _INFO = "INFO 2026-12-14 00:40:01 ot_train.py:641 "
 _RATES = "grdn:3.1 lr:1.0e-04 updt_s:0.2 data_s:0.1"

@@ -1,6 +1,6 @@
 """`rtcn push`, `rtcn card` and loading by repo id, against the local Hub stand-in.
 
-The Hub is unreachable from these machines: `HubStandIn` (tests/test_hub_standin.py) replaces the HTTP
+The Hub is unreachable from these machines: `HubStandIn` (tests/conftest.py) replaces the HTTP
 client at its boundary and writes what is uploaded into a folder laid out as the Hub repo. LeRobot's
 push and download code and rtcn's run for real, and the assertions read the uploaded folder back
 with `LeRobotDataset`.
@@ -16,19 +16,14 @@ import pytest
 from huggingface_hub import DatasetCard
 from huggingface_hub.errors import HfHubHTTPError
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
-from test_hub_standin import HubStandIn, install_hub_standin
 
-from rtcn.cli import main
+from rtcn.cli.main import main
+from rtcn.data.locate import locate_dataset
 from rtcn.errors import RtcnError
-from rtcn.hub import CardConfig, PushConfig, push_dataset, resolve_dataset, write_dataset_card
+from rtcn.hub import CardConfig, PushConfig, push_dataset, write_dataset_card
 from rtcn.robots import robot_from_task
 
 REPO_ID = "alice/rtcn_tiny"
-
-
-@pytest.fixture
-def hub(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> HubStandIn:
-    return install_hub_standin(monkeypatch, tmp_path / "hub")
 
 
 @pytest.fixture
@@ -63,7 +58,7 @@ def assert_same_frames(a: LeRobotDataset, b: LeRobotDataset) -> None:
                 np.testing.assert_array_equal(fa[key].numpy(), fb[key].numpy(), err_msg=f"{key} of frame {i}")
 
 
-def test_push_uploads_a_loadable_copy_with_its_card(hub: HubStandIn, tiny_dataset, tmp_path: Path) -> None:
+def test_push_uploads_a_loadable_copy_with_its_card(hub, tiny_dataset, tmp_path: Path) -> None:
     _, root = tiny_dataset
     url = push_dataset(PushConfig(root=root, repo_id=REPO_ID, tags=["unit-test"]))
     assert url == f"https://huggingface.co/datasets/{REPO_ID}"
@@ -111,17 +106,17 @@ def test_push_uploads_a_loadable_copy_with_its_card(hub: HubStandIn, tiny_datase
     assert local.read_text() == (repo / "README.md").read_text()
 
 
-def test_load_by_repo_id_downloads_the_v3_revision(hub: HubStandIn, tiny_dataset, lerobot_home: Path) -> None:
+def test_load_by_repo_id_downloads_the_v3_revision(hub, tiny_dataset, lerobot_home: Path) -> None:
     _, root = tiny_dataset
     push_dataset(PushConfig(root=root, repo_id=REPO_ID))
-    repo_id, downloaded = resolve_dataset(REPO_ID, None)
+    repo_id, downloaded = locate_dataset(None, REPO_ID)
     assert repo_id == REPO_ID
     assert downloaded.is_relative_to(lerobot_home / "hub")
     assert {call["revision"] for call in hub.called("snapshot_download")} == {"v3.0"}
     assert_same_frames(LeRobotDataset("local/src", root=root), LeRobotDataset(REPO_ID, root=downloaded))
 
 
-def test_replay_by_repo_id_after_push(hub: HubStandIn, tiny_dataset, lerobot_home: Path, tmp_path, capsys) -> None:
+def test_replay_by_repo_id_after_push(hub, tiny_dataset, lerobot_home: Path, tmp_path, capsys) -> None:
     """`rtcn replay --repo-id` with no --root: the pushed dataset comes back through LeRobot's download."""
     push_dataset(PushConfig(root=tiny_dataset[1], repo_id=REPO_ID))
     out = tmp_path / "replay"
@@ -135,8 +130,8 @@ def test_replay_by_repo_id_after_push(hub: HubStandIn, tiny_dataset, lerobot_hom
 
 def test_a_local_root_is_read_in_place(tiny_dataset) -> None:
     _, root = tiny_dataset
-    assert resolve_dataset(None, root) == (f"local/{root.name}", root)
-    assert resolve_dataset(REPO_ID, root) == (REPO_ID, root)
+    assert locate_dataset(root, None) == (f"local/{root.name}", root)
+    assert locate_dataset(root, REPO_ID) == (REPO_ID, root)
 
 
 def test_card_command_writes_the_card(tiny_dataset, tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
@@ -147,7 +142,7 @@ def test_card_command_writes_the_card(tiny_dataset, tmp_path: Path, capsys: pyte
     assert f'LeRobotDataset("USER/{root.name}")' in DatasetCard.load(out).text
 
 
-def test_no_token_says_how_to_log_in(hub: HubStandIn, tiny_dataset, monkeypatch, tmp_path: Path) -> None:
+def test_no_token_says_how_to_log_in(hub, tiny_dataset, monkeypatch, tmp_path: Path) -> None:
     monkeypatch.delenv("HF_TOKEN")
     monkeypatch.setattr("huggingface_hub.constants.HF_TOKEN_PATH", str(tmp_path / "no_token"))
     with pytest.raises(RtcnError, match="hf auth login"):
@@ -155,7 +150,7 @@ def test_no_token_says_how_to_log_in(hub: HubStandIn, tiny_dataset, monkeypatch,
     assert hub.calls == []
 
 
-def test_offline_push_fails_at_once(hub: HubStandIn, tiny_dataset, monkeypatch, capsys) -> None:
+def test_offline_push_fails_at_once(hub, tiny_dataset, monkeypatch, capsys) -> None:
     monkeypatch.setenv("HF_HUB_OFFLINE", "1")
     assert main(["push", "--root", str(tiny_dataset[1]), "--repo-id", REPO_ID]) == 2
     err = capsys.readouterr().err
@@ -167,7 +162,7 @@ def test_offline_load_of_an_uncached_dataset(monkeypatch, lerobot_home: Path) ->
     """Real huggingface_hub in offline mode: the cache is empty, so the message says how to get the data."""
     monkeypatch.setenv("HF_HUB_OFFLINE", "1")
     with pytest.raises(RtcnError, match="not in the local cache.*unset HF_HUB_OFFLINE.*--root"):
-        resolve_dataset(REPO_ID, None)
+        locate_dataset(None, REPO_ID)
 
 
 def test_offline_load_uses_the_cached_copy(tiny_dataset, monkeypatch, lerobot_home: Path) -> None:
@@ -178,19 +173,19 @@ def test_offline_load_uses_the_cached_copy(tiny_dataset, monkeypatch, lerobot_ho
     (repo_cache / "refs").mkdir()
     (repo_cache / "refs" / "v3.0").write_text(commit)
     monkeypatch.setenv("HF_HUB_OFFLINE", "1")
-    assert resolve_dataset(REPO_ID, None) == (REPO_ID, repo_cache / "snapshots" / commit)
+    assert locate_dataset(None, REPO_ID) == (REPO_ID, repo_cache / "snapshots" / commit)
 
 
 @pytest.mark.parametrize("repo_id", ["rtcn_tiny", "alice/rtcn/tiny", "alice/rtcn tiny", "/rtcn_tiny", "alice/a--b"])
-def test_malformed_repo_id(hub: HubStandIn, tiny_dataset, repo_id: str) -> None:
+def test_malformed_repo_id(hub, tiny_dataset, repo_id: str) -> None:
     with pytest.raises(RtcnError, match="repo id"):
         push_dataset(PushConfig(root=tiny_dataset[1], repo_id=repo_id))
     with pytest.raises(RtcnError, match="repo id"):
-        resolve_dataset(repo_id, None)
+        locate_dataset(None, repo_id)
     assert hub.calls == []
 
 
-def test_unfinalized_dataset_is_refused(hub: HubStandIn, tiny_dataset, tmp_path: Path) -> None:
+def test_unfinalized_dataset_is_refused(hub, tiny_dataset, tmp_path: Path) -> None:
     root = copy_dataset(tiny_dataset[1], tmp_path)
     shutil.rmtree(root / "meta/episodes")  # what a collection killed before finalize() leaves
     with pytest.raises(RtcnError, match="not finalized"):
@@ -198,7 +193,7 @@ def test_unfinalized_dataset_is_refused(hub: HubStandIn, tiny_dataset, tmp_path:
     assert hub.calls == []
 
 
-def test_incomplete_dataset_is_refused(hub: HubStandIn, tiny_dataset, tmp_path: Path) -> None:
+def test_incomplete_dataset_is_refused(hub, tiny_dataset, tmp_path: Path) -> None:
     root = copy_dataset(tiny_dataset[1], tmp_path)
     collection_path = root / "meta/rtcn_collection.json"
     collection = json.loads(collection_path.read_text())
@@ -218,7 +213,7 @@ def test_incomplete_dataset_is_refused(hub: HubStandIn, tiny_dataset, tmp_path: 
     assert hub.calls == []
 
 
-def test_network_failure_mid_upload_then_retry(hub: HubStandIn, tiny_dataset) -> None:
+def test_network_failure_mid_upload_then_retry(hub, tiny_dataset) -> None:
     root = tiny_dataset[1]
     hub.fail["upload_folder"] = httpx.ConnectError("connection reset by peer")
     with pytest.raises(RtcnError) as failure:
@@ -233,13 +228,13 @@ def test_network_failure_mid_upload_then_retry(hub: HubStandIn, tiny_dataset) ->
     assert hub.tags[("dataset", REPO_ID)] == {"v3.0": "main"}
 
 
-def test_failure_after_the_upload_says_what_is_on_the_hub(hub: HubStandIn, tiny_dataset) -> None:
+def test_failure_after_the_upload_says_what_is_on_the_hub(hub, tiny_dataset) -> None:
     hub.fail["create_tag"] = httpx.ReadTimeout("timed out")
     with pytest.raises(RtcnError, match="tagging v3.0: files and card are on the Hub, the v3.0 tag is not"):
         push_dataset(PushConfig(root=tiny_dataset[1], repo_id=REPO_ID))
 
 
-def test_branch_push_needs_a_first_push_to_main(hub: HubStandIn, tiny_dataset) -> None:
+def test_branch_push_needs_a_first_push_to_main(hub, tiny_dataset) -> None:
     root = tiny_dataset[1]
     with pytest.raises(RtcnError, match="creating the branch: nothing was uploaded.*push to main once first"):
         push_dataset(PushConfig(root=root, repo_id=REPO_ID, branch="dev"))
@@ -249,21 +244,21 @@ def test_branch_push_needs_a_first_push_to_main(hub: HubStandIn, tiny_dataset) -
     assert hub.tags[("dataset", REPO_ID)] == {"v3.0": "dev"}
 
 
-def test_refused_token_says_how_to_log_in(hub: HubStandIn, tiny_dataset) -> None:
+def test_refused_token_says_how_to_log_in(hub, tiny_dataset) -> None:
     response = httpx.Response(401, request=httpx.Request("POST", "https://huggingface.co/api/repos/create"))
     hub.fail["create_repo"] = HfHubHTTPError("401 Unauthorized", response=response)
     with pytest.raises(RtcnError, match=r"HTTP 401.*hf auth login.*creating the repository: nothing was uploaded"):
         push_dataset(PushConfig(root=tiny_dataset[1], repo_id=REPO_ID))
 
 
-def test_network_failure_while_loading(hub: HubStandIn, lerobot_home: Path) -> None:
+def test_network_failure_while_loading(hub, lerobot_home: Path) -> None:
     hub.fail["list_repo_refs"] = httpx.ConnectError("Name or service not known")
     with pytest.raises(RtcnError, match="cannot reach the Hub for alice/rtcn_tiny.*check the network"):
-        resolve_dataset(REPO_ID, None)
+        locate_dataset(None, REPO_ID)
 
 
 def test_dataset_argument_errors(tmp_path: Path) -> None:
     with pytest.raises(RtcnError, match="pass --root DIR"):
-        resolve_dataset(None, None)
+        locate_dataset(None, None)
     with pytest.raises(RtcnError, match="not a LeRobot dataset"):
-        resolve_dataset(None, tmp_path)
+        locate_dataset(tmp_path, None)

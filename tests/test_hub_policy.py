@@ -1,6 +1,6 @@
 """`rtcn push-policy` against the local Hub stand-in, on a checkpoint that lerobot-train really wrote.
 
-The Hub is unreachable from these machines: `HubStandIn` (tests/test_hub_standin.py) replaces the HTTP
+The Hub is unreachable from these machines: `HubStandIn` (tests/conftest.py) replaces the HTTP
 client at its boundary and writes the uploads into a folder laid out as the Hub repo, from which
 `TCNPolicy.from_pretrained(repo_id)` then downloads through the same stand-in.
 """
@@ -13,22 +13,17 @@ import numpy as np
 import pytest
 import torch
 from huggingface_hub import ModelCard
-from test_hub_standin import HubStandIn, install_hub_standin
 
-from rtcn.cli import main
+from rtcn.cli.main import main
 from rtcn.errors import RtcnError
-from rtcn.hub import PolicyPushConfig, push_policy, resolve_policy
+from rtcn.hub import PolicyPushConfig, push_policy
 from rtcn.policies.tcn import TCNPolicy
-from rtcn.policies.tcn.inference import load_tcn, resolve_checkpoint
-from rtcn.policies.tcn.train import run_training
+from rtcn.policies.tcn.inference import load_tcn
+from rtcn.runs.checkpoint import resolve_checkpoint
+from rtcn.runs.train import run_training
 
 REPO_ID = "alice/rtcn_tcn"
 STEPS = 2
-
-
-@pytest.fixture
-def hub(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> HubStandIn:
-    return install_hub_standin(monkeypatch, tmp_path / "hub")
 
 
 @pytest.fixture(scope="module")
@@ -53,10 +48,10 @@ def eval_metrics(tmp_path: Path) -> Path:
     return path
 
 
-def test_push_policy_round_trips(hub: HubStandIn, run_dir: Path, tiny_dataset, tmp_path: Path) -> None:
+def test_push_policy_round_trips(hub, run_dir: Path, tiny_dataset, tmp_path: Path) -> None:
     url = push_policy(PolicyPushConfig(checkpoint=run_dir, repo_id=REPO_ID, metrics=eval_metrics(tmp_path)))
     assert url == f"https://huggingface.co/{REPO_ID}"
-    checkpoint = resolve_checkpoint(run_dir)
+    checkpoint = resolve_checkpoint(run_dir).path
     repo = hub.repo_dir(REPO_ID)
     uploaded = {p.name for p in repo.iterdir()}
     assert {p.name for p in checkpoint.iterdir()} | {"README.md"} == uploaded
@@ -72,10 +67,11 @@ def test_push_policy_round_trips(hub: HubStandIn, run_dir: Path, tiny_dataset, t
         cam: np.random.default_rng(0).integers(0, 256, (5, *ft.shape[1:], 3), dtype=np.uint8)
         for cam, ft in zip(original.cameras, original.policy.config.image_features.values(), strict=True)
     }
-    downloaded = resolve_policy(REPO_ID)
+    downloaded = resolve_checkpoint(REPO_ID)
     assert hub.called("snapshot_download")[-1]["repo_type"] == "model"
-    np.testing.assert_array_equal(load_tcn(downloaded).predict_eef(frames), original.predict_eef(frames))
-    assert resolve_policy(checkpoint) == checkpoint
+    assert downloaded.run_dir is None and downloaded.train_config["dataset"]["repo_id"] == tiny_dataset[0]
+    np.testing.assert_array_equal(load_tcn(downloaded.path).predict_eef(frames), original.predict_eef(frames))
+    assert resolve_checkpoint(checkpoint).path == checkpoint
 
     # The card: Hub metadata, and figures from config.json, train_config.json, train.log and metrics.json.
     card = ModelCard.load(repo / "README.md")
@@ -91,7 +87,7 @@ def test_push_policy_round_trips(hub: HubStandIn, run_dir: Path, tiny_dataset, t
     assert f'load_tcn(snapshot_download("{REPO_ID}"))' in card.text
 
 
-def test_failure_mid_push_lists_what_is_uploaded(hub: HubStandIn, run_dir: Path) -> None:
+def test_failure_mid_push_lists_what_is_uploaded(hub, run_dir: Path) -> None:
     hub.fail["upload_file"] = httpx.ConnectError("connection reset by peer")
     with pytest.raises(RtcnError) as failure:
         push_policy(PolicyPushConfig(checkpoint=run_dir, repo_id=REPO_ID))
@@ -103,14 +99,30 @@ def test_failure_mid_push_lists_what_is_uploaded(hub: HubStandIn, run_dir: Path)
     assert "rerun the same `rtcn push-policy`" in message
 
 
-def test_resolve_policy_errors(hub: HubStandIn, tmp_path: Path) -> None:
+def test_eval_loads_the_policy_by_repo_id(hub, run_dir: Path, tiny_dataset, tmp_path: Path) -> None:
+    """`rtcn eval --policy USER/NAME` (docs/hub.md): the pushed checkpoint is downloaded and evaluated."""
+    push_policy(PolicyPushConfig(checkpoint=run_dir, repo_id=REPO_ID))
+    out = tmp_path / "eval"
+    argv = ["eval", "--policy", REPO_ID, "--repo-id", tiny_dataset[0], "--root", str(tiny_dataset[1])]
+    assert main([*argv, "--out", str(out), "--episodes", "0", "--targets", "Panda"]) == 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["policy"]["path"] == str(resolve_checkpoint(REPO_ID).path)
+    assert metrics["policy"]["train_log"] is None  # a Hub snapshot has no run folder around it
+    assert [pair["target"] for pair in metrics["pairs"]] == ["Panda"]
+
+
+def test_resolve_checkpoint_errors(hub, tmp_path: Path) -> None:
     with pytest.raises(RtcnError, match="neither a local folder nor a Hub repo id"):
-        resolve_policy(tmp_path / "missing")
+        resolve_checkpoint(tmp_path / "missing")
     with pytest.raises(RtcnError, match="model alice/none was not found on the Hub"):
-        resolve_policy("alice/none")
+        resolve_checkpoint("alice/none")
+    with pytest.raises(RtcnError, match="no policy checkpoint"):
+        resolve_checkpoint(tmp_path)
+    with pytest.raises(RtcnError, match="pass a pretrained_model folder"):
+        load_tcn(tmp_path)
 
 
-def test_policy_push_errors(hub: HubStandIn, run_dir: Path, monkeypatch, tmp_path: Path, capsys) -> None:
+def test_policy_push_errors(hub, run_dir: Path, monkeypatch, tmp_path: Path, capsys) -> None:
     with pytest.raises(RtcnError, match="repo id"):
         push_policy(PolicyPushConfig(checkpoint=run_dir, repo_id="rtcn_tcn"))
     with pytest.raises(RtcnError, match="no policy checkpoint"):

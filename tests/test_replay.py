@@ -5,8 +5,9 @@ import json
 import numpy as np
 import pytest
 
-from rtcn.cli import main
-from rtcn.replay import replay_episode, replay_trajectory
+from rtcn.cli.main import main
+from rtcn.cli.replay import replay_episode
+from rtcn.sim.replay import replay_trajectory
 
 
 def test_replay_on_own_robot_tracks_within_a_few_cm(tiny_dataset, tmp_path):

@@ -5,12 +5,12 @@ import pytest
 import torch
 from lerobot.utils.feature_utils import dataset_to_policy_features
 
-from rtcn.dataset_features import EEF_POS, STATE, image_key, make_features
+from rtcn.data.features import EEF_POS, STATE, image_key, make_features
 from rtcn.errors import RtcnError
 from rtcn.policies.tcn import TCNConfig, TCNPolicy
 from rtcn.policies.tcn.augment import augment_images, random_shift
 from rtcn.policies.tcn.losses import npairs_loss, triplet_loss
-from rtcn.policies.tcn.train import train_command
+from rtcn.runs.train import train_command
 
 CAMERAS = ["front", "side"]
 

@@ -9,13 +9,14 @@ import numpy as np
 import pytest
 from conftest import collect_tiny
 
-from rtcn.episodes import load_episode
+from rtcn.data.episodes import load_episode
 from rtcn.errors import RtcnError
 from rtcn.metrics import error_stats_cm
 from rtcn.policies.tcn.inference import load_tcn
-from rtcn.policies.tcn.selection import held_out_episodes, select_best_checkpoint
-from rtcn.policies.tcn.train import run_training, train_command
 from rtcn.robots import ROBOTS
+from rtcn.runs.best_checkpoint import select_best_checkpoint
+from rtcn.runs.checkpoint import held_out_episodes
+from rtcn.runs.train import run_training, train_command
 
 # A narrower net and fewer frames per triplet keep each step cheap on two cores.
 SMALL = ["--policy.conv_channels=16", "--policy.pos_window=1", "--policy.neg_window=5"]

@@ -5,14 +5,13 @@ built lazily by gymnasium from the registered entry point.
 """
 
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import gymnasium as gym
 from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.envs.configs import EnvConfig
 from lerobot.utils.constants import ACTION, OBS_IMAGES, OBS_STATE
 
-from rtcn.dataset_features import ACTION_NAMES, STATE_NAMES
+from rtcn.data.features import ACTION_NAMES, STATE_NAMES
 
 GYM_NAMESPACE = "rtcn"
 GYM_TASK = "CrossRobotImitation-v0"
@@ -48,11 +47,11 @@ class RtcnImitationEnvConfig(EnvConfig):
     features_map: dict[str, str] = field(default_factory=lambda: {ACTION: ACTION, "agent_pos": OBS_STATE})
 
     def __post_init__(self) -> None:
-        # Image features depend on the dataset (its cameras and size); without a root the env cannot run.
-        if self.root is not None:
-            from rtcn.eval.selection import read_index
+        # Image features depend on the dataset (its cameras and size); without one the env cannot run.
+        if self.root is not None or self.repo_id is not None:
+            from rtcn.data.index import read_index
 
-            index = read_index(Path(self.root), self.repo_id)
+            index = read_index(self.root, self.repo_id)
             self.fps = index.fps
             for cam in index.cameras:
                 shape = (index.image_size, index.image_size, 3)

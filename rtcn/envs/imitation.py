@@ -12,14 +12,14 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
-from rtcn.dataset_features import ACTION_NAMES, STATE_NAMES
-from rtcn.episodes import Episode, load_episode
+from rtcn.data.episodes import Episode, load_episode
+from rtcn.data.features import ACTION_NAMES, STATE_NAMES
+from rtcn.data.index import check_robots, read_index
 from rtcn.errors import RtcnError
-from rtcn.eval.selection import check_robots, read_index
-from rtcn.eval.video import side_by_side
-from rtcn.replay import settle
 from rtcn.robots import robot_task
 from rtcn.sim.env import ArmSim
+from rtcn.sim.replay import settle
+from rtcn.video import side_by_side
 
 
 class CrossRobotImitationEnv(gym.Env):
@@ -37,17 +37,17 @@ class CrossRobotImitationEnv(gym.Env):
         success_threshold_cm: float = 3.0,
         render_mode: str = "rgb_array",
     ):
-        if root is None:
-            raise RtcnError("rtcn_imitation needs the source dataset: pass --env.root=DIR")
+        if root is None and repo_id is None:
+            raise RtcnError("rtcn_imitation needs the source dataset: pass --env.root=DIR or --env.repo_id=USER/NAME")
         check_robots([source_robot, target_robot])
-        self.index = read_index(Path(root), repo_id)
+        self.index = read_index(root, repo_id)
         of_source = self.index.episodes_of([source_robot])
         self.episodes = self.index.check_episodes(list(episodes)) if episodes else of_source
         wrong = [ep for ep in self.episodes if ep not in of_source]
         if not self.episodes or wrong:
             raise RtcnError(
                 f"episodes {wrong or '(none)'} are not {source_robot} episodes; "
-                f"{source_robot} episodes in {root}: {of_source}"
+                f"{source_robot} episodes in {self.index.root}: {of_source}"
             )
         self.source_robot, self.target_robot = source_robot, target_robot
         self.success_threshold_cm = success_threshold_cm

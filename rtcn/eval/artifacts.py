@@ -4,10 +4,11 @@ from pathlib import Path
 
 import numpy as np
 
-from rtcn.eval import plots, video
+from rtcn import video
+from rtcn.eval import plots
 from rtcn.eval.report import Figure, Heading, Paragraph, Report, Table, write_report
-from rtcn.eval.train_log import read_train_log
-from rtcn.policies.tcn.train import LOG_FILE
+from rtcn.runs.checkpoint import LOG_FILE
+from rtcn.runs.train_log import read_train_log
 
 FIGURES_DIR = "figures"
 STATS = ("mean", "median", "p95")
@@ -72,8 +73,8 @@ def write_figures(metrics: dict, result, out: Path) -> dict:
     drawn["video_mp4"], drawn["video_gif"] = video.write_videos(
         frames, out / "side_by_side.mp4", fig_dir / "side_by_side.gif", fps
     )
-    train_log = Path(metrics["policy"]["train_log"])
-    curves = read_train_log(train_log, metrics["policy"]["log_freq"]) if train_log.is_file() else {}
+    train_log = metrics["policy"]["train_log"]
+    curves = read_train_log(Path(train_log), metrics["policy"]["log_freq"]) if train_log else {}
     if curves:
         drawn["losses"] = plots.plot_loss_curves(curves, fig_dir / "losses.png")
     return {name: str(path.relative_to(out)) for name, path in drawn.items()}

@@ -1,6 +1,6 @@
 """One row per eval run (policy x episode set), for comparing policies in docs/RESULTS.md."""
 
-from rtcn.results import markdown_table
+from rtcn.eval.report import markdown_table
 
 HEADER = [
     "policy",

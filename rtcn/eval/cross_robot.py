@@ -13,57 +13,35 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from rtcn.episodes import Episode, load_episode
+from rtcn.data.episodes import Episode, load_episode
+from rtcn.data.features import EEF_POS
+from rtcn.data.index import DatasetIndex, check_robots, read_index
 from rtcn.errors import RtcnError
 from rtcn.eval.artifacts import write_artifacts
 from rtcn.eval.embedding_metrics import alignment_stats
-from rtcn.eval.selection import DatasetIndex, check_robots, read_index, training_episodes
 from rtcn.metrics import error_stats_cm
-from rtcn.policies.tcn.inference import TCNRunner, load_tcn, resolve_checkpoint
-from rtcn.policies.tcn.train import LOG_FILE
-from rtcn.replay import ReplayResult, replay_trajectory
 from rtcn.robots import ROBOTS
+from rtcn.runs.checkpoint import load_checkpoint, training_episodes
+from rtcn.sim.replay import ReplayResult, replay_trajectory
 
 MEAN_POSITION = "mean_position"
 SUPERVISED = "supervised"
-TRAIN_CONFIG_FILE = "train_config.json"
 METRICS_FILE = "metrics.json"
 
 
 @dataclass
 class CrossRobotEvalConfig:
-    policy: Path  # tcn checkpoint (see rtcn.policies.tcn.inference.resolve_checkpoint)
-    root: Path  # LeRobot dataset written by `rtcn collect`
+    policy: str  # tcn checkpoint: local folder or Hub repo id (see rtcn.runs.checkpoint.resolve_checkpoint)
     out: Path
+    root: Path | None = None  # LeRobot dataset written by `rtcn collect`; or give repo_id alone
     repo_id: str | None = None
     # Source episodes; default: those the policy did not train on (all, if it trained on every one).
     episodes: list[int] | None = None
     sources: list[str] | None = None  # source robots; default: every robot in the chosen episodes
     targets: list[str] = field(default_factory=lambda: list(ROBOTS))
-    baseline_policy: Path | None = None  # supervised-only checkpoint (tcn_weight=0)
+    baseline_policy: str | None = None  # supervised-only checkpoint (tcn_weight=0), local or Hub
     holdout_robot: str | None = None  # leave-one-robot-out: this robot is the only source
     device: str = "cpu"
-
-
-@dataclass
-class Checkpoint:
-    """A loaded tcn checkpoint and what its training run left next to it."""
-
-    path: Path
-    runner: TCNRunner
-    train_config: dict
-
-    @property
-    def run_dir(self) -> Path:
-        """OUTPUT_DIR of the lerobot-train run: pretrained_model -> <step> -> checkpoints -> OUTPUT_DIR."""
-        return self.path.parents[2]
-
-
-def load_checkpoint(path: Path, device: str) -> Checkpoint:
-    resolved = resolve_checkpoint(path)
-    config_file = resolved / TRAIN_CONFIG_FILE
-    train_config = json.loads(config_file.read_text()) if config_file.is_file() else {}
-    return Checkpoint(path=resolved, runner=load_tcn(resolved, device=device), train_config=train_config)
 
 
 def source_robots(cfg: CrossRobotEvalConfig) -> list[str]:
@@ -133,18 +111,20 @@ class EpisodeResult:
 def evaluate(cfg: CrossRobotEvalConfig) -> tuple[dict, EpisodeResult]:
     """Run every (source episode, target robot) pair; return metrics.json's content and the first episode's
     arrays (the report's sample; the others are dropped as they go, to bound memory)."""
-    index = read_index(Path(cfg.root), cfg.repo_id)
+    index = read_index(cfg.root, cfg.repo_id)
     source_robots(cfg)  # bad robot names fail before the slow checkpoint load
-    main = load_checkpoint(cfg.policy, cfg.device)
-    baseline = load_checkpoint(cfg.baseline_policy, cfg.device) if cfg.baseline_policy else None
+    main, runner = load_checkpoint(cfg.policy, cfg.device)
+    baseline, baseline_runner = (
+        load_checkpoint(cfg.baseline_policy, cfg.device) if cfg.baseline_policy else (None, None)
+    )
     trained = training_episodes(main.train_config.get("dataset", {}), index) if main.train_config else set()
     episodes = choose_episodes(cfg, index, trained)
-    cameras = [cam for cam in main.runner.cameras if cam in index.cameras]
+    cameras = [cam for cam in runner.cameras if cam in index.cameras]
     if not cameras:
         raise RtcnError(
-            f"the policy reads cameras {', '.join(main.runner.cameras)}; the dataset has {', '.join(index.cameras)}"
+            f"the policy reads cameras {', '.join(runner.cameras)}; the dataset has {', '.join(index.cameras)}"
         )
-    gripper_cmd = float(main.runner.policy.config.held_gripper)
+    gripper_cmd = float(runner.policy.config.held_gripper)
 
     sample: EpisodeResult | None = None
 
@@ -163,11 +143,11 @@ def evaluate(cfg: CrossRobotEvalConfig) -> tuple[dict, EpisodeResult]:
         ep = load_episode(index.root, ep_index, repo_id=index.repo_id)
         source, true = ep.robot, np.asarray(ep.eef_pos, dtype=np.float64)
         images = {cam: ep.images[cam] for cam in cameras}
-        predicted = main.runner.predict_eef(images)
+        predicted = runner.predict_eef(images)
         predictions = {MEAN_POSITION: np.broadcast_to(mean_position, true.shape)}
         if baseline is not None:
-            predictions[SUPERVISED] = baseline.runner.predict_eef(images)
-        embeddings = {cam: main.runner.embed(ep.images[cam], cam) for cam in cameras}
+            predictions[SUPERVISED] = baseline_runner.predict_eef(images)
+        embeddings = {cam: runner.embed(ep.images[cam], cam) for cam in cameras}
         record = {
             "episode": ep_index,
             "robot": source,
@@ -191,7 +171,7 @@ def evaluate(cfg: CrossRobotEvalConfig) -> tuple[dict, EpisodeResult]:
             imitation = replay(target, predicted, render=True)
             floor = replay(target, true, render=False)
             alignment = {
-                cam: alignment_stats(embeddings[cam], main.runner.embed(imitation.images[cam], cam)) for cam in cameras
+                cam: alignment_stats(embeddings[cam], runner.embed(imitation.images[cam], cam)) for cam in cameras
             }
             mean_align = _mean_alignment(list(alignment.values()))
             align_pairs.setdefault(("imitation", source, target), []).append(mean_align)
@@ -230,8 +210,8 @@ def evaluate(cfg: CrossRobotEvalConfig) -> tuple[dict, EpisodeResult]:
             "path": str(main.path),
             "cameras": cameras,
             "held_gripper": gripper_cmd,
-            "train_log": str(main.run_dir / LOG_FILE),
-            "log_freq": int(main.train_config.get("log_freq", 1)),
+            "train_log": None if main.train_log is None else str(main.train_log),
+            "log_freq": main.log_freq,
         },
         "baseline_policy": None if baseline is None else str(baseline.path),
         "evaluated_episodes": episodes,
@@ -304,8 +284,6 @@ def _aggregate(
 def _training_mean_position(index: DatasetIndex, episodes: set[int]) -> np.ndarray:
     """The mean-position baseline's one prediction: the average end-effector position over training frames."""
     from lerobot.datasets import LeRobotDataset
-
-    from rtcn.dataset_features import EEF_POS
 
     table = LeRobotDataset(index.repo_id, root=index.root).hf_dataset.with_format("numpy")
     columns = table.select_columns([EEF_POS, "episode_index"])[:]

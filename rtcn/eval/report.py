@@ -41,6 +41,17 @@ class Report:
         self.blocks.extend(blocks)
 
 
+def markdown_table(header: list[str], rows: list[list[object]]) -> str:
+    """The one Markdown table writer (reports, the demo, the comparison, the benchmarks); floats to 3 digits."""
+
+    def fmt(v: object) -> str:
+        return f"{v:.3g}" if isinstance(v, float) else str(v)
+
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(fmt(v) for v in row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
 def to_markdown(report: Report) -> str:
     lines = [f"# {report.title}", ""]
     for block in report.blocks:
@@ -50,10 +61,7 @@ def to_markdown(report: Report) -> str:
             case Paragraph(text):
                 lines += [text, ""]
             case Table(header, rows):
-                lines.append("| " + " | ".join(header) + " |")
-                lines.append("|" + "---|" * len(header))
-                lines += ["| " + " | ".join(row) + " |" for row in rows]
-                lines.append("")
+                lines += [markdown_table(header, rows), ""]
             case Figure(path, caption):
                 lines += [f"![{caption}]({path})", "", f"*{caption}*", ""]
     return "\n".join(lines)

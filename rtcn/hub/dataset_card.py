@@ -11,7 +11,7 @@ from typing import Any
 from huggingface_hub import DatasetCard
 from lerobot.datasets.utils import create_lerobot_dataset_card
 
-from rtcn.dataset_features import (
+from rtcn.data.features import (
     ACTION,
     EEF_POS,
     EEF_QUAT,
@@ -20,9 +20,9 @@ from rtcn.dataset_features import (
     STATE,
     camera_from_key,
 )
+from rtcn.data.summary import DatasetSummary, summarize
 from rtcn.errors import RtcnError
-from rtcn.hub.summary import DatasetSummary, summarize
-from rtcn.hub.templates import CITATIONS, render
+from rtcn.hub.cards import CITATIONS, render
 from rtcn.robots import ROBOTS
 
 DATASET_TEMPLATE = "rtcn_dataset.md"

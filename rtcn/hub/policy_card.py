@@ -13,16 +13,15 @@ from typing import Any
 from huggingface_hub import ModelCard, ModelCardData
 
 from rtcn import __version__
-from rtcn.dataset_features import camera_from_key
+from rtcn.data.features import camera_from_key
 from rtcn.errors import RtcnError
-from rtcn.eval.train_log import read_train_log
-from rtcn.hub.templates import CITATIONS, render
+from rtcn.hub.cards import CITATIONS, render
 from rtcn.policies.tcn import TCNPolicy
-from rtcn.policies.tcn.train import LOG_FILE
+from rtcn.runs.checkpoint import Checkpoint
+from rtcn.runs.train_log import read_train_log
 
 POLICY_TEMPLATE = "rtcn_policy.md"
 POLICY_TAGS = ["lerobot", "robotics", "tcn", "rtcn", "time-contrastive-networks", "robosuite"]
-TRAIN_CONFIG_FILE = "train_config.json"
 
 
 @dataclass
@@ -32,11 +31,6 @@ class PolicyCardConfig:
     tags: list[str] = field(default_factory=list)
     metrics: Path | None = None  # metrics.json written by `rtcn eval` for this checkpoint
     dataset_repo_id: str | None = None  # Hub dataset it trained on; default: train_config's dataset.repo_id
-
-
-def read_train_config(checkpoint: Path) -> dict[str, Any]:
-    path = checkpoint / TRAIN_CONFIG_FILE
-    return json.loads(path.read_text()) if path.is_file() else {}
 
 
 def training_summary(train_config: dict[str, Any], dataset_repo_id: str | None) -> dict[str, Any] | None:
@@ -53,13 +47,11 @@ def training_summary(train_config: dict[str, Any], dataset_repo_id: str | None) 
     }
 
 
-def last_losses(checkpoint: Path, train_config: dict[str, Any]) -> tuple[int | None, dict[str, float]]:
+def last_losses(checkpoint: Checkpoint) -> tuple[int | None, dict[str, float]]:
     """(step, {curve: value}) at the last step the run's train.log recorded, if the log is next to the run."""
-    # A lerobot-train checkpoint sits at OUTPUT_DIR/checkpoints/<step>/pretrained_model.
-    log = checkpoint.parents[2] / LOG_FILE if len(checkpoint.parents) > 2 else None
-    if log is None or not log.is_file():
+    if checkpoint.train_log is None:
         return None, {}
-    curves = read_train_log(log, int(train_config.get("log_freq", 1)))
+    curves = read_train_log(checkpoint.train_log, checkpoint.log_freq)
     if not curves:
         return None, {}
     last_step = max(steps[-1] for steps, _ in curves.values())
@@ -81,10 +73,9 @@ def evaluation_summary(metrics_path: Path | None) -> dict[str, Any] | None:
     return {"episodes": len(evaluated), "held_out": len(evaluated) - len(seen), "errors": errors}
 
 
-def build_policy_card(policy: TCNPolicy, checkpoint: Path, config: PolicyCardConfig) -> ModelCard:
-    train_config = read_train_config(checkpoint)
-    training = training_summary(train_config, config.dataset_repo_id)
-    losses_step, losses = last_losses(checkpoint, train_config)
+def build_policy_card(policy: TCNPolicy, checkpoint: Checkpoint, config: PolicyCardConfig) -> ModelCard:
+    training = training_summary(checkpoint.train_config, config.dataset_repo_id)
+    losses_step, losses = last_losses(checkpoint)
     card_data = ModelCardData(
         license=config.license,
         library_name="lerobot",

@@ -12,16 +12,16 @@ from pathlib import Path
 from huggingface_hub import HfApi
 
 from rtcn.errors import RtcnError
-from rtcn.hub.access import check_repo_id, hub_error, require_online, require_token
-from rtcn.hub.policy_card import TRAIN_CONFIG_FILE, PolicyCardConfig, build_policy_card
-from rtcn.policies.tcn.inference import load_tcn, resolve_checkpoint
+from rtcn.hub.policy_card import PolicyCardConfig, build_policy_card
+from rtcn.hub_access import check_repo_id, hub_error, require_online, require_token
+from rtcn.runs.checkpoint import TRAIN_CONFIG_FILE, load_checkpoint
 
 RETRY = "rerun the same `rtcn push-policy` command to finish (it reuses the repository)"
 
 
 @dataclass
 class PolicyPushConfig:
-    checkpoint: Path  # see rtcn.policies.tcn.inference.resolve_checkpoint for the accepted paths
+    checkpoint: str  # local folder or Hub repo id: see rtcn.runs.checkpoint.resolve_checkpoint
     repo_id: str
     private: bool = False
     tags: list[str] = field(default_factory=list)
@@ -35,11 +35,11 @@ def push_policy(config: PolicyPushConfig) -> str:
     check_repo_id(config.repo_id)
     require_online("rtcn push-policy")
     require_token()
-    checkpoint = resolve_checkpoint(config.checkpoint)
-    runner = load_tcn(checkpoint)
+    resolved, runner = load_checkpoint(config.checkpoint)
+    checkpoint = resolved.path
     card = build_policy_card(
         runner.policy,
-        checkpoint,
+        resolved,
         PolicyCardConfig(
             repo_id=config.repo_id,
             license=config.license,

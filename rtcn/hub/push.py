@@ -12,10 +12,10 @@ from pathlib import Path
 from lerobot.datasets.dataset_metadata import CODEBASE_VERSION
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
+from rtcn.data.summary import summarize
 from rtcn.errors import RtcnError
-from rtcn.hub.access import check_repo_id, hub_error, require_online, require_token
 from rtcn.hub.dataset_card import CardConfig, card_kwargs, card_tags
-from rtcn.hub.summary import summarize
+from rtcn.hub_access import check_repo_id, hub_error, require_online, require_token
 
 # `LeRobotDataset.push_to_hub` calls in order (lerobot 0.6.1), each with what is on the Hub if it fails.
 PUSH_STEPS: tuple[tuple[str, str, str], ...] = (

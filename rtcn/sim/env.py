@@ -19,7 +19,7 @@ from robosuite.models.arenas import TableArena  # noqa: E402
 from robosuite.models.tasks import ManipulationTask  # noqa: E402
 from scipy.spatial.transform import Rotation  # noqa: E402
 
-from rtcn.dataset_features import N_ARM_JOINTS  # noqa: E402
+from rtcn.data.features import N_ARM_JOINTS  # noqa: E402
 from rtcn.errors import check_choice, check_positive  # noqa: E402
 from rtcn.robots import ROBOTS  # noqa: E402
 from rtcn.sim.cameras import CAMERAS, camera_pose  # noqa: E402

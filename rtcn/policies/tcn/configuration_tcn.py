@@ -6,7 +6,7 @@ from lerobot.configs import NormalizationMode, PreTrainedConfig
 from lerobot.configs.types import FeatureType
 from lerobot.optim import AdamWConfig
 
-from rtcn.dataset_features import EEF_POS, STATE
+from rtcn.data.features import EEF_POS, STATE
 from rtcn.errors import RtcnError, check_choice, check_positive
 
 BACKBONES: tuple[str, ...] = ("conv_softargmax", "resnet18")

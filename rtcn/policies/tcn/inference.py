@@ -11,24 +11,12 @@ from lerobot.configs import PreTrainedConfig
 from lerobot.policies.factory import make_pre_post_processors
 from lerobot.processor import PolicyProcessorPipeline
 
-from rtcn.dataset_features import STATE, camera_from_key, image_key
+from rtcn.data.features import STATE, camera_from_key, image_key
 from rtcn.errors import RtcnError
 
 from .modeling_tcn import TCNPolicy
 
 CONFIG_FILE = "config.json"
-
-
-def resolve_checkpoint(checkpoint: str | Path) -> Path:
-    """A `pretrained_model` folder from a lerobot-train output dir, a checkpoint step dir, or the run dir."""
-    path = Path(checkpoint)
-    for candidate in (path, path / "pretrained_model", path / "checkpoints" / "last" / "pretrained_model"):
-        if (candidate / CONFIG_FILE).is_file():
-            return candidate
-    raise RtcnError(
-        f"no policy checkpoint at {path}: expected {CONFIG_FILE} there, in pretrained_model/, "
-        "or in checkpoints/last/pretrained_model/"
-    )
 
 
 @dataclass
@@ -105,8 +93,16 @@ class TCNRunner:
 
 
 def load_tcn(checkpoint: str | Path, device: str = "cpu") -> TCNRunner:
-    """Load a tcn checkpoint (see `resolve_checkpoint` for the accepted paths) onto `device`."""
-    path = resolve_checkpoint(checkpoint)
+    """Load the tcn policy saved in the folder `checkpoint` (it holds config.json) onto `device`.
+
+    Run folders, step folders and Hub repo ids go through `rtcn.runs.checkpoint.load_checkpoint`.
+    """
+    path = Path(checkpoint)
+    if not (path / CONFIG_FILE).is_file():
+        raise RtcnError(
+            f"no {CONFIG_FILE} in {path}: pass a pretrained_model folder, or resolve a run folder or Hub "
+            "repo id with rtcn.runs.checkpoint.load_checkpoint"
+        )
     policy_type = json.loads((path / CONFIG_FILE).read_text()).get("type")
     if policy_type != TCNPolicy.name:
         raise RtcnError(f"{path} holds a {policy_type!r} policy, not a {TCNPolicy.name!r} one")

@@ -16,7 +16,7 @@ import torch.nn.functional as F  # noqa: N812
 from lerobot.policies.pretrained import PreTrainedPolicy
 from torch import Tensor, nn
 
-from rtcn.dataset_features import EEF_POS
+from rtcn.data.features import EEF_POS
 from rtcn.errors import RtcnError
 
 from .augment import augment_images

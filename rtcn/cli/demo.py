@@ -4,7 +4,6 @@ A smoke run: tiny data, a few seconds of motion per arm. Real numbers come from 
 """
 
 import argparse
-import json
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
@@ -12,13 +11,16 @@ from pathlib import Path
 import imageio.v3 as iio
 import numpy as np
 
-from rtcn.cli import add_command
+from rtcn.cli.flags import add_command, add_config_flags, config_from_args
+from rtcn.cli.replay import replay_episode
 from rtcn.collect import CollectConfig, collect_dataset
-from rtcn.episodes import load_episode, open_dataset
+from rtcn.data.episodes import load_episode
+from rtcn.data.index import read_index
+from rtcn.data.locate import read_collection
 from rtcn.eval.cross_robot import CrossRobotEvalConfig, run_eval
-from rtcn.policies.tcn.train import run_training
-from rtcn.replay import replay_episode
+from rtcn.eval.report import markdown_table
 from rtcn.robots import ROBOTS
+from rtcn.runs.train import run_training
 
 
 @dataclass
@@ -35,11 +37,9 @@ class DemoConfig:
 
 def contact_sheet(root: Path, out: Path, frames_per_robot: int = 4) -> Path:
     """One row per robot (first episode of each), a few frames across, all cameras side by side."""
-    dataset = open_dataset(root)
-    firsts = {}
-    for ep in range(dataset.meta.total_episodes):
-        task = dataset.meta.episodes[ep]["tasks"][0]
-        firsts.setdefault(task.split(":")[0], ep)
+    firsts: dict[str, int] = {}
+    for ep, robot in enumerate(read_index(root).robots):
+        firsts.setdefault(robot, ep)
     rows = []
     for robot in ROBOTS:
         if robot not in firsts:
@@ -103,10 +103,11 @@ def run_demo(config: DemoConfig) -> Path:
 
 def write_report(config: DemoConfig, out: Path, root: Path, replay: dict, metrics: dict) -> None:
     sheet = contact_sheet(root, out / "contact_sheet.png")
-    collection = json.loads((root / "meta" / "rtcn_collection.json").read_text())
+    collection = read_collection(root)
     err = replay["tracking_error_cm"]
-    tracking = "\n".join(
-        f"| {robot} | {v['mean']:.2f} | {v['p95']:.2f} |" for robot, v in collection["tracking_error_cm"].items()
+    tracking = markdown_table(
+        ["robot", "mean", "p95"],
+        [[robot, f"{v['mean']:.2f}", f"{v['p95']:.2f}"] for robot, v in collection["tracking_error_cm"].items()],
     )
     (out / "report.md").write_text(
         f"""# rtcn demo (smoke run)
@@ -123,8 +124,6 @@ randomization `{collection["randomize"]}`, seed {collection["seed"]}.
 
 Tracking error of the collecting arm (commanded vs achieved end-effector, cm):
 
-| robot | mean | p95 |
-|---|---|---|
 {tracking}
 
 ## Ground-truth replay: Panda episode 0 on Sawyer
@@ -140,23 +139,28 @@ loss curves, predicted vs true paths, embedding plots and the side-by-side video
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    d = DemoConfig()
     p = add_command(
         subparsers,
         "demo",
         help="run the whole pipeline on a tiny default and write outputs/demo/report.md",
         description="Smoke run of rtcn on tiny data (what `make demo` runs). Real numbers: recipes/benchmark.sh.",
     )
-    p.add_argument("--out", type=Path, default=d.out, help="output folder (replaced)")
-    p.add_argument("--episodes", type=int, default=d.episodes, help="episodes per robot")
-    p.add_argument("--frames", type=int, default=d.frames, help="frames per episode")
-    p.add_argument("--image-size", type=int, default=d.image_size, help="image side in pixels")
-    p.add_argument("--workers", type=int, default=d.workers, help="collection processes")
-    p.add_argument("--seed", type=int, default=d.seed, help="collection seed")
-    p.add_argument("--train-steps", type=int, default=d.train_steps, help="lerobot-train optimizer steps")
-    p.add_argument("--batch-size", type=int, default=d.batch_size, help="lerobot-train batch size")
-    p.set_defaults(
-        func=lambda a: run_demo(
-            DemoConfig(a.out, a.episodes, a.frames, a.image_size, a.workers, a.seed, a.train_steps, a.batch_size)
-        )
+    add_config_flags(
+        p,
+        DemoConfig,
+        {
+            "out": "output folder (replaced)",
+            "episodes": "episodes per robot",
+            "frames": "frames per episode",
+            "image_size": "image side in pixels",
+            "workers": "collection processes",
+            "seed": "collection seed",
+            "train_steps": "lerobot-train optimizer steps",
+            "batch_size": "lerobot-train batch size",
+        },
     )
+    p.set_defaults(func=handle_demo)
+
+
+def handle_demo(args: argparse.Namespace) -> None:
+    run_demo(config_from_args(DemoConfig, args))

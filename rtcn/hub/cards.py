@@ -1,12 +1,15 @@
-"""The card templates in dataset_cards/, rendered strictly (a figure missing from the context is an error),
-and the citations every card carries."""
+"""The card templates in rtcn/hub/templates/ (package data, so a wheel install has them), rendered strictly
+(a figure missing from the context is an error), and the citations every card carries.
 
-from pathlib import Path
+The top-level dataset_cards/ holds links to these files, for readers of the repository.
+"""
+
 from typing import Any
 
 import jinja2
 
-CARDS_DIR = Path(__file__).resolve().parents[2] / "dataset_cards"
+TEMPLATES_PACKAGE = "rtcn.hub"
+TEMPLATES_DIR = "templates"
 
 CITATIONS = """\
 @inproceedings{sermanet2018tcn,
@@ -39,6 +42,8 @@ CITATIONS = """\
 
 def render(template: str, **context: Any) -> str:
     env = jinja2.Environment(
-        loader=jinja2.FileSystemLoader(CARDS_DIR), undefined=jinja2.StrictUndefined, keep_trailing_newline=True
+        loader=jinja2.PackageLoader(TEMPLATES_PACKAGE, TEMPLATES_DIR),
+        undefined=jinja2.StrictUndefined,
+        keep_trailing_newline=True,
     )
     return env.get_template(template).render(**context)

@@ -1,4 +1,7 @@
-"""Write a benchmark's table into docs/RESULTS.md under its own heading, with the command that made it."""
+"""Write a benchmark's table into docs/RESULTS.md under its own heading, with the command that made it.
+
+Benchmark code, not library code: the rtcn package never writes the repository's docs.
+"""
 
 import os
 import re
@@ -6,16 +9,10 @@ import sys
 from datetime import UTC, datetime
 from pathlib import Path
 
-RESULTS_PATH = Path(__file__).resolve().parents[1] / "docs" / "RESULTS.md"
+from rtcn.eval.report import markdown_table
 
-
-def markdown_table(header: list[str], rows: list[list[object]]) -> str:
-    def fmt(v: object) -> str:
-        return f"{v:.3g}" if isinstance(v, float) else str(v)
-
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(fmt(v) for v in row) + " |" for row in rows]
-    return "\n".join(lines)
+RESULTS_PATH = Path(__file__).resolve().parent.parent / "docs" / "RESULTS.md"
+__all__ = ["RESULTS_PATH", "markdown_table", "write_section"]
 
 
 def write_section(title: str, body: str, command: str | None = None, path: Path = RESULTS_PATH) -> Path:

@@ -3,11 +3,11 @@
 import argparse
 from pathlib import Path
 
-from rtcn.cli import add_command
-from rtcn.episodes import locate_dataset
-
-from .selection import select_best_checkpoint, write_scores
-from .train import LOSSES, run_training
+from rtcn.cli.flags import add_command, add_dataset_flags
+from rtcn.data.locate import locate_dataset
+from rtcn.runs.best_checkpoint import select_best_checkpoint, write_scores
+from rtcn.runs.checkpoint import CHECKPOINTS_DIR, LOG_FILE
+from rtcn.runs.train import LOSSES, run_training
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -18,36 +18,38 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Run lerobot-train with --policy.type=tcn on a collected dataset (CPU, offline). Extra "
         "lerobot-train flags go after `--`, e.g. `-- --dataset.eval_split=0.2 --eval_steps=100`.",
     )
-    p.add_argument("--root", type=Path, help="dataset folder (from rtcn collect); or give --repo-id alone")
-    p.add_argument("--repo-id", default=None, help="dataset repo id (default: the one the collection recorded)")
-    p.add_argument("--output-dir", type=Path, required=True, help="new folder for checkpoints and train.log")
+    add_dataset_flags(p)
+    p.add_argument(
+        "--out", "--output-dir", dest="out", type=Path, required=True, help="new folder for checkpoints and train.log"
+    )
     p.add_argument("--steps", type=int, default=2000, help="optimizer steps")
     p.add_argument("--batch-size", type=int, default=8, help="samples (anchor frames) per step")
     p.add_argument("--loss", default="triplet", choices=LOSSES, help="time-contrastive loss, or regression only")
     p.add_argument("overrides", nargs="*", help="extra lerobot-train --key=value flags (after --)")
-    p.set_defaults(func=run_train)
+    p.set_defaults(func=handle_train)
 
     p = add_command(
         subparsers,
         "best-checkpoint",
         help="pick the checkpoint of a run with the lowest held-out end-effector error",
         description="Load every checkpoint of a lerobot-train run, predict the episodes its "
-        "--dataset.eval_split held out and report the mean end-effector error (cm) of each.",
+        "--dataset.eval_split held out and report the mean end-effector error (cm) of each; "
+        "writes RUN_DIR/best_checkpoint.json.",
     )
-    p.add_argument("--run-dir", type=Path, required=True, help="the lerobot-train --output_dir")
+    p.add_argument("--run-dir", type=Path, required=True, help="the `rtcn train --out` (lerobot-train --output_dir)")
     p.add_argument(
         "--episodes", type=int, nargs="+", default=None, help="score on these episodes instead of the held-out ones"
     )
-    p.set_defaults(func=run_best_checkpoint)
+    p.set_defaults(func=handle_best_checkpoint)
 
 
-def run_train(args: argparse.Namespace) -> None:
+def handle_train(args: argparse.Namespace) -> None:
     repo_id, root = locate_dataset(args.root, args.repo_id)
-    out = run_training(root, repo_id, args.output_dir, args.steps, args.batch_size, args.loss, args.overrides)
-    print(f"checkpoints in {out / 'checkpoints'}; log in {out / 'train.log'}")
+    out = run_training(root, repo_id, args.out, args.steps, args.batch_size, args.loss, args.overrides)
+    print(f"checkpoints in {out / CHECKPOINTS_DIR}; log in {out / LOG_FILE}")
 
 
-def run_best_checkpoint(args: argparse.Namespace) -> None:
+def handle_best_checkpoint(args: argparse.Namespace) -> None:
     best, scores = select_best_checkpoint(args.run_dir, args.episodes)
     for score in scores:
         print(f"step {score.step:>7}: held-out eef error {score.eef_err_cm:6.2f} cm")

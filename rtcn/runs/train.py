@@ -6,12 +6,11 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from rtcn.errors import RtcnError, check_choice, check_positive
-
-from .configuration_tcn import TCN_LOSSES
+from rtcn.policies.tcn.configuration_tcn import TCN_LOSSES
+from rtcn.runs.checkpoint import LOG_FILE
 
 # "supervised" is the regression-only baseline: the triplet data layout with tcn_weight 0.
 LOSSES: tuple[str, ...] = (*TCN_LOSSES, "supervised")
-LOG_FILE = "train.log"
 
 
 def train_command(
@@ -57,7 +56,7 @@ def run_training(
     """Run lerobot-train in a subprocess; return `output_dir`, which then holds checkpoints/ and train.log.
 
     A subprocess keeps LeRobot's global logging and plugin registration out of the caller. Its output is
-    echoed (unless `quiet`) and saved to `<output_dir>/train.log`, which rtcn.eval.train_log parses.
+    echoed (unless `quiet`) and saved to `<output_dir>/train.log`, which rtcn.runs.train_log parses.
     """
     output_dir = Path(output_dir)
     if output_dir.exists():

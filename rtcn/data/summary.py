@@ -14,11 +14,12 @@ import pyarrow.parquet as pq
 from lerobot.datasets.dataset_metadata import LeRobotDatasetMetadata
 from lerobot.datasets.utils import DEFAULT_VIDEO_PATH, EPISODES_DIR, INFO_PATH, DatasetInfo
 
-from rtcn.dataset_features import EEF_POS, camera_from_key
+from rtcn.data.features import EEF_POS, camera_from_key
+from rtcn.data.index import episode_robots
+from rtcn.data.locate import COLLECTION_PATH, require_dataset
+from rtcn.data.locate import read_collection as read_collection_file
 from rtcn.errors import RtcnError
-from rtcn.robots import robot_from_task
 
-COLLECTION_PATH = "meta/rtcn_collection.json"
 COLLECTION_KEYS = (
     "rtcn_version",
     "robots",
@@ -58,13 +59,13 @@ class DatasetSummary:
 
 
 def read_collection(root: Path) -> dict[str, Any]:
-    path = root / COLLECTION_PATH
-    if not path.is_file():
+    """meta/rtcn_collection.json, checked to hold every key the card states."""
+    collection = read_collection_file(root)
+    if collection is None:
         raise RtcnError(f"{root} has no {COLLECTION_PATH}: only datasets written by `rtcn collect` can be pushed")
-    collection = json.loads(path.read_text())
     missing = [key for key in COLLECTION_KEYS if key not in collection]
     if missing:
-        raise RtcnError(f"{path} lacks {', '.join(missing)}; {RECOLLECT}")
+        raise RtcnError(f"{root / COLLECTION_PATH} lacks {', '.join(missing)}; {RECOLLECT}")
     return collection
 
 
@@ -76,8 +77,7 @@ def check_complete(root: Path, allow_partial: bool = False) -> None:
     Runs on the raw files before LeRobot opens the dataset: LeRobot falls back to downloading from the Hub
     when local metadata is missing, which would turn "not finalized" into a confusing network error.
     """
-    if not (root / INFO_PATH).is_file():
-        raise RtcnError(f"{root} is not a LeRobot dataset (no {INFO_PATH}); pass the --root that `rtcn collect` wrote")
+    require_dataset(root)
     info = json.loads((root / INFO_PATH).read_text())
     collection = read_collection(root)
 
@@ -123,7 +123,7 @@ def summarize(root: Path, repo_id: str, allow_partial: bool = False) -> DatasetS
     check_complete(root, allow_partial)
     meta = LeRobotDatasetMetadata(repo_id, root=root)
     lengths = list(meta.episodes["length"])
-    robots = Counter(robot_from_task(tasks[0]) for tasks in meta.episodes["tasks"])
+    robots = Counter(episode_robots(meta))
     shapes = {tuple(meta.features[key]["shape"]) for key in meta.video_keys}
     if len(shapes) != 1:
         raise RtcnError(f"{root}: cameras differ in image shape ({sorted(shapes)}); {RECOLLECT}")

@@ -11,14 +11,11 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from rtcn.episodes import Episode, load_episode
-from rtcn.errors import RtcnError
-from rtcn.eval.selection import read_index, training_episodes
+from rtcn.data.episodes import Episode, load_episode
 from rtcn.metrics import error_stats_cm
+from rtcn.policies.tcn.inference import load_tcn
+from rtcn.runs.checkpoint import checkpoint_dirs, held_out_episodes, resolve_checkpoint
 
-from .inference import load_tcn
-
-TRAIN_CONFIG = "train_config.json"
 SCORES_FILE = "best_checkpoint.json"  # written next to checkpoints/ by write_scores
 
 
@@ -29,37 +26,14 @@ class CheckpointScore:
     eef_err_cm: float  # mean over every frame of the held-out episodes
 
 
-def checkpoint_dirs(run_dir: str | Path) -> list[tuple[int, Path]]:
-    """(step, pretrained_model folder) of each numbered checkpoint of a lerobot-train output dir."""
-    root = Path(run_dir) / "checkpoints"
-    found = sorted(
-        (int(d.name), d / "pretrained_model")
-        for d in root.glob("*")
-        if d.name.isdigit() and (d / "pretrained_model").is_dir()
-    )
-    if not found:
-        raise RtcnError(f"no checkpoints under {root}; is {run_dir} a lerobot-train --output_dir?")
-    return found
-
-
-def held_out_episodes(train_config: dict) -> list[int]:
-    """The episodes lerobot-train held out (the last ceil(n * eval_split) of each robot's), from its config."""
-    dataset = train_config["dataset"]
-    if not dataset.get("eval_split"):
-        raise RtcnError("the run was trained without --dataset.eval_split, so no episode was held out")
-    index = read_index(Path(dataset["root"]), dataset["repo_id"])
-    trained = training_episodes(dataset, index)
-    return [ep for ep in dataset.get("episodes") or range(len(index.robots)) if ep not in trained]
-
-
 def score_checkpoints(run_dir: str | Path, episodes: list[int] | None = None) -> list[CheckpointScore]:
     """Held-out eef error of every checkpoint; `episodes` overrides the run's own held-out split."""
     checkpoints = checkpoint_dirs(run_dir)
-    train_config = json.loads((checkpoints[-1][1] / TRAIN_CONFIG).read_text())
+    train_config = resolve_checkpoint(checkpoints[-1][1]).train_config
     if episodes is None:
         episodes = held_out_episodes(train_config)
-    root, repo_id = train_config["dataset"]["root"], train_config["dataset"]["repo_id"]
-    data: list[Episode] = [load_episode(Path(root), ep, repo_id) for ep in episodes]
+    dataset = train_config["dataset"]
+    data: list[Episode] = [load_episode(dataset.get("root"), ep, dataset["repo_id"]) for ep in episodes]
     scores = []
     for step, path in tqdm(checkpoints, desc="checkpoints", unit="ckpt"):
         runner = load_tcn(path)

@@ -1,34 +1,17 @@
 """`rtcn` console script: one subcommand per job, each a thin layer over a library function.
 
-Every subcommand module exposes `register(subparsers)`, which adds its parser and sets `func`
-(called with the parsed namespace). Bad input raises `RtcnError`, printed here as one line.
+Bad input raises `RtcnError`, printed here as one line.
 """
 
 import argparse
-import importlib
 import sys
 
 from rtcn import __version__
+from rtcn.cli import collect, compare, demo, eval, hub, replay, train
 from rtcn.errors import RtcnError
 
-# Modules that each add one or more subcommands, in the order `rtcn --help` lists them.
-COMMAND_MODULES: list[str] = [
-    "rtcn.collect_cli",
-    "rtcn.replay_cli",
-    "rtcn.demo",
-    "rtcn.hub.cli",
-    "rtcn.eval.cli",
-    "rtcn.policies.tcn.cli",
-]
-
-
-def add_command(
-    subparsers: argparse._SubParsersAction, name: str, help: str, description: str
-) -> argparse.ArgumentParser:
-    """A subcommand parser whose --help shows every flag's default."""
-    return subparsers.add_parser(
-        name, help=help, description=description, formatter_class=argparse.ArgumentDefaultsHelpFormatter
-    )
+# Command modules, in the order `rtcn --help` lists their commands.
+COMMAND_MODULES = (collect, replay, demo, hub, eval, compare, train)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -39,8 +22,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"rtcn {__version__}")
     subparsers = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for name in COMMAND_MODULES:
-        importlib.import_module(name).register(subparsers)
+    for module in COMMAND_MODULES:
+        module.register(subparsers)
     return parser
 
 

@@ -1,0 +1,80 @@
+"""`rtcn compare`: evaluate several tcn checkpoints on one dataset with `rtcn eval`'s library call, and
+write their comparison table.
+
+Each `--policy NAME=CKPT` is evaluated on the episodes it did not train on, or on `--episodes` (every
+source robot, every target robot); each `--loo ROBOT=NAME=CKPT` (a checkpoint trained without ROBOT) is
+evaluated with ROBOT as the only source, on the same episodes. Every run writes its own OUT/<run>/
+(metrics.json, report.md, figures); the table goes to OUT/comparison.md.
+
+    rtcn compare --root data/bench --out outputs/bench_eval \\
+        --policy tcn=runs/tcn --policy supervised=runs/sup --loo Jaco=tcn=runs/tcn_no_jaco
+"""
+
+import argparse
+import time
+from pathlib import Path
+
+from rtcn.cli.flags import OUT_HELP, add_command, add_dataset_flags
+from rtcn.errors import RtcnError
+from rtcn.eval.compare import comparison_table
+from rtcn.eval.cross_robot import CrossRobotEvalConfig, run_eval
+
+COMPARISON_FILE = "comparison.md"
+
+
+def _fields(spec: str, parts: int, flag: str) -> list[str]:
+    fields = spec.split("=", parts - 1)
+    if len(fields) != parts or not all(fields):
+        raise RtcnError(f"{flag} {spec!r}: expected {'='.join(['X'] * parts)}")
+    return fields
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = add_command(
+        subparsers,
+        "compare",
+        help="evaluate several checkpoints (and leave-one-robot-out ones) and tabulate them",
+        description=__doc__.split("\n\n")[1],
+    )
+    add_dataset_flags(p)
+    p.add_argument("--out", type=Path, required=True, help=f"{OUT_HELP}: one subfolder per run, plus {COMPARISON_FILE}")
+    p.add_argument("--policy", action="append", default=[], metavar="NAME=CKPT", help="evaluated on held-out episodes")
+    p.add_argument(
+        "--loo", action="append", default=[], metavar="ROBOT=NAME=CKPT", help="a checkpoint trained without ROBOT"
+    )
+    p.add_argument(
+        "--episodes",
+        type=int,
+        nargs="+",
+        default=None,
+        help="source episodes for every run (default: each one's held-out)",
+    )
+    p.add_argument("--device", default="cpu", help="torch device for the policies")
+    p.set_defaults(func=handle_compare)
+
+
+def handle_compare(args: argparse.Namespace) -> None:
+    plans = [(name, ckpt, None) for name, ckpt in (_fields(s, 2, "--policy") for s in args.policy)]
+    plans += [(name, ckpt, robot) for robot, name, ckpt in (_fields(s, 3, "--loo") for s in args.loo)]
+    if not plans:
+        raise RtcnError("nothing to compare: pass --policy NAME=CKPT and/or --loo ROBOT=NAME=CKPT")
+    runs, lines = {}, []
+    for name, ckpt, holdout in plans:
+        label = name if holdout is None else f"{name}, leave {holdout} out"
+        run_dir = args.out / (name if holdout is None else f"{name}_loo_{holdout}")
+        start = time.monotonic()
+        cfg = CrossRobotEvalConfig(
+            policy=ckpt,
+            root=args.root,
+            repo_id=args.repo_id,
+            out=run_dir,
+            episodes=args.episodes,
+            holdout_robot=holdout,
+            device=args.device,
+        )
+        runs[label] = run_eval(cfg)
+        lines.append(f"- {label}: `{run_dir}/report.md` ({time.monotonic() - start:.0f} s)")
+    body = f"{comparison_table(runs)}\n\n" + "\n".join(lines)
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / COMPARISON_FILE).write_text(body + "\n")
+    print(body)

@@ -1,0 +1,55 @@
+"""`rtcn eval`: watch robot A, act with robot B, measure, report (flags from CrossRobotEvalConfig)."""
+
+import argparse
+
+from rtcn.cli.flags import OUT_HELP, REPO_ID_HELP, ROOT_HELP, add_command, add_config_flags, config_from_args
+from rtcn.eval.cross_robot import METRICS_FILE, CrossRobotEvalConfig, run_eval
+from rtcn.robots import ROBOTS
+
+CHECKPOINT_HELP = "a run folder, checkpoints/<step>, its pretrained_model/, or a Hub model repo id USER/NAME"
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = add_command(
+        subparsers,
+        "eval",
+        help="cross-robot imitation eval of a tcn checkpoint: metrics.json, figures, report",
+        description=(
+            "For every source episode and target robot: predict the source's end-effector path from its "
+            "video, replay it on the target in robosuite, and measure prediction, imitation and floor "
+            "errors (cm), baselines, and embedding alignment. Writes OUT/metrics.json and OUT/report.md."
+        ),
+    )
+    add_config_flags(
+        parser,
+        CrossRobotEvalConfig,
+        {
+            "policy": f"tcn checkpoint: {CHECKPOINT_HELP}",
+            "root": ROOT_HELP,
+            "repo_id": REPO_ID_HELP,
+            "out": f"{OUT_HELP} for metrics.json and the report",
+            "episodes": "source episode indices; unset: those the policy did not train on (all, if it trained on every one)",
+            "sources": f"source robots to watch, of {', '.join(ROBOTS)}; unset: all",
+            "targets": "target robots that imitate",
+            "baseline_policy": f"supervised-only tcn checkpoint (tcn_weight=0) to compare against: {CHECKPOINT_HELP}",
+            "holdout_robot": "leave-one-robot-out: evaluate only this robot as the source and report it as its own table",
+            "device": "torch device for the policy",
+        },
+        policy={"metavar": "CKPT"},
+        baseline_policy={"metavar": "CKPT"},
+        root={"metavar": "DIR"},
+        out={"metavar": "DIR"},
+        episodes={"metavar": "N"},
+        sources={"metavar": "ROBOT"},
+        targets={"metavar": "ROBOT"},
+        holdout_robot={"metavar": "ROBOT"},
+    )
+    parser.set_defaults(func=handle_eval)
+
+
+def handle_eval(args: argparse.Namespace) -> None:
+    metrics = run_eval(config_from_args(CrossRobotEvalConfig, args))
+    overall = metrics["aggregate"]["overall"]
+    means = {k: overall[f"{k}_cm"]["mean"] for k in ("prediction", "imitation", "floor")}
+    print(", ".join(f"{k} {v:.2f} cm" for k, v in means.items()) + " (means over frames)")
+    print(f"wrote {args.out / METRICS_FILE} and {args.out / metrics['outputs']['report_md']}")

@@ -1,0 +1,73 @@
+"""What an rtcn dataset holds, per episode, read from its metadata only (no video decoding): instant.
+
+`episode_robots` is the one way the robot of each episode is read (from its task string, see
+`rtcn.robots.robot_task`); the card, the eval, the env and the demo all go through it.
+"""
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from lerobot.datasets import LeRobotDatasetMetadata
+
+from rtcn.data.features import EEF_POS, IMAGE_KEY_PREFIX, STATE, camera_from_key, image_key
+from rtcn.data.locate import locate_dataset
+from rtcn.errors import RtcnError, check_choice
+from rtcn.robots import ROBOTS, robot_from_task
+
+REQUIRED_FEATURES = (EEF_POS, STATE)
+
+
+@dataclass(frozen=True)
+class DatasetIndex:
+    root: Path
+    repo_id: str
+    fps: int
+    cameras: tuple[str, ...]
+    image_size: int
+    robots: tuple[str, ...]  # robot of each episode, by episode index
+    lengths: tuple[int, ...]  # frames of each episode
+
+    def episodes_of(self, robots: list[str] | tuple[str, ...]) -> list[int]:
+        return [i for i, robot in enumerate(self.robots) if robot in robots]
+
+    def check_episodes(self, episodes: list[int]) -> list[int]:
+        for ep in episodes:
+            check_episode(ep, len(self.robots))
+        return episodes
+
+
+def check_episode(index: int, total: int) -> int:
+    if not 0 <= index < total:
+        raise RtcnError(f"episode {index} is out of range; the dataset has episodes 0..{total - 1}")
+    return index
+
+
+def check_robots(robots: list[str]) -> list[str]:
+    return [check_choice("robot", r, ROBOTS) for r in robots]
+
+
+def episode_robots(meta: LeRobotDatasetMetadata) -> tuple[str, ...]:
+    """The robot of each episode, by episode index, from the first task of each."""
+    return tuple(robot_from_task(tasks[0]) for tasks in meta.episodes["tasks"])
+
+
+def read_index(root: Path | None, repo_id: str | None = None) -> DatasetIndex:
+    """Index of the rtcn dataset at `root` or `repo_id` (see `locate_dataset`); raises when it lacks rtcn's features."""
+    repo_id, root = locate_dataset(root, repo_id)
+    meta = LeRobotDatasetMetadata(repo_id, root=root)
+    cameras = tuple(camera_from_key(k) for k in meta.features if k.startswith(IMAGE_KEY_PREFIX))
+    missing = [k for k in REQUIRED_FEATURES if k not in meta.features]
+    missing += [] if cameras else [f"{IMAGE_KEY_PREFIX}*"]
+    if missing:
+        raise RtcnError(
+            f"dataset {root} lacks the features rtcn needs: {', '.join(missing)} (has: {', '.join(meta.features)})"
+        )
+    return DatasetIndex(
+        root=root,
+        repo_id=meta.repo_id,
+        fps=int(meta.fps),
+        cameras=cameras,
+        image_size=int(meta.features[image_key(cameras[0])]["shape"][0]),
+        robots=episode_robots(meta),
+        lengths=tuple(int(n) for n in meta.episodes["length"]),
+    )

@@ -1,0 +1,101 @@
+"""Find a dataset from `--root` and/or `--repo-id`, and read the collector's `meta/rtcn_collection.json`.
+
+With only a repo id the dataset comes through LeRobot, which downloads it into its cache under
+`HF_LEROBOT_HOME`; offline, the cached copy is used as is. This module is the one place that decides
+whether a folder is a LeRobot dataset and that knows the name of the collection record.
+"""
+
+import json
+from pathlib import Path
+from typing import Any
+
+from huggingface_hub import snapshot_download
+from lerobot.datasets.dataset_metadata import CODEBASE_VERSION
+from lerobot.datasets.utils import INFO_PATH
+from lerobot.utils.constants import HF_LEROBOT_HUB_CACHE
+
+from rtcn.errors import RtcnError
+from rtcn.hub_access import check_repo_id, hub_error, is_offline
+
+COLLECTION_PATH = "meta/rtcn_collection.json"  # written by rtcn.collect next to LeRobot's meta/info.json
+
+
+def is_dataset(root: Path) -> bool:
+    """True when `root` holds LeRobot's meta/info.json (a dataset, finalized or being written)."""
+    return (Path(root) / INFO_PATH).is_file()
+
+
+def require_dataset(root: Path, flag: str = "--root") -> Path:
+    """`root` if it is a LeRobot dataset, else the one error every dataset-reading command raises."""
+    root = Path(root)
+    if not is_dataset(root):
+        raise RtcnError(
+            f"{flag} {root} is not a LeRobot dataset (no {INFO_PATH}); pass the folder `rtcn collect` "
+            "wrote, or --repo-id USER/NAME to download one"
+        )
+    return root
+
+
+def finished_episodes(root: Path) -> int:
+    """Episodes LeRobot's meta/info.json counts (0 when there is no dataset at `root`)."""
+    info = Path(root) / INFO_PATH
+    return json.loads(info.read_text()).get("total_episodes", 0) if info.is_file() else 0
+
+
+def read_collection(root: Path) -> dict[str, Any] | None:
+    """meta/rtcn_collection.json as the collector wrote it, or None when `root` has none."""
+    path = Path(root) / COLLECTION_PATH
+    return json.loads(path.read_text()) if path.is_file() else None
+
+
+def download_dataset(repo_id: str) -> Path:
+    """Root of the Hub dataset `repo_id` in LeRobot's cache, downloading it unless offline."""
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    if is_offline():
+        # LeRobot asks the Hub for the version tags before it looks in its cache; offline, look directly.
+        return Path(
+            snapshot_download(
+                repo_id,
+                repo_type="dataset",
+                revision=CODEBASE_VERSION,
+                cache_dir=HF_LEROBOT_HUB_CACHE,
+                local_files_only=True,
+            )
+        )
+    return Path(LeRobotDataset(repo_id).root)
+
+
+def locate_dataset(root: Path | None, repo_id: str | None = None) -> tuple[str, Path]:
+    """(repo id, local root) of the dataset named by a command's `--root` and/or `--repo-id`.
+
+    A root wins: it is read in place, and the repo id (default: the one the collection recorded, else
+    `local/<folder name>`) is only a label. A repo id alone downloads the dataset (or uses LeRobot's cache).
+    """
+    if root is not None:
+        root = require_dataset(root)
+        recorded = (read_collection(root) or {}).get("repo_id")
+        return repo_id or recorded or f"local/{root.name}", root
+    if repo_id is None:
+        raise RtcnError("no dataset given: pass --root DIR (a local dataset) or --repo-id USER/NAME (on the Hub)")
+    check_repo_id(repo_id)
+    try:
+        return repo_id, download_dataset(repo_id)
+    except Exception as err:
+        failure = hub_error(err, repo_id)
+        if failure is None:
+            raise
+        raise failure from err
+
+
+def dataset_repo_id(root: Path) -> str:
+    """The repo id of the local dataset at `root` (the one its collection recorded, else `local/<name>`)."""
+    return locate_dataset(root)[0]
+
+
+def open_dataset(root: Path | None, repo_id: str | None = None, episodes: list[int] | None = None):
+    """LeRobotDataset at `root`, or downloaded by `repo_id` (see `locate_dataset`)."""
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    repo_id, root = locate_dataset(root, repo_id)
+    return LeRobotDataset(repo_id, root=root, episodes=episodes)

@@ -1,0 +1,136 @@
+"""The lerobot-train output layout, and the one resolver from a checkpoint spec to its files.
+
+lerobot-train 0.6.1 writes `OUTPUT_DIR/checkpoints/<step>/pretrained_model/` (config.json, weights, the
+processors and train_config.json) with `checkpoints/last` pointing at the newest step; `rtcn train` adds
+`OUTPUT_DIR/train.log`; `rtcn push-policy` uploads the pretrained_model files to a Hub model repo's root.
+A spec is any of: a pretrained_model folder, a step folder, a run folder (its last checkpoint), or a Hub
+repo id USER/NAME (downloaded into the Hugging Face cache; offline, the cached copy is used).
+"""
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from huggingface_hub import snapshot_download
+
+from rtcn.data.index import DatasetIndex, read_index
+from rtcn.errors import RtcnError
+from rtcn.hub_access import check_repo_id, hub_error, is_offline
+from rtcn.policies.tcn.inference import CONFIG_FILE, TCNRunner, load_tcn
+
+CHECKPOINTS_DIR = "checkpoints"
+LAST = "last"
+PRETRAINED_DIR = "pretrained_model"
+TRAIN_CONFIG_FILE = "train_config.json"
+LOG_FILE = "train.log"  # written by rtcn.runs.train next to checkpoints/
+
+
+@dataclass(frozen=True)
+class Checkpoint:
+    """Where a checkpoint's files are, and what its training run left next to it."""
+
+    path: Path  # the folder holding config.json (a pretrained_model folder, or a Hub snapshot)
+    run_dir: Path | None  # the lerobot-train OUTPUT_DIR it sits in; None for a Hub download or a loose folder
+
+    @property
+    def train_config(self) -> dict[str, Any]:
+        """lerobot-train's saved TrainPipelineConfig ({} when the checkpoint has none)."""
+        path = self.path / TRAIN_CONFIG_FILE
+        return json.loads(path.read_text()) if path.is_file() else {}
+
+    @property
+    def train_log(self) -> Path | None:
+        """The run's train.log, when the checkpoint sits in a run folder that has one."""
+        log = self.run_dir / LOG_FILE if self.run_dir is not None else None
+        return log if log is not None and log.is_file() else None
+
+    @property
+    def log_freq(self) -> int:
+        return int(self.train_config.get("log_freq", 1))
+
+
+def run_dir_of(pretrained: Path) -> Path | None:
+    """OUTPUT_DIR of `OUTPUT_DIR/checkpoints/<step>/pretrained_model`, else None."""
+    if pretrained.name == PRETRAINED_DIR and pretrained.parent.parent.name == CHECKPOINTS_DIR:
+        return pretrained.parent.parent.parent
+    return None
+
+
+def _local(path: Path) -> Checkpoint | None:
+    for candidate in (path, path / PRETRAINED_DIR, path / CHECKPOINTS_DIR / LAST / PRETRAINED_DIR):
+        if (candidate / CONFIG_FILE).is_file():
+            return Checkpoint(path=candidate, run_dir=run_dir_of(candidate))
+    return None
+
+
+def _download(repo_id: str) -> Path:
+    try:
+        return Path(snapshot_download(repo_id, repo_type="model", local_files_only=is_offline()))
+    except Exception as err:
+        failure = hub_error(err, repo_id, repo_type="model")
+        if failure is None:
+            raise
+        raise failure from err
+
+
+def resolve_checkpoint(spec: str | Path) -> Checkpoint:
+    """The checkpoint a command's `--policy`/`--checkpoint` names: a local folder (see the module doc) or a Hub id."""
+    path = Path(spec)
+    if path.exists():
+        found = _local(path)
+        if found is None:
+            raise RtcnError(
+                f"no policy checkpoint at {path}: expected {CONFIG_FILE} there, in {PRETRAINED_DIR}/, "
+                f"or in {CHECKPOINTS_DIR}/{LAST}/{PRETRAINED_DIR}/"
+            )
+        return found
+    if str(spec).count("/") != 1:
+        raise RtcnError(f"no policy at {spec}: it is neither a local folder nor a Hub repo id USER/NAME")
+    repo_id = check_repo_id(str(spec))
+    found = _local(_download(repo_id))
+    if found is None:
+        raise RtcnError(f"Hub model {repo_id} holds no {CONFIG_FILE}: it is not a LeRobot policy")
+    return Checkpoint(path=found.path, run_dir=None)
+
+
+def load_checkpoint(spec: str | Path, device: str = "cpu") -> tuple[Checkpoint, TCNRunner]:
+    """Resolve `spec` and load its tcn policy with its processors onto `device`."""
+    checkpoint = resolve_checkpoint(spec)
+    return checkpoint, load_tcn(checkpoint.path, device=device)
+
+
+def checkpoint_dirs(run_dir: str | Path) -> list[tuple[int, Path]]:
+    """(step, pretrained_model folder) of each numbered checkpoint of a lerobot-train output dir."""
+    root = Path(run_dir) / CHECKPOINTS_DIR
+    found = sorted(
+        (int(d.name), d / PRETRAINED_DIR) for d in root.glob("*") if d.name.isdigit() and (d / PRETRAINED_DIR).is_dir()
+    )
+    if not found:
+        raise RtcnError(f"no checkpoints under {root}; is {run_dir} a lerobot-train --output_dir?")
+    return found
+
+
+def training_episodes(dataset_cfg: dict, index: DatasetIndex) -> set[int]:
+    """Episodes a lerobot-train run learned from, given its saved `dataset` config.
+
+    Mirrors `lerobot.datasets.factory.make_train_eval_datasets`: of the selected episodes, the last
+    ceil(n * eval_split) of each task (here: each robot) are held out.
+    """
+    base = dataset_cfg.get("episodes") or list(range(len(index.robots)))
+    split = float(dataset_cfg.get("eval_split") or 0.0)
+    by_robot: dict[str, list[int]] = {}
+    for ep in base:
+        by_robot.setdefault(index.robots[ep], []).append(ep)
+    return {ep for eps in by_robot.values() for ep in eps[: len(eps) - math.ceil(len(eps) * split)]}
+
+
+def held_out_episodes(train_config: dict) -> list[int]:
+    """The episodes lerobot-train held out (the last ceil(n * eval_split) of each robot's), from its config."""
+    dataset = train_config["dataset"]
+    if not dataset.get("eval_split"):
+        raise RtcnError("the run was trained without --dataset.eval_split, so no episode was held out")
+    index = read_index(dataset.get("root"), dataset["repo_id"])
+    trained = training_episodes(dataset, index)
+    return [ep for ep in dataset.get("episodes") or range(len(index.robots)) if ep not in trained]
