@@ -3,6 +3,7 @@
 Benchmark code, not library code: the rtcn package never writes the repository's docs.
 """
 
+import argparse
 import os
 import re
 import sys
@@ -26,3 +27,18 @@ def write_section(title: str, body: str, command: str | None = None, path: Path 
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(text)
     return path
+
+
+def main() -> None:
+    """`python benchmarks/results.py --title T [--command C] FILE...`: the files, joined, as section T."""
+    parser = argparse.ArgumentParser(description=main.__doc__)
+    parser.add_argument("--title", required=True, help="the `## title` of the section")
+    parser.add_argument("--command", default=None, help="the command line the section names (default: this one)")
+    parser.add_argument("files", type=Path, nargs="+", help="Markdown files whose text forms the body, in order")
+    args = parser.parse_args()
+    body = "\n\n".join(path.read_text().strip() for path in args.files)
+    print(f"wrote {write_section(args.title, body, command=args.command)}")
+
+
+if __name__ == "__main__":
+    main()

@@ -50,22 +50,14 @@ if [ ! -f "$DATA/meta/rtcn_collection.json" ]; then
 fi
 
 # Episode lists from LeRobot's own split rule: held out (every arm), and training episodes without $HOLDOUT.
-read -r HELDOUT NO_HOLDOUT < <("$PY" - "$DATA" "$EVAL_SPLIT" "$HOLDOUT" <<'PYEOF'
-import sys
-from rtcn.eval.selection import read_index, training_episodes
-index = read_index(sys.argv[1])
-trained = training_episodes({"episodes": None, "eval_split": float(sys.argv[2])}, index)
-held_out = [e for e in range(len(index.robots)) if e not in trained]
-others = [e for e in range(len(index.robots)) if index.robots[e] != sys.argv[3]]
-print(" ".join(map(str, held_out)).replace(" ", ","), ",".join(map(str, others)))
-PYEOF
-)
+HELDOUT=$("$RTCN" episodes --root "$DATA" --held-out "$EVAL_SPLIT")
+NO_HOLDOUT=$("$RTCN" episodes --root "$DATA" --exclude-robot "$HOLDOUT")
 
 train() {  # train NAME LOSS [EPISODES]: one lerobot-train run of the tcn policy (`rtcn train` saves train.log)
   local name=$1 loss=$2 episodes=${3:-}
   [ -e "$OUT/train/$name/checkpoints/last" ] && { echo "=== train $name: done before, kept"; return; }
   rm -rf "${OUT:?}/train/$name"  # an unfinished run: start over
-  stage "train $name" "$RTCN" train --root "$DATA" --repo-id "$REPO_ID" --output-dir "$OUT/train/$name" \
+  stage "train $name" "$RTCN" train --root "$DATA" --repo-id "$REPO_ID" --out "$OUT/train/$name" \
     --loss "$loss" --steps "$STEPS" --batch-size "$BATCH" -- "--dataset.eval_split=$EVAL_SPLIT" \
     "--eval_steps=$EVAL_STEPS" "--log_freq=$(( STEPS < 20 ? 1 : STEPS / 20 ))" "--save_freq=$STEPS" \
     "--num_workers=1" ${episodes:+"--dataset.episodes=[$episodes]"}
@@ -77,7 +69,7 @@ train supervised supervised
 train "tcn_no_$HOLDOUT" triplet "$NO_HOLDOUT"
 train "supervised_no_$HOLDOUT" supervised "$NO_HOLDOUT"
 
-stage "eval (all runs)" "$PY" recipes/eval_cross_robot.py --root "$DATA" --out "$OUT/eval" \
+stage "eval (all runs)" "$RTCN" compare --root "$DATA" --out "$OUT/eval" \
   --episodes ${HELDOUT//,/ } \
   --policy "tcn=$OUT/train/tcn" --policy "mv_tcn=$OUT/train/mv_tcn" --policy "supervised=$OUT/train/supervised" \
   --loo "$HOLDOUT=tcn=$OUT/train/tcn_no_$HOLDOUT" --loo "$HOLDOUT=supervised=$OUT/train/supervised_no_$HOLDOUT"
@@ -86,16 +78,10 @@ cat "$TIMES"
 if [ -n "$RESULTS_TITLE" ]; then
   SETTINGS="EPISODES=$EPISODES FRAMES=$FRAMES IMAGE_SIZE=$IMAGE_SIZE WORKERS=$WORKERS STEPS=$STEPS BATCH=$BATCH"
   SETTINGS="$SETTINGS EVAL_SPLIT=$EVAL_SPLIT EVAL_STEPS=$EVAL_STEPS HOLDOUT=$HOLDOUT OUT=$OUT"
-  "$PY" - "$RESULTS_TITLE" "$OUT" "$EVAL_SPLIT" "$SETTINGS" <<'PYEOF'
-import sys
-from pathlib import Path
-from rtcn.results import write_section
-title, out, split = sys.argv[1], Path(sys.argv[2]), float(sys.argv[3])
-settings = (
-    f"Held-out episodes: LeRobot's split, the last {split:.0%} of each arm. Leave-one-robot-out rows: policies "
-    "trained without that arm, evaluated with it as the only source on the same held-out episodes."
-)
-body = f"{settings}\n\n{(out / 'eval' / 'comparison.md').read_text()}\nWall times:\n\n{(out / 'wall_times.md').read_text()}"
-print(f"wrote {write_section(title, body, command=f'{sys.argv[4]} bash recipes/benchmark.sh')}")
-PYEOF
+  printf '%s\n' "Held-out episodes: LeRobot's split, the last $(echo "$EVAL_SPLIT * 100" | bc)% of each arm." \
+    "Leave-one-robot-out rows: policies trained without that arm, evaluated with it as the only source on" \
+    "the same held-out episodes." > "$OUT/settings.md"
+  printf 'Wall times:\n' > "$OUT/wall_times_title.md"
+  "$PY" benchmarks/results.py --title "$RESULTS_TITLE" --command "$SETTINGS bash recipes/benchmark.sh" \
+    "$OUT/settings.md" "$OUT/eval/comparison.md" "$OUT/wall_times_title.md" "$TIMES"
 fi

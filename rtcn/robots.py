@@ -34,10 +34,6 @@ class Workspace:
     low: tuple[float, float, float]
     high: tuple[float, float, float]
 
-    @property
-    def center(self) -> np.ndarray:
-        return (np.asarray(self.low) + np.asarray(self.high)) / 2
-
     def contains(self, p: np.ndarray, tol: float = 0.0) -> bool:
         return bool(np.all(p >= np.asarray(self.low) - tol) and np.all(p <= np.asarray(self.high) + tol))
 

@@ -31,7 +31,7 @@ def lerobot_home(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> Path:
     """A fresh HF_LEROBOT_HOME, set where LeRobot and rtcn read it (they resolve it at import)."""
     home = tmp_path / "lerobot_home"
     monkeypatch.setattr("lerobot.datasets.dataset_metadata.HF_LEROBOT_HOME", home)
-    for module in ("lerobot.datasets.dataset_metadata", "lerobot.datasets.lerobot_dataset", "rtcn.hub.load"):
+    for module in ("lerobot.datasets.dataset_metadata", "lerobot.datasets.lerobot_dataset", "rtcn.data.locate"):
         monkeypatch.setattr(f"{module}.HF_LEROBOT_HUB_CACHE", home / "hub")
     return home
 

@@ -4,9 +4,10 @@ import argparse
 from pathlib import Path
 
 from rtcn.cli.flags import add_command, add_dataset_flags
+from rtcn.data.index import check_robots, read_index
 from rtcn.data.locate import locate_dataset
 from rtcn.runs.best_checkpoint import select_best_checkpoint, write_scores
-from rtcn.runs.checkpoint import CHECKPOINTS_DIR, LOG_FILE
+from rtcn.runs.checkpoint import CHECKPOINTS_DIR, LOG_FILE, training_episodes
 from rtcn.runs.train import LOSSES, run_training
 
 
@@ -42,6 +43,25 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     p.set_defaults(func=handle_best_checkpoint)
 
+    p = add_command(
+        subparsers,
+        "episodes",
+        help="print episode indices of a dataset (by robot, or those a training split holds out), comma-separated",
+        description="Episode lists for `rtcn train -- --dataset.episodes=[...]` and `rtcn eval --episodes`, read "
+        "from the dataset's metadata with the split rule lerobot-train applies.",
+    )
+    add_dataset_flags(p)
+    p.add_argument("--robots", nargs="+", default=None, metavar="ROBOT", help="only these robots' episodes")
+    p.add_argument("--exclude-robot", default=None, metavar="ROBOT", help="leave this robot's episodes out")
+    p.add_argument(
+        "--held-out",
+        type=float,
+        default=None,
+        metavar="SPLIT",
+        help="only the episodes `--dataset.eval_split=SPLIT` holds out (the last ceil(n * SPLIT) of each robot)",
+    )
+    p.set_defaults(func=handle_episodes)
+
 
 def handle_train(args: argparse.Namespace) -> None:
     repo_id, root = locate_dataset(args.root, args.repo_id)
@@ -56,3 +76,16 @@ def handle_best_checkpoint(args: argparse.Namespace) -> None:
     print(
         f"best: {best.path} ({best.eef_err_cm:.2f} cm at step {best.step}); saved to {write_scores(args.run_dir, best, scores)}"
     )
+
+
+def handle_episodes(args: argparse.Namespace) -> None:
+    index = read_index(args.root, args.repo_id)
+    episodes = list(range(len(index.robots)))
+    if args.held_out is not None:
+        trained = training_episodes({"episodes": None, "eval_split": args.held_out}, index)
+        episodes = [ep for ep in episodes if ep not in trained]
+    if args.robots is not None:
+        episodes = [ep for ep in episodes if index.robots[ep] in check_robots(args.robots)]
+    if args.exclude_robot is not None:
+        episodes = [ep for ep in episodes if index.robots[ep] != check_robots([args.exclude_robot])[0]]
+    print(",".join(map(str, episodes)))

@@ -77,7 +77,7 @@ def train_command(repo_id: str) -> str:
 
 
 def describe(summary: DatasetSummary, config: CardConfig) -> str:
-    """rtcn's description section, rendered from dataset_cards/rtcn_dataset.md."""
+    """rtcn's description section, rendered from rtcn/hub/templates/rtcn_dataset.md."""
     collection = summary.collection
     shortest, longest = summary.episode_lengths
     first_robot = next(iter(summary.episodes_per_robot))  # counted in episode order: episode 0's robot
