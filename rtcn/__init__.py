@@ -20,5 +20,23 @@ def _quiet_libav() -> None:
 
 
 _quiet_libav()
+
+
+def _torchcodec_once(record: logging.LogRecord) -> bool:
+    """LeRobot logs torchcodec's whole loading traceback each time it picks PyAV instead: one line, once."""
+    msg = str(record.msg)
+    if "'torchcodec'" not in msg or "pyav" not in msg:
+        return True
+    if getattr(_torchcodec_once, "shown", False):
+        return False
+    _torchcodec_once.shown = True
+    record.msg, record.args = (
+        "torchcodec cannot load here (no FFmpeg libraries it supports); video decodes with PyAV",
+        (),
+    )
+    return True
+
+
+logging.getLogger("lerobot.utils.import_utils").addFilter(_torchcodec_once)
 # SVT-AV1 (LeRobot's default video encoder) prints a 20-line banner per video; 1 = errors only.
 os.environ.setdefault("SVT_LOG", "1")

@@ -1,24 +1,38 @@
 """Collect domain-randomized, multi-camera episodes of the four arms into one LeRobotDataset v3.
 
 Each (robot, episode) pair draws its own path and randomization from a seed derived from the collection
-seed, so results are identical whatever the number of workers. Workers write their own part datasets,
-merged at the end with LeRobot's `aggregate_datasets`.
+seed, so results are identical whatever the number of workers, shards or interruptions. Every episode is
+written as its own small LeRobotDataset under `ROOT/.parts/` and moved to its final name only once it is
+complete, so a kill (even SIGKILL) loses at most the episodes being recorded. When every episode of the
+plan is there, the parts are joined in plan order with LeRobot's `aggregate_datasets` into ROOT, checked
+with `rtcn.data.validate`, and `.parts/` is removed. Until then ROOT holds no `meta/info.json`, so neither
+LeRobot nor rtcn mistakes it for a dataset; `--resume` continues it.
 """
 
+import contextlib
+import fcntl
 import json
 import multiprocessing as mp
 import os
-import queue as queue_mod
 import shutil
-from collections.abc import Callable
+import signal
+import sys
+import threading
+import time
+from collections import deque
+from collections.abc import Callable, Iterator
 from dataclasses import asdict, dataclass, field
+from multiprocessing.connection import Connection, wait
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from tqdm.auto import tqdm
 
 from rtcn import __version__
 from rtcn.data.features import ACTION, EEF_POS, EEF_QUAT, ROBOT_INDEX, STATE, image_key, make_features
+from rtcn.data.locate import COLLECTION_PATH, UNFINISHED_PATH, is_dataset, read_collection
+from rtcn.data.merge import aggregate_into, differing_setting, quiet_progress, tracking_summary
 from rtcn.errors import RtcnError, check_choice, check_positive
 from rtcn.hub_access import check_repo_id
 from rtcn.robots import ROBOTS, WORKSPACE, robot_index, robot_task
@@ -27,9 +41,14 @@ from rtcn.sim.env import DEFAULT_KP, ArmSim
 from rtcn.sim.randomization import DomainRandomizer, RandomizeSchedule
 from rtcn.sim.trajectory import MotionConfig, random_path
 
-COLLECTION_META = "meta/rtcn_collection.json"
-PARTS_DIR = ".parts"
-TRACKING_FILE = "rtcn_tracking.json"
+COLLECTION_META = COLLECTION_PATH
+# Inside the root: plan.json, lock, one finished dataset per episode, tmp_* being written.
+PARTS_DIR, PLAN_FILE = Path(UNFINISHED_PATH).parts
+EPISODE_FILE = "rtcn_episode.json"  # in each episode part: its job and tracking error
+# Settings that do not change the episodes: a resume may use other values.
+RUN_ONLY = ("workers",)
+# Testing aid: "ROBOT:EPISODE:N" (comma-separated) makes the first N attempts at that episode raise.
+FAULT_ENV = "RTCN_COLLECT_FAULTS"
 
 
 @dataclass
@@ -49,8 +68,10 @@ class CollectConfig:
     fps: int = 20
     kp: float = DEFAULT_KP
     motion: MotionConfig = field(default_factory=MotionConfig)
+    shard: int = 0  # this collection is part `shard` of `num_shards` disjoint parts of the plan
+    num_shards: int = 1
 
-    def validate(self) -> None:
+    def validate(self, resume: bool = False) -> None:
         for robot in self.robots:
             check_choice("robot", robot, ROBOTS)
         if not self.robots:
@@ -59,16 +80,34 @@ class CollectConfig:
             check_choice("camera", cam, list(CAMERAS))
         if len(set(self.cameras)) != len(self.cameras) or not self.cameras:
             raise RtcnError(f"cameras must be distinct and non-empty, got {self.cameras}")
-        for name in ("episodes", "frames", "image_size", "workers", "fps", "kp"):
+        for name in ("episodes", "frames", "image_size", "workers", "fps", "kp", "num_shards"):
             check_positive(f"--{name.replace('_', '-')}", getattr(self, name))
+        if not 0 <= self.shard < self.num_shards:
+            raise RtcnError(f"--shard must be in 0..{self.num_shards - 1} for --num-shards {self.num_shards}")
+        if self.num_shards > len(self.robots) * self.episodes:
+            raise RtcnError(
+                f"--num-shards {self.num_shards} is more than the {len(self.robots) * self.episodes} episodes "
+                "of the plan; every shard needs at least one"
+            )
         RandomizeSchedule.parse(self.randomize)
         check_repo_id(self.repo_id)
         root = Path(self.root)
-        if root.exists() and (not root.is_dir() or any(root.iterdir())):
-            raise RtcnError(f"--root {root} exists and is not empty; choose a new folder (resume is not supported yet)")
+        if resume:
+            if not root.is_dir() or not ((root / PARTS_DIR / PLAN_FILE).is_file() or is_dataset(root)):
+                raise RtcnError(f"--resume: {root} holds no rtcn collection to continue; drop --resume to start one")
+        elif root.exists() and (not root.is_dir() or any(root.iterdir())):
+            hint = "; add --resume to continue it" if (root / PARTS_DIR / PLAN_FILE).is_file() else ""
+            raise RtcnError(f"--root {root} exists and is not empty; choose a new folder{hint}")
         parent = next(p for p in [root, *root.parents] if p.exists())
         if not parent.is_dir() or not os.access(parent, os.W_OK):
             raise RtcnError(f"--root {root} is not writable ({parent} denies writing)")
+
+    def settings(self) -> dict[str, Any]:
+        """What a resume must repeat: every setting but the root (a local path) and the worker count."""
+        out = asdict(self)
+        for key in ("root", *RUN_ONLY):
+            del out[key]
+        return json.loads(json.dumps(out))  # tuples become lists, as in the JSON file they are compared with
 
 
 @dataclass(frozen=True)
@@ -81,9 +120,24 @@ class EpisodeJob:
         seq = np.random.SeedSequence([collection_seed, robot_index(self.robot), self.episode])
         return int(seq.generate_state(1)[0])
 
+    @property
+    def name(self) -> str:
+        return f"ep_{self.robot}_{self.episode:05d}"
+
+    def __str__(self) -> str:
+        return f"{self.robot} episode {self.episode}"
+
+
+def _split(jobs: list[EpisodeJob], n: int) -> list[list[EpisodeJob]]:
+    """Contiguous chunks, so joined chunks keep the robot-major episode order."""
+    bounds = np.linspace(0, len(jobs), n + 1).round().astype(int)
+    return [jobs[a:b] for a, b in zip(bounds[:-1], bounds[1:], strict=True) if b > a]
+
 
 def plan_jobs(config: CollectConfig) -> list[EpisodeJob]:
-    return [EpisodeJob(robot, ep) for robot in config.robots for ep in range(config.episodes)]
+    """This shard's episodes, robot-major; shards are contiguous slices of the whole plan."""
+    jobs = [EpisodeJob(robot, ep) for robot in config.robots for ep in range(config.episodes)]
+    return _split(jobs, config.num_shards)[config.shard]
 
 
 def record_episode(sim: ArmSim, job: EpisodeJob, config: CollectConfig) -> tuple[list[dict], dict[str, float]]:
@@ -115,134 +169,330 @@ def record_episode(sim: ArmSim, job: EpisodeJob, config: CollectConfig) -> tuple
     if randomizer is not None:
         randomizer.restore()
     err = np.linalg.norm(np.asarray(achieved) - targets, axis=1) * 100
+    if not np.all(np.isfinite(err)):
+        raise RtcnError(f"{job}: the simulation went unstable (non-finite end-effector position)")
     return rows, {"mean_cm": float(err.mean()), "p95_cm": float(np.percentile(err, 95))}
 
 
-def _write_jobs(
-    config: CollectConfig, jobs: list[EpisodeJob], root: Path, progress: Callable[[], None]
-) -> dict[str, list[dict[str, float]]]:
-    """Record `jobs` into a new dataset at `root`; finalize always runs so finished episodes stay loadable."""
-    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+def _injected_fault(job: EpisodeJob, attempt: int) -> None:
+    for spec in filter(None, os.environ.get(FAULT_ENV, "").split(",")):
+        robot, episode, times = spec.split(":")
+        if (robot, int(episode)) == (job.robot, job.episode) and attempt < int(times):
+            raise RuntimeError(f"fault injected by {FAULT_ENV} (attempt {attempt + 1})")
 
-    dataset = LeRobotDataset.create(
-        config.repo_id,
-        fps=config.fps,
-        features=make_features(config.cameras, config.image_size),
-        root=root,
-        robot_type="robosuite",
-        use_videos=True,
-        # Encode frames as they arrive instead of writing PNGs and encoding at save_episode: 4x less writing time.
-        streaming_encoding=True,
-    )
-    tracking: dict[str, list[dict[str, float]]] = {}
-    sim: ArmSim | None = None
-    try:
-        for job in jobs:
-            if sim is None or sim.robot != job.robot:
-                if sim is not None:
-                    sim.close()
-                sim = ArmSim(job.robot, config.cameras, config.image_size, config.fps, kp=config.kp)
-            rows, err = record_episode(sim, job, config)
+
+class _Recorder:
+    """Records jobs into finished episode parts under `parts`, keeping one simulator per robot in turn."""
+
+    def __init__(self, config: CollectConfig, parts: Path, verbose: bool = False):
+        self.config, self.parts, self.verbose, self.sim = config, parts, verbose, None
+
+    def record(self, job: EpisodeJob, attempt: int) -> dict[str, Any]:
+        """Write `job` as the dataset `parts/<job.name>`; on any failure nothing of it is left behind."""
+
+        config = self.config
+        tmp = self.parts / f"tmp_{job.name}_{os.getpid()}"
+        shutil.rmtree(tmp, ignore_errors=True)
+        try:
+            if self.sim is None or self.sim.robot != job.robot:
+                self.close()
+                self.sim = ArmSim(job.robot, config.cameras, config.image_size, config.fps, kp=config.kp)
+            _injected_fault(job, attempt)
+            rows, err = record_episode(self.sim, job, config)
+            with quiet_progress(self.verbose):
+                self._write(rows, tmp)
+            tracking = {"robot": job.robot, "episode": job.episode} | err
+            (tmp / EPISODE_FILE).write_text(json.dumps(tracking))
+            os.replace(tmp, self.parts / job.name)  # the episode exists, complete, or not at all
+            return tracking
+        except BaseException:
+            shutil.rmtree(tmp, ignore_errors=True)
+            self.close()  # a failed episode may leave the simulator in any state: start the next one fresh
+            raise
+
+    def _write(self, rows: list[dict], tmp: Path) -> None:
+        from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+        config = self.config
+        dataset = LeRobotDataset.create(
+            config.repo_id,
+            fps=config.fps,
+            features=make_features(config.cameras, config.image_size),
+            root=tmp,
+            robot_type="robosuite",
+            use_videos=True,
+            # Encode frames as they arrive instead of writing PNGs and encoding at save_episode.
+            streaming_encoding=True,
+            # LeRobot drops a frame (with a warning) when the encoder's queue is full, e.g. on a loaded
+            # machine; a queue that holds a whole episode never drops, so video and table stay aligned.
+            encoder_queue_maxsize=config.frames + 1,
+        )
+        try:
             for row in rows:
                 dataset.add_frame(row)
             dataset.save_episode()
-            tracking.setdefault(job.robot, []).append(err)
-            progress()
-    finally:
-        dataset.clear_episode_buffer()  # a half-recorded episode is dropped, never saved
-        dataset.finalize()
-        if sim is not None:
-            sim.close()
-    return tracking
+        finally:
+            dataset.finalize()
+
+    def close(self) -> None:
+        if self.sim is not None:
+            self.sim.close()
+            self.sim = None
 
 
-def _worker(config: CollectConfig, jobs: list[EpisodeJob], root: Path, progress: mp.Queue) -> None:
-    """Process entry: record `jobs` into the part dataset `root`; tracking errors go to a JSON beside it."""
+def _reason(err: BaseException) -> str:
+    return f"{type(err).__name__}: {err}".splitlines()[0]
+
+
+def _watch_parent(parent: int) -> None:
+    """Exit when the collecting process is gone (SIGKILL of the parent): no orphan keeps writing."""
+    while os.getppid() == parent:
+        time.sleep(0.5)
+    os._exit(3)
+
+
+def _worker(config: CollectConfig, parts: str, conn: Connection, parent: int, verbose: bool) -> None:
+    """Process entry: receive (job, attempt) pairs, record each, answer ("done", tracking) or ("fail", reason)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides; it sends SIGTERM to stop us
+
+    def stop(*_):
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, stop)
+    threading.Thread(target=_watch_parent, args=(parent,), daemon=True).start()
+    recorder = _Recorder(config, Path(parts), verbose)
     try:
-        tracking = _write_jobs(config, jobs, root, lambda: progress.put(1))
-    except KeyboardInterrupt:
+        while (msg := conn.recv()) is not None:
+            job, attempt = msg
+            try:
+                conn.send(("done", recorder.record(job, attempt)))
+            except Exception as err:
+                conn.send(("fail", _reason(err)))
+    except (KeyboardInterrupt, EOFError):
+        pass
+    finally:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)  # a stop that arrives while exiting needs no traceback
+        recorder.close()
+
+
+class _Retry:
+    """One retry per episode: the first failure is logged, the second stops the run (resumable)."""
+
+    def __init__(self, done: Callable[[], int], total: int):
+        self.failures: dict[EpisodeJob, int] = {}
+        self.done, self.total = done, total
+
+    def failed(self, job: EpisodeJob, reason: str) -> int:
+        """Next attempt number for `job`, or raise when it has failed twice."""
+        n = self.failures[job] = self.failures.get(job, 0) + 1
+        if n >= 2:
+            raise RtcnError(
+                f"{job} failed twice ({reason}); the {self.done()} of {self.total} finished episodes are kept: "
+                "fix the cause and run the same command with --resume"
+            )
+        tqdm.write(f"rtcn collect: {job} failed ({reason}); retrying it once", file=sys.stderr)
+        return n
+
+
+def _run_serial(config, jobs, parts, on_done, retry, verbose) -> None:
+    recorder = _Recorder(config, parts, verbose)
+    pending = deque((job, 0) for job in jobs)
+    try:
+        while pending:
+            job, attempt = pending.popleft()
+            try:
+                on_done(recorder.record(job, attempt))
+            except Exception as err:
+                pending.appendleft((job, retry.failed(job, _reason(err))))
+    finally:
+        recorder.close()
+
+
+def _run_parallel(config, jobs, parts, on_done, retry, verbose) -> None:
+    """Workers take one episode at a time over a pipe; a worker that dies is replaced and its episode retried."""
+    ctx = mp.get_context("spawn")  # EGL contexts do not survive fork
+    pending = deque((job, 0) for job in jobs)
+    running: dict[Any, tuple[Any, Connection, tuple[EpisodeJob, int] | None]] = {}  # sentinel -> worker
+
+    def start() -> None:
+        ours, theirs = ctx.Pipe()
+        # Plain (non-daemon) processes: LeRobot's video encoder may start processes of its own.
+        proc = ctx.Process(target=_worker, args=(config, str(parts), theirs, os.getpid(), verbose))
+        proc.start()
+        theirs.close()
+        running[proc.sentinel] = (proc, ours, None)
+        give(proc.sentinel)
+
+    def give(key) -> None:
+        proc, conn, _ = running[key]
+        task = pending.popleft() if pending else None
+        conn.send(task)
+        running[key] = (proc, conn, task)
+
+    clean = False
+    try:
+        for _ in range(min(config.workers, len(jobs))):
+            start()
+        while any(task is not None for _, _, task in running.values()):
+            conns = {conn: key for key, (_, conn, task) in running.items() if task is not None}
+            for ready in wait([*conns, *running]):
+                key = conns.get(ready, ready)
+                if key not in running:
+                    continue  # handled in this round already
+                proc, conn, task = running[key]
+                try:
+                    kind, payload = conn.recv() if ready is conn else ("exit", None)
+                except EOFError:
+                    kind = "exit"
+                if kind == "exit":
+                    del running[key]
+                    proc.join()
+                    conn.close()
+                    if task is not None:  # died inside an episode (a crash in the simulator or renderer)
+                        job, _ = task
+                        pending.appendleft((job, retry.failed(job, f"worker process exited with {proc.exitcode}")))
+                        start()
+                    continue
+                job, _ = task
+                if kind == "done":
+                    on_done(payload)
+                else:
+                    pending.appendleft((job, retry.failed(job, payload)))
+                give(key)
+        clean = True
+    finally:
+        for proc, conn, _ in running.values():
+            if proc.is_alive():
+                with contextlib.suppress(OSError):
+                    conn.send(None)
+                if not clean:
+                    proc.terminate()  # SIGTERM: the worker drops the episode it is recording
+        for proc, conn, _ in running.values():
+            proc.join(timeout=30)
+            if proc.is_alive():
+                proc.kill()
+                proc.join()
+            conn.close()
+
+
+@contextlib.contextmanager
+def _sigterm_interrupts() -> Iterator[None]:
+    """SIGTERM (a scheduler's stop) ends the run like Ctrl-C: finished episodes stay, the rest is dropped."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
         return
-    (root / TRACKING_FILE).write_text(json.dumps(tracking))
 
+    def stop(*_):
+        raise KeyboardInterrupt
 
-def _split(jobs: list[EpisodeJob], n: int) -> list[list[EpisodeJob]]:
-    """Contiguous chunks, so the merged dataset keeps the robot-major episode order."""
-    bounds = np.linspace(0, len(jobs), n + 1).round().astype(int)
-    return [jobs[a:b] for a, b in zip(bounds[:-1], bounds[1:], strict=True) if b > a]
-
-
-def collect_dataset(config: CollectConfig, show_progress: bool = True) -> Path:
-    """Collect `config.episodes` episodes per robot into `config.root`; return the dataset root."""
-    config.validate()
-    root = Path(config.root)
-    jobs = plan_jobs(config)
-    bar = tqdm(total=len(jobs), desc="collect episodes", unit="ep", disable=not show_progress)
-    tracking: dict[str, list[dict[str, float]]] = {}
+    previous = signal.signal(signal.SIGTERM, stop)
     try:
-        if config.workers == 1:
-            tracking = _write_jobs(config, jobs, root, lambda: bar.update(1))
-        else:
-            tracking = _collect_parallel(config, jobs, root, bar)
-    except KeyboardInterrupt:
-        print("interrupted: keeping the episodes that finished")
+        yield
     finally:
-        bar.close()
-    if not _has_episodes(root):
-        shutil.rmtree(root, ignore_errors=True)
-        raise RtcnError("no episode finished; nothing was kept")
-    _write_collection_meta(config, root, tracking)
+        signal.signal(signal.SIGTERM, previous)
+
+
+@contextlib.contextmanager
+def _lock(parts: Path) -> Iterator[None]:
+    """One collector per root; the kernel drops the lock with the process, even after SIGKILL."""
+    with open(parts / "lock", "w") as handle:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise RtcnError(f"another rtcn collect is writing to {parts.parent}; wait for it or stop it") from None
+        yield
+
+
+def _finished_parts(parts: Path, jobs: list[EpisodeJob]) -> dict[EpisodeJob, dict[str, Any]]:
+    return {
+        job: json.loads((parts / job.name / EPISODE_FILE).read_text()) for job in jobs if (parts / job.name).is_dir()
+    }
+
+
+def _check_plan(parts: Path, config: CollectConfig) -> None:
+    """Write the plan on the first run; on a resume, refuse settings that differ from it."""
+    plan = parts / PLAN_FILE
+    if plan.is_file():
+        diff = differing_setting(json.loads(plan.read_text()), config.settings())
+        if diff is not None:
+            raise RtcnError(f"--resume with different settings: {diff}; repeat the original arguments")
+        return
+    tmp = plan.with_suffix(".tmp")
+    tmp.write_text(json.dumps(config.settings(), indent=2))
+    os.replace(tmp, plan)
+
+
+def _check_finished(config: CollectConfig, root: Path) -> None:
+    """A resume of a finished collection: the same settings or a clear refusal."""
+    recorded = read_collection(root)
+    if recorded is None:
+        raise RtcnError(f"--resume: {root} is a dataset, but not one `rtcn collect` wrote; choose a new --root")
+    recorded = {k: v for k, v in recorded.items() if k in config.settings()} | {
+        "episodes": recorded.get("episodes_per_robot")
+    }
+    diff = differing_setting(recorded, config.settings())
+    if diff is not None:
+        raise RtcnError(f"--resume with different settings: {diff}; repeat the original arguments")
+
+
+def collect_dataset(
+    config: CollectConfig, show_progress: bool = True, resume: bool = False, verbose: bool = False
+) -> Path:
+    """Collect this shard's episodes (all of them by default) into `config.root`; return the dataset root."""
+    config.validate(resume)
+    root = Path(config.root)
+    parts = root / PARTS_DIR
+    if resume and is_dataset(root) and not (parts / PLAN_FILE).is_file():
+        _check_finished(config, root)
+        print(f"{root} is already complete; nothing to collect", file=sys.stderr)
+        return root
+    parts.mkdir(parents=True, exist_ok=True)
+    with _lock(parts):
+        _check_plan(parts, config)
+        for stale in parts.glob("tmp_*"):  # episodes that were being written when the last run died
+            shutil.rmtree(stale, ignore_errors=True)
+        jobs = plan_jobs(config)
+        finished = _finished_parts(parts, jobs)
+        todo = [job for job in jobs if job not in finished]
+        bar = tqdm(
+            total=len(jobs) * config.frames,
+            initial=len(finished) * config.frames,
+            desc="collect",
+            unit="frame",
+            disable=not show_progress,
+            dynamic_ncols=True,
+        )
+        bar.set_postfix_str(f"{len(finished)}/{len(jobs)} episodes", refresh=False)
+
+        def on_done(tracking: dict[str, Any]) -> None:
+            finished[EpisodeJob(tracking["robot"], tracking["episode"])] = tracking
+            bar.set_postfix_str(f"{len(finished)}/{len(jobs)} episodes", refresh=False)
+            bar.update(config.frames)
+
+        retry = _Retry(lambda: len(finished), len(jobs))
+        run = _run_serial if config.workers == 1 or len(todo) == 1 else _run_parallel
+        try:
+            with _sigterm_interrupts():
+                if todo:
+                    run(config, todo, parts, on_done, retry, verbose)
+        except KeyboardInterrupt:
+            bar.close()
+            print(
+                f"rtcn collect: stopped; {len(finished)} of {len(jobs)} episodes are kept in {parts}: "
+                "run the same command with --resume to finish",
+                file=sys.stderr,
+            )
+            raise
+        finally:
+            bar.close()
+        tracking = [finished[job] for job in jobs]
+        meta = _collection_meta(config, tracking)
+        aggregate_into([parts / job.name for job in jobs], config.repo_id, root, meta, verbose)  # validated
+    shutil.rmtree(parts)
     return root
 
 
-def _collect_parallel(
-    config: CollectConfig, jobs: list[EpisodeJob], root: Path, bar: tqdm
-) -> dict[str, list[dict[str, float]]]:
-    from lerobot.datasets.aggregate import aggregate_datasets
-
-    chunks = _split(jobs, config.workers)
-    parts_dir = root.parent / f"{root.name}{PARTS_DIR}"
-    parts = [parts_dir / f"part_{i:03d}" for i in range(len(chunks))]
-    ctx = mp.get_context("spawn")  # EGL contexts do not survive fork
-    progress = ctx.Queue()
-    # Plain (non-daemon) processes: LeRobot's video encoder starts processes of its own.
-    procs = [
-        ctx.Process(target=_worker, args=(config, chunk, part, progress))
-        for chunk, part in zip(chunks, parts, strict=True)
-    ]
-    try:
-        for proc in procs:
-            proc.start()
-        while any(proc.is_alive() for proc in procs) or not progress.empty():
-            try:
-                bar.update(progress.get(timeout=0.5))
-            except queue_mod.Empty:
-                continue
-    finally:
-        for proc in procs:
-            proc.join()
-    failed = [proc.exitcode for proc in procs if proc.exitcode]
-    finished = [p for p in parts if _has_episodes(p)]
-    tracking: dict[str, list[dict[str, float]]] = {}
-    for part in finished:
-        if (part / TRACKING_FILE).exists():
-            for robot, errs in json.loads((part / TRACKING_FILE).read_text()).items():
-                tracking.setdefault(robot, []).extend(errs)
-    if finished:
-        aggregate_datasets(
-            repo_ids=[config.repo_id] * len(finished), aggr_repo_id=config.repo_id, roots=finished, aggr_root=root
-        )
-    shutil.rmtree(parts_dir, ignore_errors=True)
-    if failed:
-        raise RtcnError(f"{len(failed)} collection worker(s) failed (exit codes {failed}); see the log above")
-    return tracking
-
-
-def _has_episodes(root: Path) -> bool:
-    info = root / "meta" / "info.json"
-    return info.exists() and json.loads(info.read_text()).get("total_episodes", 0) > 0
-
-
-def _write_collection_meta(config: CollectConfig, root: Path, tracking: dict[str, list[dict[str, float]]]) -> None:
+def _collection_meta(config: CollectConfig, episode_tracking: list[dict[str, Any]]) -> dict[str, Any]:
     meta = asdict(config)
     del meta["root"]  # a local path: it would go public with the dataset
     meta["episodes_per_robot"] = meta.pop("episodes")
@@ -255,11 +505,6 @@ def _write_collection_meta(config: CollectConfig, root: Path, tracking: dict[str
         "kp": config.kp,
         "orientation": "held at the home pose (gripper down)",
     }
-    meta["tracking_error_cm"] = {
-        robot: {
-            "mean": float(np.mean([e["mean_cm"] for e in errs])),
-            "p95": float(np.mean([e["p95_cm"] for e in errs])),
-        }
-        for robot, errs in tracking.items()
-    }
-    (root / COLLECTION_META).write_text(json.dumps(meta, indent=2))
+    meta["tracking_error_cm"] = tracking_summary(episode_tracking)
+    meta["episode_tracking_cm"] = episode_tracking
+    return meta

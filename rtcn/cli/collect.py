@@ -1,9 +1,11 @@
 """`rtcn collect`: flags (from CollectConfig's fields) -> CollectConfig -> the collector."""
 
 import argparse
+from pathlib import Path
 
 from rtcn.cli.flags import add_command, add_config_flags, config_from_args
 from rtcn.collect import CollectConfig, collect_dataset
+from rtcn.data.merge import merge_datasets
 from rtcn.robots import ROBOTS
 from rtcn.sim.cameras import CAMERAS
 
@@ -31,16 +33,42 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "seed": "collection seed (same seed, same dataset)",
             "workers": "parallel collection processes",
             "fps": "control frequency = dataset fps",
+            "shard": "collect only part SHARD (0-based) of --num-shards disjoint parts of the plan",
+            "num_shards": "split the plan into this many parts (one per machine or array task); join with rtcn merge",
         },
         robots={"metavar": "ROBOT"},
         cameras={"metavar": "CAM"},
     )
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the interrupted collection at --root (same arguments; --workers may differ)",
+    )
+    p.add_argument("--verbose", action="store_true", help="show the libraries' own progress bars and logs")
     p.set_defaults(func=handle_collect)
+
+    m = add_command(
+        subparsers,
+        "merge",
+        help="join datasets (the shards of one collection) into one with LeRobot's aggregate_datasets",
+        description="Join the --shard datasets of one `rtcn collect` plan, in shard order, into a new dataset equal "
+        "to a one-machine collection; other LeRobot datasets with the same features are joined in the given order.",
+    )
+    m.add_argument("--roots", type=Path, nargs="+", required=True, metavar="DIR", help="datasets to join")
+    m.add_argument("--out", type=Path, required=True, metavar="DIR", help="new, empty folder for the result")
+    m.add_argument("--repo-id", default=None, metavar="USER/NAME", help="repo id of the result (unset: the shards')")
+    m.add_argument("--verbose", action="store_true", help="show the libraries' own progress bars")
+    m.set_defaults(func=handle_merge)
 
 
 def handle_collect(args: argparse.Namespace) -> None:
     config = config_from_args(CollectConfig, args)
-    root = collect_dataset(config)
+    root = collect_dataset(config, resume=args.resume, verbose=args.verbose)
     print(
         f"dataset written to {root} ({len(config.robots)} robots x {config.episodes} episodes x {config.frames} frames)"
     )
+
+
+def handle_merge(args: argparse.Namespace) -> None:
+    report = merge_datasets(args.roots, args.out, repo_id=args.repo_id, verbose=args.verbose)
+    print("\n".join(report.lines()))

@@ -7,11 +7,11 @@ import argparse
 import sys
 
 from rtcn import __version__
-from rtcn.cli import collect, compare, demo, eval, hub, replay, train
+from rtcn.cli import collect, compare, demo, eval, hub, replay, train, validate
 from rtcn.errors import RtcnError
 
 # Command modules, in the order `rtcn --help` lists their commands.
-COMMAND_MODULES = (collect, replay, demo, hub, eval, compare, train)
+COMMAND_MODULES = (collect, validate, replay, demo, hub, eval, compare, train)
 
 
 def build_parser() -> argparse.ArgumentParser:

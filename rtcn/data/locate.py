@@ -18,6 +18,11 @@ from rtcn.errors import RtcnError
 from rtcn.hub_access import check_repo_id, hub_error, is_offline
 
 COLLECTION_PATH = "meta/rtcn_collection.json"  # written by rtcn.collect next to LeRobot's meta/info.json
+UNFINISHED_PATH = ".parts/plan.json"  # rtcn.collect's plan: there from the start of a collection to its end
+
+
+def is_unfinished_collection(root: Path) -> bool:
+    return (Path(root) / UNFINISHED_PATH).is_file()
 
 
 def is_dataset(root: Path) -> bool:
@@ -28,6 +33,11 @@ def is_dataset(root: Path) -> bool:
 def require_dataset(root: Path, flag: str = "--root") -> Path:
     """`root` if it is a LeRobot dataset, else the one error every dataset-reading command raises."""
     root = Path(root)
+    if is_unfinished_collection(root):
+        raise RtcnError(
+            f"{flag} {root} is an unfinished collection; complete it with `rtcn collect --resume` "
+            "and the arguments it was started with"
+        )
     if not is_dataset(root):
         raise RtcnError(
             f"{flag} {root} is not a LeRobot dataset (no {INFO_PATH}); pass the folder `rtcn collect` "

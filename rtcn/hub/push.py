@@ -12,7 +12,9 @@ from pathlib import Path
 from lerobot.datasets.dataset_metadata import CODEBASE_VERSION
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
+from rtcn.data.locate import require_dataset
 from rtcn.data.summary import summarize
+from rtcn.data.validate import validate_dataset
 from rtcn.errors import RtcnError
 from rtcn.hub.dataset_card import CardConfig, card_kwargs, card_tags
 from rtcn.hub_access import check_repo_id, hub_error, require_online, require_token
@@ -79,6 +81,12 @@ def push_dataset(config: PushConfig) -> str:
     require_online("rtcn push")
     require_token()
     summary = summarize(config.root, config.repo_id, config.allow_partial)
+    report = validate_dataset(require_dataset(config.root))  # every video decoded, every value checked
+    if not report.ok:
+        raise RtcnError(
+            f"{config.root} failed validation, nothing was uploaded: {report.problems[0]} "
+            f"({len(report.problems)} problem(s); `rtcn validate --root {config.root}` lists them)"
+        )
     card = CardConfig(repo_id=config.repo_id, license=config.license, tags=config.tags)
     dataset = LeRobotDataset(config.repo_id, root=config.root)
     try:

@@ -1,0 +1,150 @@
+"""Join LeRobot datasets with LeRobot's `aggregate_datasets`: collection parts, and shards (`rtcn merge`).
+
+A join is written into a hidden folder beside its destination and moved into place with `meta/` last, so
+the destination only gets LeRobot's `meta/info.json`, the mark of a dataset, once every file is there.
+Shards of one `rtcn collect` plan are joined in shard order, so the result equals a one-machine collection.
+"""
+
+import contextlib
+import json
+import os
+import shutil
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from rtcn.data.locate import COLLECTION_PATH, read_collection, require_dataset
+from rtcn.data.validate import Report, validate_dataset
+from rtcn.errors import RtcnError
+
+MERGING_DIR = ".merging"
+DATASET_DIRS = ("data", "videos", "meta")  # moved in this order: meta/ (with info.json) comes last
+# Collection settings that may differ between shards of one plan (they do not change the episodes).
+SHARD_KEYS = ("shard", "num_shards", "workers", "rtcn_version", "tracking_error_cm", "episode_tracking_cm")
+
+
+@contextlib.contextmanager
+def quiet_progress(verbose: bool = False) -> Iterator[None]:
+    """Hide the `datasets` library's `Map:` bars and LeRobot's aggregate bar (warnings still show)."""
+    if verbose:
+        yield
+        return
+    import datasets
+
+    was_enabled = datasets.is_progress_bar_enabled()
+    datasets.disable_progress_bars()
+    # tqdm bars write to sys.stderr as it is when they start; logging handlers keep the real stream.
+    with open(os.devnull, "w") as devnull, contextlib.redirect_stderr(devnull):
+        try:
+            yield
+        finally:
+            if was_enabled:
+                datasets.enable_progress_bars()
+
+
+def flag(setting: str) -> str:
+    """The command-line flag of a collection setting (`image_size` -> `--image-size`)."""
+    return "--" + setting.replace("_", "-")
+
+
+def differing_setting(recorded: dict[str, Any], requested: dict[str, Any], ignore: tuple[str, ...] = ()) -> str | None:
+    """'--name was A, now B' for the first setting that differs between two collection records, else None."""
+    for key in sorted(set(recorded) | set(requested)):
+        if key not in ignore and recorded.get(key) != requested.get(key):
+            return f"{flag(key)} was {recorded.get(key)!r}, now {requested.get(key)!r}"
+    return None
+
+
+def tracking_summary(episode_tracking: list[dict[str, Any]]) -> dict[str, dict[str, float]]:
+    """Per-robot mean of the per-episode tracking errors (cm), robots in first-seen order."""
+    robots = list(dict.fromkeys(e["robot"] for e in episode_tracking))
+    return {
+        robot: {
+            "mean": float(np.mean([e["mean_cm"] for e in episode_tracking if e["robot"] == robot])),
+            "p95": float(np.mean([e["p95_cm"] for e in episode_tracking if e["robot"] == robot])),
+        }
+        for robot in robots
+    }
+
+
+def aggregate_into(
+    roots: list[Path], repo_id: str, dest: Path, collection: dict[str, Any] | None = None, verbose: bool = False
+) -> Report:
+    """Join the datasets at `roots`, in order, into `dest` (which may hold hidden folders, no dataset).
+
+    The join is validated (rtcn.data.validate) before it is moved into place; returns that report.
+    """
+    from lerobot.datasets.aggregate import aggregate_datasets
+
+    dest = Path(dest)
+    staging = dest / MERGING_DIR
+    shutil.rmtree(staging, ignore_errors=True)
+    for name in DATASET_DIRS:  # left by a join that was killed while moving into place
+        shutil.rmtree(dest / name, ignore_errors=True)
+    dest.mkdir(parents=True, exist_ok=True)
+    with quiet_progress(verbose):
+        aggregate_datasets(
+            repo_ids=[repo_id] * len(roots), aggr_repo_id=repo_id, roots=[Path(r) for r in roots], aggr_root=staging
+        )
+    if collection is not None:
+        (staging / COLLECTION_PATH).write_text(json.dumps(collection, indent=2))
+    report = validate_dataset(staging)
+    if not report.ok:
+        raise RtcnError(
+            f"the joined dataset failed validation, so {dest} was left without it: {'; '.join(report.problems[:3])}"
+        )
+    for name in DATASET_DIRS:
+        os.replace(staging / name, dest / name)
+    shutil.rmtree(staging)
+    report.root = dest
+    return report
+
+
+def _shard_order(roots: list[Path], records: list[dict[str, Any]]) -> tuple[list[Path], list[dict[str, Any]]]:
+    """The roots sorted by shard, after checking they are the complete set of shards of one plan."""
+    first = records[0]
+    for root, record in zip(roots[1:], records[1:], strict=True):
+        diff = differing_setting(first, record, ignore=SHARD_KEYS)
+        if diff is not None:
+            raise RtcnError(f"{root} is not a shard of the same collection as {roots[0]}: {diff}")
+    total = first.get("num_shards", 1)
+    shards = [r.get("shard", 0) for r in records]
+    if len(set(shards)) != len(shards):
+        dup = next(s for s in shards if shards.count(s) > 1)
+        raise RtcnError(f"shard {dup} is given twice; pass each of the {total} shards once")
+    missing = sorted(set(range(total)) - set(shards))
+    if missing:
+        raise RtcnError(f"shard(s) {', '.join(map(str, missing))} of {total} missing; pass every shard's --root")
+    order = np.argsort(shards)
+    return [roots[i] for i in order], [records[i] for i in order]
+
+
+def merge_datasets(roots: list[Path], out: Path, repo_id: str | None = None, verbose: bool = False) -> Report:
+    """Join datasets into a new one at `out`: shards of one rtcn collection in shard order, others as given."""
+    roots = [require_dataset(r) for r in roots]
+    if len(roots) < 2:
+        raise RtcnError("--roots needs at least two datasets to merge")
+    out = Path(out)
+    if out.exists() and (not out.is_dir() or any(out.iterdir())):
+        raise RtcnError(f"--out {out} exists and is not empty; choose a new folder")
+    records = [read_collection(r) for r in roots]
+    collection = None
+    if all(r is not None for r in records):
+        roots, records = _shard_order(roots, records)
+        tracking = [e for r in records for e in r.get("episode_tracking_cm", [])]
+        collection = records[0] | {
+            "shard": 0,
+            "num_shards": 1,
+            "episode_tracking_cm": tracking,
+            "tracking_error_cm": tracking_summary(tracking),
+        }
+        repo_id = repo_id or records[0]["repo_id"]
+        collection["repo_id"] = repo_id
+    repo_id = repo_id or f"local/{out.name}"
+    try:
+        return aggregate_into(roots, repo_id, out, collection, verbose)
+    except (ValueError, KeyError) as err:  # LeRobot's validate_all_metadata: fps, robot type or features differ
+        shutil.rmtree(out / MERGING_DIR, ignore_errors=True)
+        raise RtcnError(f"cannot merge {', '.join(map(str, roots))}: {err}") from err

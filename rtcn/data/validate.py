@@ -1,0 +1,252 @@
+"""`rtcn validate`: check a LeRobot v3 dataset written by `rtcn collect` end to end, from its files.
+
+Metadata against files (totals, episode ranges, every referenced parquet and mp4 present and readable),
+every episode's frames in every video (count and size), the documented features and shapes, one robot per
+episode agreeing with its task, no NaN or Inf, actions inside the workspace box. Each problem is one line
+naming the file or episode; `collect` runs this before it calls a collection finished, `push` before upload.
+"""
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import pyarrow.parquet as pq
+
+from rtcn.data.features import ACTION, IMAGE_KEY_PREFIX, ROBOT_INDEX, STATE, camera_from_key, make_features
+from rtcn.data.locate import is_unfinished_collection
+from rtcn.errors import RtcnError
+from rtcn.robots import ROBOTS, WORKSPACE, robot_from_task
+from rtcn.sim.cameras import CAMERAS
+
+INFO = "meta/info.json"
+EPISODES_DIR = "meta/episodes"
+TASKS = "meta/tasks.parquet"
+# The first frames carry the arm from its home pose into the box; targets stay within this margin (m).
+ACTION_MARGIN = 0.15
+MAX_LISTED = 20  # problems listed in a report; the count covers all
+
+
+@dataclass
+class Report:
+    root: Path
+    episodes: int = 0
+    frames: int = 0
+    videos: int = 0  # mp4 files decoded
+    problems: list[str] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        return not self.problems
+
+    def lines(self) -> list[str]:
+        head = f"{self.root}: {self.episodes} episodes, {self.frames} frames, {self.videos} video files decoded"
+        if self.ok:
+            return [f"{head}: OK"]
+        shown = [f"  - {p}" for p in self.problems[:MAX_LISTED]]
+        more = len(self.problems) - MAX_LISTED
+        return [f"{head}: {len(self.problems)} problem(s)", *shown, *([f"  ... and {more} more"] if more > 0 else [])]
+
+
+class _Stop(Exception):
+    """A problem after which the remaining checks cannot run."""
+
+
+def _read_info(root: Path, report: Report) -> dict[str, Any]:
+    path = root / INFO
+    if is_unfinished_collection(root):
+        raise _Stop("an unfinished collection: complete it with `rtcn collect --resume` (same arguments)")
+    if not path.is_file():
+        raise _Stop(f"{INFO} is missing: not a LeRobot dataset (an unfinished collection? see rtcn collect --resume)")
+    try:
+        info = json.loads(path.read_text())
+    except json.JSONDecodeError as err:
+        raise _Stop(f"{INFO} is not valid JSON ({err})") from None
+    for key in ("codebase_version", "fps", "features", "total_episodes", "total_frames", "data_path", "video_path"):
+        if key not in info:
+            raise _Stop(f"{INFO} lacks {key!r}")
+    if not str(info["codebase_version"]).startswith("v3"):
+        raise _Stop(f"{INFO}: codebase_version {info['codebase_version']} is not LeRobot v3")
+    return info
+
+
+def _check_features(info: dict[str, Any], report: Report) -> tuple[list[str], int]:
+    features = info["features"]
+    video_keys = [k for k, f in features.items() if f.get("dtype") == "video"]
+    cameras = [camera_from_key(k) for k in video_keys if k.startswith(IMAGE_KEY_PREFIX)]
+    for cam in cameras:
+        if cam not in CAMERAS:
+            report.problems.append(f"feature {IMAGE_KEY_PREFIX}{cam}: unknown camera; valid: {', '.join(CAMERAS)}")
+    if not cameras:
+        raise _Stop(f"{INFO} has no {IMAGE_KEY_PREFIX}* video feature: not a dataset `rtcn collect` wrote")
+    size = int(features[video_keys[0]]["shape"][0])
+    for key, spec in make_features(cameras, size).items():
+        got = features.get(key)
+        if got is None:
+            report.problems.append(f"feature {key!r} is missing from {INFO}")
+        elif got.get("dtype") != spec["dtype"] or list(got.get("shape", [])) != list(spec["shape"]):
+            report.problems.append(
+                f"feature {key!r} is {got.get('dtype')} {list(got.get('shape', []))}, "
+                f"documented {spec['dtype']} {list(spec['shape'])}"
+            )
+    return video_keys, size
+
+
+def _read_parquet(root: Path, rel: str, report: Report) -> pd.DataFrame | None:
+    path = root / rel
+    if not path.is_file():
+        report.problems.append(f"{rel} is missing")
+        return None
+    try:
+        return pq.read_table(path).to_pandas()
+    except Exception as err:  # pyarrow raises several types for a truncated or corrupt file
+        report.problems.append(f"{rel} cannot be read (truncated or corrupt: {str(err).splitlines()[0]})")
+        return None
+
+
+def _read_episodes(root: Path, info: dict[str, Any], report: Report) -> pd.DataFrame:
+    files = sorted((root / EPISODES_DIR).glob("chunk-*/file-*.parquet"))
+    if not files:
+        raise _Stop(f"{EPISODES_DIR}/ holds no episode metadata")
+    frames = [_read_parquet(root, str(f.relative_to(root)), report) for f in files]
+    if any(f is None for f in frames):
+        raise _Stop("episode metadata unreadable; the remaining checks need it")
+    episodes = pd.concat(frames, ignore_index=True).sort_values("episode_index", ignore_index=True)
+    n, total = len(episodes), int(info["total_episodes"])
+    if n != total or list(episodes["episode_index"]) != list(range(n)):
+        report.problems.append(
+            f"{INFO} says {total} episodes, {EPISODES_DIR}/ lists {n} (indices must be 0..{total - 1})"
+        )
+    lengths = episodes["length"].to_numpy()
+    if int(lengths.sum()) != int(info["total_frames"]):
+        report.problems.append(
+            f"{INFO} says {info['total_frames']} frames, the episodes add up to {int(lengths.sum())}"
+        )
+    starts = np.concatenate([[0], np.cumsum(lengths)[:-1]])
+    if not np.array_equal(episodes["dataset_from_index"].to_numpy(), starts) or not np.array_equal(
+        episodes["dataset_to_index"].to_numpy(), starts + lengths
+    ):
+        report.problems.append(f"{EPISODES_DIR}/: episode frame ranges are not contiguous from 0")
+    report.episodes, report.frames = n, int(lengths.sum())
+    return episodes
+
+
+def _file_groups(episodes: pd.DataFrame, prefix: str) -> dict[tuple[int, int], pd.DataFrame]:
+    keys = episodes[[f"{prefix}/chunk_index", f"{prefix}/file_index"]].astype(int).itertuples(index=False)
+    groups: dict[tuple[int, int], list[int]] = {}
+    for row, key in enumerate(keys):
+        groups.setdefault(tuple(key), []).append(row)
+    return {key: episodes.iloc[rows] for key, rows in groups.items()}
+
+
+def _check_data(root: Path, info: dict[str, Any], episodes: pd.DataFrame, report: Report) -> None:
+    tasks = _read_parquet(root, TASKS, report)
+    task_names = (
+        {} if tasks is None else {int(i): str(t) for t, i in zip(tasks.index, tasks["task_index"], strict=True)}
+    )
+    for (chunk, file), eps in _file_groups(episodes, "data").items():
+        rel = info["data_path"].format(chunk_index=chunk, file_index=file)
+        data = _read_parquet(root, rel, report)
+        if data is None:
+            continue
+        for ep in eps.to_dict("records"):
+            index, length = int(ep["episode_index"]), int(ep["length"])
+            rows = data[data["episode_index"] == index]
+            where = f"episode {index} ({rel})"
+            if len(rows) != length:
+                report.problems.append(f"{where}: {len(rows)} frames in the data, {length} in the metadata")
+                continue
+            if list(rows["frame_index"]) != list(range(length)):
+                report.problems.append(f"{where}: frame_index is not 0..{length - 1}")
+            _check_episode_values(rows, where, task_names, report)
+
+
+def _check_episode_values(rows: pd.DataFrame, where: str, task_names: dict[int, str], report: Report) -> None:
+    for col in rows.columns:
+        values = np.stack(rows[col].to_numpy()) if rows[col].dtype == object else rows[col].to_numpy()
+        if np.issubdtype(values.dtype, np.floating) and not np.all(np.isfinite(values)):
+            report.problems.append(f"{where}: {col} holds NaN or Inf")
+    if ROBOT_INDEX in rows:
+        robots = np.unique(np.stack(rows[ROBOT_INDEX].to_numpy()))
+        if len(robots) != 1 or not 0 <= robots[0] < len(ROBOTS):
+            report.problems.append(f"{where}: {ROBOT_INDEX} takes values {robots.tolist()}, want one robot")
+        else:
+            task_ids = rows["task_index"].unique()
+            try:
+                named = {robot_from_task(task_names[int(t)]) for t in task_ids}
+            except (KeyError, RtcnError):
+                named = {"?"}
+            if named != {ROBOTS[robots[0]]}:
+                report.problems.append(f"{where}: robot {ROBOTS[robots[0]]} but its task names {sorted(named)}")
+    if ACTION in rows:
+        xyz = np.stack(rows[ACTION].to_numpy())[:, :3]
+        outside = [t for t, p in enumerate(xyz) if not WORKSPACE.contains(p, tol=ACTION_MARGIN)]
+        if outside:
+            report.problems.append(
+                f"{where}: {len(outside)} action(s) outside the workspace box, first at frame {outside[0]}"
+            )
+    if STATE in rows:
+        grip = np.stack(rows[STATE].to_numpy())[:, -1]
+        if np.any((grip < 0) | (grip > 1)):
+            report.problems.append(f"{where}: gripper state outside [0, 1]")
+
+
+def _decode_times(path: Path, report: Report, rel: str, size: int) -> np.ndarray | None:
+    import av
+
+    try:
+        with av.open(str(path)) as container:
+            if not container.streams.video:
+                report.problems.append(f"{rel} holds no video stream (truncated or not a video)")
+                return None
+            stream = container.streams.video[0]
+            times, bad = [], None
+            for frame in container.decode(stream):
+                times.append(float(frame.time))
+                if bad is None and (frame.height, frame.width) != (size, size):
+                    bad = f"{rel}: frames are {frame.width}x{frame.height}, the feature says {size}x{size}"
+    except Exception as err:  # PyAV raises InvalidDataError and others for a broken file
+        report.problems.append(f"{rel} does not decode ({str(err).splitlines()[0]})")
+        return None
+    if bad:
+        report.problems.append(bad)
+    report.videos += 1
+    return np.asarray(times)
+
+
+def _check_videos(root: Path, info: dict[str, Any], episodes: pd.DataFrame, keys: list[str], size: int, report: Report):
+    half_frame = 0.5 / float(info["fps"])
+    for key in keys:
+        for (chunk, file), eps in _file_groups(episodes, f"videos/{key}").items():
+            rel = info["video_path"].format(video_key=key, chunk_index=chunk, file_index=file)
+            if not (root / rel).is_file():
+                report.problems.append(f"{rel} is missing")
+                continue
+            times = _decode_times(root / rel, report, rel, size)
+            if times is None:
+                continue
+            for ep in eps.to_dict("records"):
+                start, end = ep[f"videos/{key}/from_timestamp"], ep[f"videos/{key}/to_timestamp"]
+                n = int(np.sum((times >= start - half_frame) & (times < end - half_frame)))
+                if n != ep["length"]:
+                    report.problems.append(
+                        f"episode {ep['episode_index']}, {key}: {n} video frames in {rel}, want {ep['length']}"
+                    )
+
+
+def validate_dataset(root: Path, decode_videos: bool = True) -> Report:
+    """Every check above on the dataset at `root`; never raises for a problem in the files."""
+    root = Path(root)
+    report = Report(root)
+    try:
+        info = _read_info(root, report)
+        keys, size = _check_features(info, report)
+        episodes = _read_episodes(root, info, report)
+        _check_data(root, info, episodes, report)
+        if decode_videos:
+            _check_videos(root, info, episodes, keys, size, report)
+    except _Stop as stop:
+        report.problems.append(str(stop))
+    return report

@@ -1,0 +1,321 @@
+"""Collection under faults, for real: kill -INT/-TERM/-KILL and --resume, failing episodes, shards + merge.
+
+Every run is a real `rtcn collect` process (robosuite, EGL rendering, LeRobotDataset) on a tiny plan; the
+check is always the same: the result equals one uninterrupted run of the same arguments, file contents and
+decoded video frames included.
+"""
+
+import json
+import os
+import random
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import av
+import numpy as np
+import pandas as pd
+import psutil
+import pyarrow.parquet as pq
+import pytest
+
+from rtcn.collect import FAULT_ENV, PARTS_DIR
+from rtcn.data.locate import COLLECTION_PATH, is_dataset, locate_dataset
+from rtcn.data.validate import validate_dataset
+from rtcn.errors import RtcnError
+
+ROBOTS = ["Panda", "IIWA"]
+PLAN = ["--robots", *ROBOTS, "--episodes", "2", "--frames", "4", "--image-size", "32", "--cameras", "front"]
+PLAN += ["--repo-id", "local/faults", "--seed", "3"]
+N_EPISODES = 4
+
+
+def rtcn(*args: str, env: dict[str, str] | None = None, **popen) -> subprocess.Popen:
+    return subprocess.Popen(
+        [sys.executable, "-m", "rtcn.cli.main", *args],
+        env=os.environ | {"OMP_NUM_THREADS": "1"} | (env or {}),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        **popen,
+    )
+
+
+def collect(root: Path, *extra: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
+    proc = rtcn("collect", "--root", str(root), *PLAN, *extra, env=env)
+    out, err = proc.communicate(timeout=600)
+    return subprocess.CompletedProcess(proc.args, proc.returncode, out, err)
+
+
+def contents(root: Path) -> dict:
+    """Everything a user reads from a dataset: the frame table, decoded video frames, stats, episodes, record."""
+    data = pd.concat([pq.read_table(f).to_pandas() for f in sorted((root / "data").rglob("*.parquet"))])
+    videos = {}
+    for key_dir in sorted((root / "videos").iterdir()):
+        frames = []
+        for f in sorted(key_dir.rglob("*.mp4")):
+            with av.open(str(f)) as c:
+                frames += [fr.to_ndarray(format="rgb24") for fr in c.decode(video=0)]
+        videos[key_dir.name] = np.stack(frames)
+    episodes = pd.concat([pq.read_table(f).to_pandas() for f in sorted((root / "meta/episodes").rglob("*.parquet"))])
+    collection = json.loads((root / COLLECTION_PATH).read_text())
+    for key in ("workers", "rtcn_version"):
+        collection.pop(key)
+    return {
+        "data": {c: np.stack(data[c].to_numpy()) for c in data.columns},
+        "videos": videos,
+        "stats": json.loads((root / "meta/stats.json").read_text()),
+        "lengths": episodes["length"].tolist(),
+        "tasks": [list(t) for t in episodes["tasks"]],
+        "collection": collection,
+    }
+
+
+def assert_same_dataset(root: Path, reference: Path) -> None:
+    got, want = contents(root), contents(reference)
+    assert got["lengths"] == want["lengths"] and got["tasks"] == want["tasks"]
+    assert got["data"].keys() == want["data"].keys()
+    for col in want["data"]:
+        np.testing.assert_array_equal(got["data"][col], want["data"][col], err_msg=col)
+    assert got["videos"].keys() == want["videos"].keys()
+    for key in want["videos"]:
+        np.testing.assert_array_equal(got["videos"][key], want["videos"][key], err_msg=key)
+    for key, stats in want["stats"].items():
+        for name, value in stats.items():
+            np.testing.assert_allclose(got["stats"][key][name], value, rtol=1e-5, atol=1e-6, err_msg=f"{key} {name}")
+    assert got["collection"] == want["collection"]
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory) -> Path:
+    root = tmp_path_factory.mktemp("faults") / "reference"
+    run = collect(root)
+    assert run.returncode == 0, run.stderr
+    # One progress bar and nothing else: no `Map:` bars from `datasets`, no aggregate bar, no traceback.
+    for noise in ("Map", "Copy data", "Traceback", "torchcodec", "WARNING"):
+        assert noise not in run.stderr, run.stderr
+    assert "collect: 100%" in run.stderr and "frame/s, 4/4 episodes]" in run.stderr
+    return root
+
+
+def finished_parts(root: Path) -> list[str]:
+    return sorted(p.name for p in (root / PARTS_DIR).glob("ep_*"))
+
+
+def wait_for_parts(root: Path, proc: subprocess.Popen, n: int) -> None:
+    deadline = time.time() + 300
+    while len(finished_parts(root)) < n if (root / PARTS_DIR).is_dir() else True:
+        assert proc.poll() is None, proc.communicate()[1]
+        assert time.time() < deadline, "collection made no progress"
+        time.sleep(0.05)
+
+
+def assert_unfinished(root: Path) -> None:
+    """Not a dataset to LeRobot's layout check, nor to any rtcn command that reads one."""
+    assert not is_dataset(root)
+    with pytest.raises(RtcnError, match="unfinished collection"):
+        locate_dataset(root)
+    assert not validate_dataset(root).ok
+
+
+@pytest.mark.parametrize(
+    "sig, workers, seed",
+    [(signal.SIGINT, 1, 0), (signal.SIGKILL, 1, 1), (signal.SIGKILL, 2, 2), (signal.SIGTERM, 2, 3)],
+    ids=["sigint-1worker", "sigkill-1worker", "sigkill-2workers", "sigterm-2workers"],
+)
+def test_kill_then_resume_equals_an_uninterrupted_run(tmp_path, reference, sig, workers, seed):
+    rng = random.Random(seed)
+    root = tmp_path / "ds"
+    proc = rtcn("collect", "--root", str(root), *PLAN, "--workers", str(workers))
+    wait_for_parts(root, proc, rng.randint(1, N_EPISODES - 1))
+    time.sleep(rng.uniform(0, 0.5))  # somewhere inside the next episode(s)
+    children = psutil.Process(proc.pid).children(recursive=True)
+    assert proc.poll() is None, "the run finished before it could be interrupted"
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode != 0
+    if sig != signal.SIGKILL:
+        assert "--resume" in err  # the way on is printed
+    psutil.wait_procs(children, timeout=20)  # no worker outlives the run, even after SIGKILL
+    assert not any(c.is_running() and c.status() != psutil.STATUS_ZOMBIE for c in children)
+    assert_unfinished(root)
+    kept = finished_parts(root)
+    assert 1 <= len(kept) < N_EPISODES
+    # Finished episodes are kept, not recorded again: recording any of them on resume would fail.
+    faults = ",".join(f"{name.split('_')[1]}:{int(name.split('_')[2])}:2" for name in kept)
+    resumed = collect(root, "--resume", "--workers", str(3 - workers), env={FAULT_ENV: faults})
+    assert resumed.returncode == 0, resumed.stderr
+    assert not (root / PARTS_DIR).exists()
+    assert_same_dataset(root, reference)
+
+
+def test_failing_episode_is_retried_once_then_the_run_stops_resumably(tmp_path, reference):
+    root = tmp_path / "ds"
+    once = collect(root, env={FAULT_ENV: "IIWA:0:1"})
+    assert once.returncode == 0, once.stderr
+    assert "IIWA episode 0 failed (RuntimeError: fault injected" in once.stderr and "retrying it once" in once.stderr
+    assert_same_dataset(root, reference)
+
+    root = tmp_path / "ds2"
+    twice = collect(root, env={FAULT_ENV: "IIWA:0:2"})
+    assert twice.returncode == 2
+    last = twice.stderr.strip().splitlines()[-1]
+    assert last.startswith("rtcn collect: error: IIWA episode 0 failed twice (RuntimeError: fault injected")
+    assert "run the same command with --resume" in last
+    assert_unfinished(root)
+    assert finished_parts(root) == ["ep_Panda_00000", "ep_Panda_00001"]
+
+    changed = collect(root, "--resume", "--frames", "5")
+    assert changed.returncode == 2
+    assert changed.stderr.strip() == (
+        "rtcn collect: error: --resume with different settings: --frames was 4, now 5; repeat the original arguments"
+    )
+    assert finished_parts(root) == ["ep_Panda_00000", "ep_Panda_00001"]
+    resumed = collect(root, "--resume")
+    assert resumed.returncode == 0, resumed.stderr
+    assert_same_dataset(root, reference)
+    again = collect(root, "--resume")
+    assert again.returncode == 0 and "already complete" in again.stderr
+
+
+def test_worker_killed_mid_episode_is_replaced_and_its_episode_retried(tmp_path, reference):
+    root = tmp_path / "ds"
+    proc = rtcn("collect", "--root", str(root), *PLAN, "--workers", "2")
+    deadline = time.time() + 300
+    while not list((root / PARTS_DIR).glob("tmp_*")) if (root / PARTS_DIR).is_dir() else True:
+        assert proc.poll() is None and time.time() < deadline
+        time.sleep(0.05)
+    victim_pid = int(next((root / PARTS_DIR).glob("tmp_*")).name.rsplit("_", 1)[1])
+    os.kill(victim_pid, signal.SIGKILL)  # as a segfault in the simulator or renderer would
+    _, err = proc.communicate(timeout=600)
+    assert proc.returncode == 0, err
+    assert "failed (worker process exited with -9); retrying it once" in err
+    assert_same_dataset(root, reference)
+
+
+def test_shards_merge_into_the_one_machine_dataset(tmp_path, reference):
+    shards = [tmp_path / f"shard{i}" for i in range(2)]
+    for i, root in enumerate(shards):
+        run = collect(root, "--shard", str(i), "--num-shards", "2")
+        assert run.returncode == 0, run.stderr
+        assert validate_dataset(root).ok
+    missing = rtcn("merge", "--roots", str(shards[1]), str(shards[1]), "--out", str(tmp_path / "bad"))
+    assert missing.wait(timeout=300) == 2 and "shard 1 is given twice" in missing.stderr.read()
+    merge = rtcn("merge", "--roots", str(shards[1]), str(shards[0]), "--out", str(tmp_path / "merged"))
+    out, err = merge.communicate(timeout=300)
+    assert merge.returncode == 0, err
+    assert ": OK" in out
+    assert_same_dataset(tmp_path / "merged", reference)
+
+
+def test_bad_shard_flags(tmp_path):
+    for extra, message in [
+        (["--shard", "2", "--num-shards", "2"], "--shard must be in 0..1 for --num-shards 2"),
+        (["--num-shards", "0"], "--num-shards must be positive, got 0"),
+        (["--num-shards", "5"], "--num-shards 5 is more than the 4 episodes of the plan"),
+    ]:
+        run = collect(tmp_path / "ds", *extra)
+        assert run.returncode == 2 and message in run.stderr and len(run.stderr.strip().splitlines()) == 1
+        assert not (tmp_path / "ds").exists()
+
+
+def test_resume_refusals(tmp_path):
+    nothing = collect(tmp_path / "empty", "--resume")
+    assert nothing.returncode == 2 and "holds no rtcn collection to continue" in nothing.stderr
+    (tmp_path / "other").mkdir()
+    (tmp_path / "other" / "file").write_text("x")
+    assert "holds no rtcn collection" in collect(tmp_path / "other", "--resume").stderr
+    assert (tmp_path / "other" / "file").read_text() == "x"
+
+
+# -- rtcn validate catches each corruption --------------------------------------------------------------------
+
+
+def _rewrite_data(root: Path, change) -> None:
+    path = next((root / "data").rglob("*.parquet"))
+    df = pq.read_table(path).to_pandas()
+    change(df)
+    df.to_parquet(path)
+
+
+def _set_info(root: Path, **changes) -> None:
+    path = root / "meta/info.json"
+    info = json.loads(path.read_text())
+    for key, value in changes.items():
+        if key == "image_shape":
+            info["features"]["observation.images.front"]["shape"] = value
+        else:
+            info[key] = value
+    path.write_text(json.dumps(info))
+
+
+def _nan_action(df):
+    df.at[2, "action"] = np.array([np.nan, 0, 1, 1], dtype=np.float32)
+
+
+def _far_action(df):
+    df.at[1, "action"] = np.array([2.0, 0, 1, 1], dtype=np.float32)
+
+
+def _wrong_robot(df):
+    df.at[0, "observation.robot_index"] = np.array([3])
+
+
+CORRUPTIONS = {
+    "truncated parquet": (
+        lambda r: (p := next((r / "data").rglob("*.parquet"))).write_bytes(p.read_bytes()[:-100]),
+        "cannot be read (truncated or corrupt",
+    ),
+    "deleted video": (lambda r: next((r / "videos").rglob("*.mp4")).unlink(), "file-000.mp4 is missing"),
+    "video cut to its header": (
+        lambda r: (p := next((r / "videos").rglob("*.mp4"))).write_bytes(p.read_bytes()[:300]),
+        "file-000.mp4 holds no video stream",
+    ),
+    "video cut in half": (
+        lambda r: (p := next((r / "videos").rglob("*.mp4"))).write_bytes(p.read_bytes()[: p.stat().st_size // 2]),
+        "file-000.mp4 does not decode (",
+    ),
+    "info.json not JSON": (lambda r: (r / "meta/info.json").write_text("{"), "meta/info.json is not valid JSON"),
+    "info.json frame count": (lambda r: _set_info(r, total_frames=99), "says 99 frames, the episodes add up to 16"),
+    "info.json episode count": (lambda r: _set_info(r, total_episodes=5), "says 5 episodes"),
+    "info.json image shape": (
+        lambda r: _set_info(r, image_shape=[64, 64, 3]),
+        "frames are 32x32, the feature says 64x64",
+    ),
+    "NaN": (lambda r: _rewrite_data(r, _nan_action), "episode 0 (data/chunk-000/file-000.parquet): action holds NaN"),
+    "action outside the box": (lambda r: _rewrite_data(r, _far_action), "1 action(s) outside the workspace box"),
+    "two robots in one episode": (lambda r: _rewrite_data(r, _wrong_robot), "takes values [0, 3], want one robot"),
+    "deleted episode metadata": (lambda r: shutil.rmtree(r / "meta/episodes"), "holds no episode metadata"),
+}
+
+
+def test_validate_passes_a_collected_dataset(reference):
+    run = rtcn("validate", "--root", str(reference))
+    out, _ = run.communicate(timeout=300)
+    assert run.returncode == 0
+    assert out.strip() == f"{reference}: 4 episodes, 16 frames, 1 video files decoded: OK"
+
+
+@pytest.mark.parametrize("name", list(CORRUPTIONS))
+def test_validate_catches(tmp_path, reference, name):
+    corrupt, expected = CORRUPTIONS[name]
+    root = tmp_path / "ds"
+    shutil.copytree(reference, root)
+    corrupt(root)
+    report = validate_dataset(root)
+    assert not report.ok
+    assert any(expected in p for p in report.problems), report.problems
+
+
+def test_push_validates_before_uploading(hub, tmp_path, reference):
+    from rtcn.hub.push import PushConfig, push_dataset
+
+    root = tmp_path / "ds"
+    shutil.copytree(reference, root)
+    _rewrite_data(root, _nan_action)
+    with pytest.raises(RtcnError, match="failed validation, nothing was uploaded: episode 0 .*action holds NaN"):
+        push_dataset(PushConfig(root=root, repo_id="alice/faults"))
+    assert hub.calls == []
