@@ -427,8 +427,9 @@ def _check_finished(config: CollectConfig, root: Path) -> None:
     recorded = read_collection(root)
     if recorded is None:
         raise RtcnError(f"--resume: {root} is a dataset, but not one `rtcn collect` wrote; choose a new --root")
-    recorded = {k: v for k, v in recorded.items() if k in config.settings()} | {
-        "episodes": recorded.get("episodes_per_robot")
+    wanted = config.settings()
+    recorded = {"shard": 0, "num_shards": 1, "episodes": recorded.get("episodes_per_robot")} | {
+        k: v for k, v in recorded.items() if k in wanted
     }
     diff = differing_setting(recorded, config.settings())
     if diff is not None:

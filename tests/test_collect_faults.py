@@ -31,6 +31,8 @@ ROBOTS = ["Panda", "IIWA"]
 PLAN = ["--robots", *ROBOTS, "--episodes", "2", "--frames", "4", "--image-size", "32", "--cameras", "front"]
 PLAN += ["--repo-id", "local/faults", "--seed", "3"]
 N_EPISODES = 4
+# A run takes 20-60 s on 2 idle cores; generous, because `nice -n 19` beside a training job gets little CPU.
+TIMEOUT_S = 1800
 
 
 def rtcn(*args: str, env: dict[str, str] | None = None, **popen) -> subprocess.Popen:
@@ -46,7 +48,18 @@ def rtcn(*args: str, env: dict[str, str] | None = None, **popen) -> subprocess.P
 
 def collect(root: Path, *extra: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
     proc = rtcn("collect", "--root", str(root), *PLAN, *extra, env=env)
-    out, err = proc.communicate(timeout=600)
+    return finish(proc)
+
+
+def finish(proc: subprocess.Popen, timeout: float = TIMEOUT_S) -> subprocess.CompletedProcess:
+    """Wait for `proc`; on a timeout kill it (and its workers) so that no collection outlives the test."""
+    try:
+        out, err = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        for child in psutil.Process(proc.pid).children(recursive=True):
+            child.kill()
+        proc.kill()
+        raise
     return subprocess.CompletedProcess(proc.args, proc.returncode, out, err)
 
 
@@ -106,7 +119,7 @@ def finished_parts(root: Path) -> list[str]:
 
 
 def wait_for_parts(root: Path, proc: subprocess.Popen, n: int) -> None:
-    deadline = time.time() + 300
+    deadline = time.time() + TIMEOUT_S
     while len(finished_parts(root)) < n if (root / PARTS_DIR).is_dir() else True:
         assert proc.poll() is None, proc.communicate()[1]
         assert time.time() < deadline, "collection made no progress"
@@ -135,7 +148,7 @@ def test_kill_then_resume_equals_an_uninterrupted_run(tmp_path, reference, sig, 
     children = psutil.Process(proc.pid).children(recursive=True)
     assert proc.poll() is None, "the run finished before it could be interrupted"
     proc.send_signal(sig)
-    _, err = proc.communicate(timeout=120)
+    err = finish(proc).stderr
     assert proc.returncode != 0
     if sig != signal.SIGKILL:
         assert "--resume" in err  # the way on is printed
@@ -184,13 +197,13 @@ def test_failing_episode_is_retried_once_then_the_run_stops_resumably(tmp_path, 
 def test_worker_killed_mid_episode_is_replaced_and_its_episode_retried(tmp_path, reference):
     root = tmp_path / "ds"
     proc = rtcn("collect", "--root", str(root), *PLAN, "--workers", "2")
-    deadline = time.time() + 300
+    deadline = time.time() + TIMEOUT_S
     while not list((root / PARTS_DIR).glob("tmp_*")) if (root / PARTS_DIR).is_dir() else True:
         assert proc.poll() is None and time.time() < deadline
         time.sleep(0.05)
     victim_pid = int(next((root / PARTS_DIR).glob("tmp_*")).name.rsplit("_", 1)[1])
     os.kill(victim_pid, signal.SIGKILL)  # as a segfault in the simulator or renderer would
-    _, err = proc.communicate(timeout=600)
+    err = finish(proc).stderr
     assert proc.returncode == 0, err
     assert "failed (worker process exited with -9); retrying it once" in err
     assert_same_dataset(root, reference)
@@ -203,11 +216,12 @@ def test_shards_merge_into_the_one_machine_dataset(tmp_path, reference):
         assert run.returncode == 0, run.stderr
         assert validate_dataset(root).ok
     missing = rtcn("merge", "--roots", str(shards[1]), str(shards[1]), "--out", str(tmp_path / "bad"))
-    assert missing.wait(timeout=300) == 2 and "shard 1 is given twice" in missing.stderr.read()
+    refused = finish(missing)
+    assert refused.returncode == 2 and "shard 1 is given twice" in refused.stderr
     merge = rtcn("merge", "--roots", str(shards[1]), str(shards[0]), "--out", str(tmp_path / "merged"))
-    out, err = merge.communicate(timeout=300)
-    assert merge.returncode == 0, err
-    assert ": OK" in out
+    merged = finish(merge)
+    assert merged.returncode == 0, merged.stderr
+    assert ": OK" in merged.stdout
     assert_same_dataset(tmp_path / "merged", reference)
 
 
@@ -294,7 +308,7 @@ CORRUPTIONS = {
 
 def test_validate_passes_a_collected_dataset(reference):
     run = rtcn("validate", "--root", str(reference))
-    out, _ = run.communicate(timeout=300)
+    out = finish(run).stdout
     assert run.returncode == 0
     assert out.strip() == f"{reference}: 4 episodes, 16 frames, 1 video files decoded: OK"
 
