@@ -191,7 +191,10 @@ def test_non_tcn_checkpoint_is_refused(tiny_dataset, tmp_path):
     PreTrainedConfig.get_choice_class("act")().save_pretrained(act)
     with pytest.raises(RtcnError, match=r"holds a 'act' policy, not a 'tcn' one"):
         run_eval(_cfg(tiny_dataset[1], act, tmp_path / "out"))
+    (tmp_path / "empty").mkdir()
     with pytest.raises(RtcnError, match="no policy checkpoint"):
+        run_eval(_cfg(tiny_dataset[1], tmp_path / "empty", tmp_path / "out"))
+    with pytest.raises(RtcnError, match="neither a local folder nor a Hub repo id"):
         run_eval(_cfg(tiny_dataset[1], tmp_path / "nothing", tmp_path / "out"))
 
 
@@ -203,9 +206,9 @@ def test_dataset_without_rtcn_features_is_refused(tmp_path, checkpoint):
         ds.add_frame({"action": np.zeros(4, np.float32), "task": "Panda: random end-effector motion"})
     ds.save_episode()
     ds.finalize()
-    with pytest.raises(RtcnError, match=r"lacks the features rtcn eval needs: observation.eef_pos"):
+    with pytest.raises(RtcnError, match=r"lacks the features rtcn needs: observation.eef_pos"):
         run_eval(_cfg(root, checkpoint, tmp_path / "out"))
-    with pytest.raises(RtcnError, match="no LeRobot dataset at"):
+    with pytest.raises(RtcnError, match="is not a LeRobot dataset"):
         run_eval(_cfg(tmp_path / "missing", checkpoint, tmp_path / "out"))
 
 
@@ -215,7 +218,7 @@ def test_unknown_robot_and_episode_out_of_range(tiny_dataset, checkpoint, tmp_pa
         run_eval(_cfg(root, checkpoint, tmp_path, targets=["Baxter"]))
     with pytest.raises(RtcnError, match=r"unknown robot 'UR5'"):
         run_eval(_cfg(root, checkpoint, tmp_path, holdout_robot="UR5"))
-    with pytest.raises(RtcnError, match=r"episode 99 out of range; .* has episodes 0\.\.3"):
+    with pytest.raises(RtcnError, match=r"episode 99 is out of range; the dataset has episodes 0\.\.3"):
         run_eval(_cfg(root, checkpoint, tmp_path, episodes=[99]))
     with pytest.raises(RtcnError, match=r"no episodes of source robot\(s\) Jaco among episodes \[0\]"):
         run_eval(_cfg(root, checkpoint, tmp_path, episodes=[0], sources=["Jaco"]))

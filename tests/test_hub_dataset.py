@@ -128,10 +128,14 @@ def test_replay_by_repo_id_after_push(hub, tiny_dataset, lerobot_home: Path, tmp
     assert hub.called("snapshot_download") and Path(summary["video"]).is_file()
 
 
-def test_a_local_root_is_read_in_place(tiny_dataset) -> None:
-    _, root = tiny_dataset
-    assert locate_dataset(root, None) == (f"local/{root.name}", root)
+def test_a_local_root_is_read_in_place(tiny_dataset, tmp_path: Path) -> None:
+    """A root keeps the repo id its collection recorded; without the record it is labelled local/<name>."""
+    repo_id, root = tiny_dataset
+    assert locate_dataset(root, None) == (repo_id, root)
     assert locate_dataset(root, REPO_ID) == (REPO_ID, root)
+    copy = copy_dataset(root, tmp_path)
+    (copy / "meta" / "rtcn_collection.json").unlink()
+    assert locate_dataset(copy, None) == (f"local/{copy.name}", copy)
 
 
 def test_card_command_writes_the_card(tiny_dataset, tmp_path: Path, capsys: pytest.CaptureFixture) -> None:

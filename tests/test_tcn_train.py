@@ -15,7 +15,7 @@ from rtcn.metrics import error_stats_cm
 from rtcn.policies.tcn.inference import load_tcn
 from rtcn.robots import ROBOTS
 from rtcn.runs.best_checkpoint import select_best_checkpoint
-from rtcn.runs.checkpoint import held_out_episodes
+from rtcn.runs.checkpoint import held_out_episodes, load_checkpoint
 from rtcn.runs.train import run_training, train_command
 
 # A narrower net and fewer frames per triplet keep each step cheap on two cores.
@@ -36,7 +36,8 @@ def test_trains_on_four_robots_and_checkpoint_predicts(tiny_dataset, tmp_path):
         assert metric in log
     assert (out / "checkpoints" / "000003" / "pretrained_model" / "model.safetensors").is_file()
 
-    runner = load_tcn(out)
+    checkpoint, runner = load_checkpoint(out)  # the run folder: its last checkpoint
+    assert checkpoint.run_dir == out and checkpoint.train_log == out / "train.log"
     assert runner.cameras == ["front", "side"]
     for index, robot in enumerate(ROBOTS):
         episode = load_episode(root, index, repo_id)
@@ -66,7 +67,7 @@ def test_overfits_one_episode_below_mean_position_baseline(tiny_dataset, tmp_pat
     overrides = ["--dataset.episodes=[0]", "--policy.augment=false", "--log_freq=50", *SMALL]
     out = run_training(root, repo_id, tmp_path / "run", steps=150, batch_size=8, overrides=overrides, quiet=True)
     episode = load_episode(root, 0, repo_id)
-    model = error_stats_cm(load_tcn(out).predict_eef(episode.images), episode.eef_pos)["mean"]
+    model = error_stats_cm(load_checkpoint(out)[1].predict_eef(episode.images), episode.eef_pos)["mean"]
     mean_position = np.repeat(episode.eef_pos.mean(axis=0, keepdims=True), len(episode), axis=0)
     baseline = error_stats_cm(mean_position, episode.eef_pos)["mean"]
     assert model < 0.3 * baseline, (model, baseline)
