@@ -83,9 +83,12 @@ def test_forward_finite_and_trains(tcn_loss, backbone):
 
 
 def test_delta_indices_follow_the_loss():
-    assert TCNConfig(device="cpu", pos_window=2, neg_window=5).observation_delta_indices == [0, -1, 1, -2, 2, -5, 5]
+    triplet = TCNConfig(device="cpu", tcn_loss="triplet", pos_window=2, neg_window=5)
+    assert triplet.observation_delta_indices == [0, -1, 1, -2, 2, -5, 5]
     assert TCNConfig(device="cpu", tcn_loss="mv_triplet", neg_window=5).observation_delta_indices == [0, -5, 5]
     assert TCNConfig(device="cpu", tcn_loss="npairs").observation_delta_indices == [0]
+    # Regression only needs no neighbours: every sample of the batch is an independent moment.
+    assert TCNConfig(device="cpu", tcn_loss="triplet", tcn_weight=0).observation_delta_indices == [0]
 
 
 def test_save_load_gives_identical_outputs(tmp_path):
@@ -108,6 +111,11 @@ def test_save_load_gives_identical_outputs(tmp_path):
         ({"backbone": "vit"}, "unknown backbone 'vit'"),
         ({"pos_window": 6, "neg_window": 6}, "pos_window"),
         ({"tcn_weight": 0, "regression_weight": 0}, "nothing to train"),
+        ({"conv_norm": "layer"}, "unknown conv_norm 'layer'.*batch, group, none"),
+        ({"fusion": "max"}, "unknown fusion 'max'.*concat, mean"),
+        ({"scheduler": "step"}, "unknown scheduler 'step'.*cosine, constant"),
+        ({"image_size": 8}, "image_size must be 0 .* or >= 16 pixels, got 8"),
+        ({"view_dropout": 1.0}, r"view_dropout must be in \[0, 1\), got 1.0"),
     ],
 )
 def test_bad_config_fails_with_clear_message(overrides, message):
@@ -147,3 +155,71 @@ def test_random_shift_is_a_whole_pixel_translation():
     assert torch.equal(random_shift(images, 0), images)
     jittered = augment_images(images, 2, 0.5)
     assert jittered.shape == images.shape and 0.0 <= jittered.min() and jittered.max() <= 1.0
+
+
+@pytest.mark.parametrize("fusion", ["concat", "mean"])
+def test_any_camera_subset_yields_a_prediction(fusion):
+    policy = make_policy(fusion=fusion).eval()
+    front, side = (torch.rand(5, 3, 32, 32) for _ in CAMERAS)
+    both = policy.predict_targets({image_key("front"): front, image_key("side"): side})
+    alone = {
+        cam: policy.predict_targets({image_key(cam): img}) for cam, img in zip(CAMERAS, (front, side), strict=True)
+    }
+    assert both.shape == alone["front"].shape == alone["side"].shape == (5, 3)
+    assert not torch.allclose(alone["front"], alone["side"])  # each camera's view counts, absent ones do not
+    if fusion == "mean":  # per-camera heads: the fused prediction is the plain average of the single views
+        torch.testing.assert_close(both, (alone["front"] + alone["side"]) / 2)
+
+
+def test_view_dropout_hides_all_cameras_but_one_for_a_share_of_samples():
+    policy = make_policy(view_dropout=0.5).train()
+    torch.manual_seed(0)
+    present = policy._training_views(400, 3, 2, torch.device("cpu"))
+    views_seen = present.sum(-1)
+    assert set(views_seen.unique().tolist()) == {1, 2}
+    assert 0.4 < (views_seen[:, 0] == 1).float().mean() < 0.6
+    assert (views_seen == views_seen[:, :1]).all()  # a sample's frames all see the same cameras
+    assert policy.eval()._training_views(400, 3, 2, torch.device("cpu")).all()  # never at inference
+
+
+def test_label_episodes_limit_regression_but_not_the_tcn_loss():
+    torch.manual_seed(0)
+    unlabelled = make_policy(tcn_loss="npairs", label_episodes=[7]).train()
+    batch = training_batch(unlabelled)
+    batch["episode_index"] = torch.tensor([0, 0, 1, 1])
+    loss, logs = unlabelled.forward(batch)
+    assert logs["reg_loss"] == 0.0 and logs["tcn_loss"] > 0.0 and loss.item() > 0.0
+    batch["episode_index"] = torch.tensor([0, 7, 1, 1])  # row 0 is a clamped frame (see training_batch)
+    assert unlabelled.forward(batch)[1]["reg_loss"] > 0.0
+
+
+def test_non_finite_loss_stops_training_naming_the_step():
+    policy = make_policy().train()
+    batch = training_batch(policy)
+    policy.forward(batch)
+    batch[EEF_POS][1, 0, 0] = float("nan")
+    with pytest.raises(RtcnError, match="non-finite training loss .* at step 2"):
+        policy.forward(batch)
+
+
+def test_cosine_schedule_anneals_over_the_run_and_constant_has_none():
+    assert TCNConfig(device="cpu", scheduler="constant").get_scheduler_preset() is None
+    preset = TCNConfig(device="cpu", scheduler_warmup_steps=10).get_scheduler_preset()
+    optimizer = torch.optim.SGD([torch.zeros(1, requires_grad=True)], lr=1.0)
+    scheduler = preset.build(optimizer, num_training_steps=110)
+    lrs = []
+    for _ in range(110):
+        lrs.append(optimizer.param_groups[0]["lr"])
+        optimizer.step()
+        scheduler.step()
+    assert lrs[0] == 0.0 and lrs[10] == pytest.approx(1.0) and lrs[60] == pytest.approx(0.5) and lrs[-1] < 0.01
+
+
+def test_frames_are_resized_to_the_encoder_size():
+    policy = make_policy(image_size=16).eval()
+    small = policy.predict_targets({image_key(cam): torch.rand(2, 3, 16, 16) for cam in CAMERAS})
+    large = torch.rand(2, 3, 48, 48)
+    same = policy.predict_targets({image_key(cam): large for cam in CAMERAS})
+    resized = torch.nn.functional.interpolate(large, size=(16, 16), mode="bilinear", antialias=True)
+    torch.testing.assert_close(same, policy.predict_targets({image_key(cam): resized for cam in CAMERAS}))
+    assert small.shape == same.shape == (2, 3)

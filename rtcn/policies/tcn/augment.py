@@ -31,6 +31,13 @@ def color_jitter(images: Tensor, strength: float) -> Tensor:
     return ((images - mean) * contrast + mean * brightness).clamp(0.0, 1.0)
 
 
-def augment_images(images: Tensor, max_shift: int, jitter: float) -> Tensor:
+def channel_shuffle(images: Tensor) -> Tensor:
+    """Permute the colour channels of each image at random: the views of one instant no longer share colours."""
+    order = torch.rand(images.shape[0], 3, device=images.device).argsort(dim=1)
+    return images.gather(1, order[:, :, None, None].expand_as(images))
+
+
+def augment_images(images: Tensor, max_shift: int, jitter: float, shuffle_channels: bool = False) -> Tensor:
     """(N, 3, H, W) in [0, 1] -> same shape, each image augmented independently."""
-    return color_jitter(random_shift(images, max_shift), jitter)
+    images = color_jitter(random_shift(images, max_shift), jitter)
+    return channel_shuffle(images) if shuffle_channels else images

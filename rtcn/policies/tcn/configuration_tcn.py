@@ -5,11 +5,15 @@ from dataclasses import dataclass, field
 from lerobot.configs import NormalizationMode, PreTrainedConfig
 from lerobot.configs.types import FeatureType
 from lerobot.optim import AdamWConfig
+from lerobot.optim.schedulers import CosineAnnealingWithWarmupSchedulerConfig
 
 from rtcn.data.features import EEF_POS, STATE
 from rtcn.errors import RtcnError, check_choice, check_positive
 
 BACKBONES: tuple[str, ...] = ("conv_softargmax", "resnet18")
+CONV_NORMS: tuple[str, ...] = ("batch", "group", "none")
+FUSIONS: tuple[str, ...] = ("concat", "mean")
+SCHEDULERS: tuple[str, ...] = ("cosine", "constant")
 TCN_LOSSES: tuple[str, ...] = ("triplet", "mv_triplet", "npairs")
 MULTI_VIEW_LOSSES: tuple[str, ...] = ("mv_triplet", "npairs")
 
@@ -19,20 +23,24 @@ MULTI_VIEW_LOSSES: tuple[str, ...] = ("mv_triplet", "npairs")
 class TCNConfig(PreTrainedConfig):
     """Time-Contrastive Network (Sermanet et al. 2018) trained jointly with an end-effector regressor.
 
-    Every camera frame is embedded on its own by the encoder phi; a small head regresses the world-frame
-    end-effector position (and optionally the joint state) from one embedding, so any single view of any
-    arm yields an imitation target. The time-contrastive loss shapes the embedding:
+    Every camera frame is embedded on its own by the encoder phi. The regression head reads the world-frame
+    end-effector position (and optionally the joint state) from the embeddings of all cameras at once
+    (`fusion="concat"`), with a mask telling which cameras are present; training drops views at random
+    (`view_dropout`) so one camera alone still yields a prediction, as imitation from a single video needs.
+    The time-contrastive loss shapes the embedding:
 
     - `triplet`: single-view triplets. Anchor at t, positives at t +- 1..pos_window, negatives at
       t +- k * neg_window (k = 1..n_negative_offsets), all from the same camera and episode.
     - `mv_triplet`: anchor and positive at the same instant from two cameras, negatives from the
       anchor's camera at t +- k * neg_window.
-    - `npairs`: same-instant pairs across cameras; the other pairs of the batch are the negatives.
+    - `npairs` (default): same-instant pairs across cameras; the other pairs of the batch are the
+      negatives. It needs only frame t, so every sample of a batch is an independent moment.
 
     The frames come through `observation_delta_indices`, so the stock LeRobot loop loads them; frames
     that LeRobot clamped at an episode edge (`*_is_pad`) never serve as a positive or negative.
     Total loss = tcn_weight * L_tcn + regression_weight * L_regression; `tcn_weight=0` is the
-    supervised-only baseline and `regression_weight=0` pure TCN.
+    supervised-only baseline (one frame per sample) and `regression_weight=0` pure TCN.
+    The defaults are the winners of the learning study (docs/learning.md).
     """
 
     normalization_mapping: dict[str, NormalizationMode] = field(
@@ -49,7 +57,13 @@ class TCNConfig(PreTrainedConfig):
     # Encoder phi.
     backbone: str = "conv_softargmax"
     embedding_dim: int = 32
-    conv_channels: int = 32  # width of the small conv net (conv_softargmax only)
+    # conv_softargmax only: widths c, c, 2c, 2c of its four conv layers, and the normalisation after each
+    # (batch norm trains several times faster than none at equal steps; "group" for batch-size-1 training).
+    conv_channels: int = 32
+    conv_norm: str = "batch"
+    # Square side the frames are resized to before the encoder (0: as recorded). Lets one dataset serve
+    # several encoder resolutions; 64 px costs a quarter of 128 px per step.
+    image_size: int = 64
     # Local torchvision ResNet-18 state dict (resnet18 only); the Hub is unreachable, so no download.
     # Read only when a fresh policy is built for training: a checkpoint carries its own weights.
     pretrained_backbone_path: str | None = None
@@ -61,15 +75,23 @@ class TCNConfig(PreTrainedConfig):
     # moves the arm in the image as much as a real motion would, i.e. it is label noise for the regressor.
     shift_pixels: int = 2
     color_jitter: float = 0.2  # brightness and contrast factors drawn from [1 - j, 1 + j]
+    # Random colour-channel order per image. Colours are randomized per frame but shared by the cameras of
+    # one instant, so a multi-view loss can match views by colour alone; shuffling breaks that shortcut.
+    shuffle_channels: bool = False
 
     # Regression head.
+    fusion: str = "concat"  # "concat": one head over every camera's embedding; "mean": per-camera, averaged
+    view_dropout: float = 0.25  # concat only: fraction of training samples that see one random camera only
     head_hidden_dim: int = 128
     regress_state: bool = False  # also regress `observation.state` (joints + gripper), as in the paper
     regression_weight: float = 1.0
+    # Semi-supervised training: regress only frames of these episode indices (None: all), while the
+    # time-contrastive loss still sees every episode.
+    label_episodes: list[int] | None = None
     held_gripper: float = -1.0  # gripper command select_action returns (-1 open, 1 closed)
 
     # Time-contrastive loss.
-    tcn_loss: str = "triplet"
+    tcn_loss: str = "npairs"
     tcn_weight: float = 0.4  # the seed's value
     margin: float = 0.2  # on squared distances (the original TCN: 0.2 with normalised embeddings)
     pos_window: int = 2
@@ -77,14 +99,25 @@ class TCNConfig(PreTrainedConfig):
     n_negative_offsets: int = 1
     npairs_temperature: float = 0.1
 
-    # Training preset.
+    # Training preset: AdamW, linear warm-up then cosine annealing to 0 over lerobot-train's --steps.
     optimizer_lr: float = 3e-3  # sized for the small conv net; lower it for resnet18
     optimizer_weight_decay: float = 1e-4
+    scheduler: str = "cosine"
+    scheduler_warmup_steps: int = 100
 
     def __post_init__(self) -> None:
         super().__post_init__()
         check_choice("backbone", self.backbone, BACKBONES)
         check_choice("tcn_loss", self.tcn_loss, TCN_LOSSES)
+        check_choice("conv_norm", self.conv_norm, CONV_NORMS)
+        check_choice("fusion", self.fusion, FUSIONS)
+        check_choice("scheduler", self.scheduler, SCHEDULERS)
+        if self.image_size != 0 and self.image_size < 16:
+            raise RtcnError(f"policy.image_size must be 0 (as recorded) or >= 16 pixels, got {self.image_size}")
+        if not 0 <= self.view_dropout < 1:
+            raise RtcnError(f"policy.view_dropout must be in [0, 1), got {self.view_dropout}")
+        if self.scheduler_warmup_steps < 0:
+            raise RtcnError(f"policy.scheduler_warmup_steps must be >= 0, got {self.scheduler_warmup_steps}")
         for name in ("embedding_dim", "conv_channels", "head_hidden_dim", "pos_window", "neg_window"):
             check_positive(f"policy.{name}", getattr(self, name))
         check_positive("policy.n_negative_offsets", self.n_negative_offsets)
@@ -107,16 +140,20 @@ class TCNConfig(PreTrainedConfig):
             )
 
     @property
+    def uses_tcn_loss(self) -> bool:
+        return self.tcn_weight > 0
+
+    @property
     def positive_offsets(self) -> list[int]:
         """Frame offsets of the same-view positives (single-view triplet only)."""
-        if self.tcn_loss != "triplet":
+        if not self.uses_tcn_loss or self.tcn_loss != "triplet":
             return []
         return [sign * k for k in range(1, self.pos_window + 1) for sign in (-1, 1)]
 
     @property
     def negative_offsets(self) -> list[int]:
         """Frame offsets of the same-episode negatives (triplet losses; n-pairs uses the batch)."""
-        if self.tcn_loss == "npairs":
+        if not self.uses_tcn_loss or self.tcn_loss == "npairs":
             return []
         return [sign * k * self.neg_window for k in range(1, self.n_negative_offsets + 1) for sign in (-1, 1)]
 
@@ -145,8 +182,10 @@ class TCNConfig(PreTrainedConfig):
     def get_optimizer_preset(self) -> AdamWConfig:
         return AdamWConfig(lr=self.optimizer_lr, weight_decay=self.optimizer_weight_decay)
 
-    def get_scheduler_preset(self) -> None:
-        return None
+    def get_scheduler_preset(self) -> CosineAnnealingWithWarmupSchedulerConfig | None:
+        if self.scheduler == "constant":
+            return None
+        return CosineAnnealingWithWarmupSchedulerConfig(num_warmup_steps=self.scheduler_warmup_steps)
 
     def validate_features(self) -> None:
         """Check the dataset gives what the losses need, and keep only the features the policy reads."""
@@ -156,7 +195,7 @@ class TCNConfig(PreTrainedConfig):
         for key in self.target_keys:
             if key not in features:
                 raise RtcnError(f"the dataset has no {key!r} (the regression target); features: {', '.join(features)}")
-        if self.tcn_loss in MULTI_VIEW_LOSSES and len(self.image_features) < 2:
+        if self.uses_tcn_loss and self.tcn_loss in MULTI_VIEW_LOSSES and len(self.image_features) < 2:
             raise RtcnError(
                 f"tcn_loss {self.tcn_loss!r} needs two or more cameras, the dataset has "
                 f"{', '.join(self.image_features)}; use tcn_loss 'triplet' for one camera"

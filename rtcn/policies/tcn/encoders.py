@@ -36,22 +36,39 @@ class SpatialSoftArgmax(nn.Module):
         return (attention @ grid).flatten(1)
 
 
-class ConvSoftArgmaxEncoder(nn.Module):
-    """Small conv net + spatial soft-argmax + linear: the CPU default (tens of thousands of parameters)."""
+def _norm(kind: str, channels: int) -> nn.Module:
+    if kind == "batch":
+        return nn.BatchNorm2d(channels)
+    if kind == "group":
+        return nn.GroupNorm(min(8, channels), channels)
+    return nn.Identity()
 
-    def __init__(self, channels: int, embedding_dim: int) -> None:
+
+class ConvSoftArgmaxEncoder(nn.Module):
+    """Small conv net + spatial soft-argmax + linear: the CPU default (about 0.1M parameters).
+
+    Widths c, c, 2c, 2c, the first layer at stride 2; each conv but the last is followed by `norm` and a
+    ReLU. The last layer's maps go straight to the soft-argmax, one keypoint per channel.
+    """
+
+    def __init__(self, channels: int, embedding_dim: int, norm: str = "batch") -> None:
         super().__init__()
-        self.convs = nn.Sequential(
-            nn.Conv2d(3, channels, kernel_size=5, stride=2, padding=2),
-            nn.ReLU(),
-            nn.Conv2d(channels, channels, kernel_size=3, padding=1),
-            nn.ReLU(),
-            nn.Conv2d(channels, channels, kernel_size=3, padding=1),
-            nn.ReLU(),
-            nn.Conv2d(channels, channels, kernel_size=3, padding=1),
-        )
+        widths = [channels, channels, 2 * channels, 2 * channels]
+        layers: list[nn.Module] = []
+        c_in = 3
+        for i, c_out in enumerate(widths):
+            first, last = i == 0, i == len(widths) - 1
+            layers.append(
+                nn.Conv2d(
+                    c_in, c_out, kernel_size=5 if first else 3, stride=2 if first else 1, padding=2 if first else 1
+                )
+            )
+            if not last:
+                layers += [_norm(norm, c_out), nn.ReLU()]
+            c_in = c_out
+        self.convs = nn.Sequential(*layers)
         self.keypoints = SpatialSoftArgmax()
-        self.project = nn.Linear(2 * channels, embedding_dim)
+        self.project = nn.Linear(2 * widths[-1], embedding_dim)
 
     def forward(self, images: Tensor) -> Tensor:
         return self.project(self.keypoints(self.convs(images - 0.5)))
@@ -85,4 +102,4 @@ def make_encoder(config: TCNConfig, load_backbone_weights: bool) -> nn.Module:
     if config.backbone == "resnet18":
         weights = config.pretrained_backbone_path if load_backbone_weights else None
         return ResNet18Encoder(config.embedding_dim, weights)
-    return ConvSoftArgmaxEncoder(config.conv_channels, config.embedding_dim)
+    return ConvSoftArgmaxEncoder(config.conv_channels, config.embedding_dim, config.conv_norm)

@@ -40,12 +40,18 @@ class TCNRunner:
     def _check_frames(self, frames: np.ndarray, camera: str) -> None:
         if camera not in self.cameras:
             raise RtcnError(f"unknown camera {camera!r}; the policy reads: {', '.join(self.cameras)}")
-        _, height, width = self.policy.config.image_features[image_key(camera)].shape
-        if frames.dtype != np.uint8 or frames.ndim != 4 or frames.shape[1:] != (height, width, 3):
-            raise RtcnError(
-                f"camera {camera!r}: expected (T, {height}, {width}, 3) uint8 frames (the training size), "
-                f"got {frames.shape} {frames.dtype}"
+        if self.policy.config.image_size:  # the policy resizes: any square frame will do
+            side = frames.shape[1] if frames.ndim == 4 else 0
+            expected, shape_ok = "(T, S, S, 3) with S >= 16", frames.ndim == 4 and frames.shape[1:] == (side, side, 3)
+            shape_ok = shape_ok and side >= 16
+        else:
+            _, height, width = self.policy.config.image_features[image_key(camera)].shape
+            expected, shape_ok = (
+                f"(T, {height}, {width}, 3) (the training size)",
+                frames.shape[1:] == (height, width, 3),
             )
+        if frames.dtype != np.uint8 or frames.ndim != 4 or not shape_ok:
+            raise RtcnError(f"camera {camera!r}: expected {expected} uint8 frames, got {frames.shape} {frames.dtype}")
 
     @staticmethod
     def _to_tensor(frames: np.ndarray) -> torch.Tensor:
@@ -55,7 +61,7 @@ class TCNRunner:
     def predict_eef(self, images: dict[str, np.ndarray], state: np.ndarray | None = None) -> np.ndarray:
         """Per-camera (T, H, W, 3) uint8 frames of one episode -> (T, 3) world-frame eef positions (m).
 
-        Cameras the policy knows are all used (their predictions averaged). `state` (T, 8) is passed
+        Any non-empty subset of the policy's cameras works (the head fuses the ones given). `state` (T, 8) is passed
         along as `observation.state` for policies that read it; the default tcn policy reads images only.
         """
         if not images:

@@ -1,10 +1,10 @@
-"""The `tcn` policy: per-frame TCN embedding -> world-frame end-effector position, trained in lerobot-train.
+"""The `tcn` policy: per-frame TCN embeddings -> world-frame end-effector position, trained in lerobot-train.
 
 Training batches carry, for every camera, the frames at `config.observation_delta_indices`
 (B, K, 3, H, W) with `<key>_is_pad` masks (B, K). Each frame is embedded on its own; the time-contrastive
-loss compares embeddings and the regression head predicts the (normalised) targets of every real frame.
-At inference a batch holds one frame per camera (B, 3, H, W); predictions of the cameras present are
-averaged and returned in metres.
+loss compares embeddings and the regression head predicts the (normalised) targets of every real moment
+from the embeddings of the cameras present. At inference a batch holds one frame per camera
+(B, 3, H, W), any subset of the policy's cameras; the prediction is returned in metres.
 """
 
 from collections.abc import Mapping
@@ -23,8 +23,6 @@ from .augment import augment_images
 from .configuration_tcn import TCNConfig
 from .encoders import make_encoder
 from .losses import npairs_loss, triplet_loss
-
-NORM_EPS = 1e-8  # NormalizerProcessorStep's epsilon, so un-normalising here inverts the preprocessor
 
 
 class TCNPolicy(PreTrainedPolicy):
@@ -45,8 +43,11 @@ class TCNPolicy(PreTrainedPolicy):
         # Stats arrive only when lerobot-train builds a fresh policy; from_pretrained restores the buffers.
         self.encoder = make_encoder(config, load_backbone_weights=dataset_stats is not None)
         target_dim = sum(config.input_features[key].shape[0] for key in config.target_keys)
+        n_cams = len(config.camera_keys)
+        # concat: every camera's embedding (zeros where absent) plus the presence mask.
+        head_in = n_cams * (config.embedding_dim + 1) if config.fusion == "concat" else config.embedding_dim
         self.head = nn.Sequential(
-            nn.Linear(config.embedding_dim, config.head_hidden_dim),
+            nn.Linear(head_in, config.head_hidden_dim),
             nn.ReLU(),
             nn.Linear(config.head_hidden_dim, target_dim),
         )
@@ -57,6 +58,9 @@ class TCNPolicy(PreTrainedPolicy):
         # Target statistics, to report and return positions in metres.
         self.register_buffer("target_mean", mean)
         self.register_buffer("target_std", std)
+        labels = torch.as_tensor(config.label_episodes or [], dtype=torch.long)
+        self.register_buffer("label_episodes", labels, persistent=False)
+        self._train_forwards = 0  # counts training steps, to name the step of a non-finite loss
 
     def get_optim_params(self) -> list[nn.Parameter]:
         return list(self.parameters())
@@ -64,24 +68,50 @@ class TCNPolicy(PreTrainedPolicy):
     def reset(self) -> None:
         """Stateless: each frame is predicted on its own."""
 
+    def _resize(self, images: Tensor) -> Tensor:
+        size = self.config.image_size
+        if size == 0 or images.shape[-2:] == (size, size):
+            return images
+        return F.interpolate(images, size=(size, size), mode="bilinear", antialias=True, align_corners=False)
+
     def embed(self, images: Tensor) -> Tensor:
         """(N, 3, H, W) float images in [0, 1] -> (N, D) embeddings in the time-contrastive space."""
-        features = self.encoder(images)
+        features = self.encoder(self._resize(images))
         return F.normalize(features, dim=-1) if self.config.normalize_embeddings else features
 
     def _unnormalize(self, targets: Tensor) -> Tensor:
         return targets * self.target_std + self.target_mean
 
+    def _head_outputs(self, features: Tensor, present: Tensor) -> Tensor:
+        """features (..., V, D), present (..., V) bool -> (..., V', T): V' = 1 (concat) or V (mean)."""
+        if self.config.fusion == "concat":
+            mask = present.to(features.dtype)
+            fused = torch.cat([(features * mask[..., None]).flatten(-2), mask], dim=-1)
+            return self.head(fused)[..., None, :]
+        return self.head(features)
+
+    def _fuse(self, outputs: Tensor, present: Tensor) -> Tensor:
+        """(..., V', T) head outputs -> (..., T): the mean over the cameras present (concat: V' = 1)."""
+        if self.config.fusion == "concat":
+            return outputs[..., 0, :]
+        weight = present.to(outputs.dtype)[..., None]
+        return (outputs * weight).sum(-2) / weight.sum(-2).clamp(min=1.0)
+
     def predict_targets(self, batch: dict[str, Tensor]) -> Tensor:
-        """One frame per camera (B, 3, H, W) -> (B, target_dim) un-normalised targets, camera-averaged."""
-        cameras = [key for key in self.config.camera_keys if key in batch]
+        """One frame per camera (B, 3, H, W), any subset of the cameras -> (B, target_dim), un-normalised."""
+        keys = self.config.camera_keys
+        cameras = [key for key in keys if key in batch]
         if not cameras:
-            raise RtcnError(
-                f"batch has none of the policy's cameras {self.config.camera_keys}; keys: {', '.join(batch)}"
-            )
-        images = torch.stack([batch[key] for key in cameras], dim=1)  # (B, V, 3, H, W)
-        predictions = self.head(self.encoder(images.flatten(0, 1))).unflatten(0, images.shape[:2])
-        return self._unnormalize(predictions.mean(dim=1))
+            raise RtcnError(f"batch has none of the policy's cameras {keys}; keys: {', '.join(batch)}")
+        images = torch.stack([batch[key] for key in cameras], dim=1)  # (B, V_present, 3, H, W)
+        embedded = self.encoder(self._resize(images.flatten(0, 1))).unflatten(0, images.shape[:2])
+        b = images.shape[0]
+        features = embedded.new_zeros(b, len(keys), embedded.shape[-1])
+        present = torch.zeros(b, len(keys), dtype=torch.bool, device=embedded.device)
+        for i, key in enumerate(cameras):
+            features[:, keys.index(key)] = embedded[:, i]
+            present[:, keys.index(key)] = True
+        return self._unnormalize(self._fuse(self._head_outputs(features, present), present))
 
     @torch.no_grad()
     def predict_action_chunk(self, batch: dict[str, Tensor], **kwargs: Any) -> Tensor:
@@ -94,29 +124,61 @@ class TCNPolicy(PreTrainedPolicy):
         gripper = torch.full_like(eef[:, :1], self.config.held_gripper)
         return torch.cat([eef, gripper], dim=1)
 
+    def _training_views(self, b: int, k: int, v: int, device: torch.device) -> Tensor:
+        """(B, K, V) cameras the head sees: all, or for a `view_dropout` share of samples one at random."""
+        present = torch.ones(b, k, v, dtype=torch.bool, device=device)
+        if not self.training or self.config.fusion != "concat" or self.config.view_dropout == 0 or v == 1:
+            return present
+        single = torch.rand(b, device=device) < self.config.view_dropout
+        one_view = F.one_hot(torch.randint(v, (b,), device=device), v).bool()
+        return torch.where(single[:, None, None], one_view[:, None, :].expand(b, k, v), present)
+
+    def _regressed(self, batch: dict[str, Tensor], real: Tensor) -> Tensor:
+        """(B, K) frames the regression loss uses: real ones, of labelled episodes when labels are sparse."""
+        if self.config.label_episodes is None:
+            return real
+        labelled = torch.isin(batch["episode_index"].reshape(-1), self.label_episodes)
+        return real & labelled[:, None]
+
     def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict[str, float]]:
         cfg = self.config
-        # LeRobot drops the frame axis of videos decoded at a single delta index (n-pairs loads only t).
+        # LeRobot drops the frame axis of videos decoded at a single delta index.
         images = [batch[key] if batch[key].dim() == 5 else batch[key][:, None] for key in cfg.camera_keys]
         images = torch.stack(images, dim=2)  # (B, K, V, 3, H, W)
         b, k, v = images.shape[:3]
-        flat = images.flatten(0, 2)
+        flat = self._resize(images.flatten(0, 2))
         if self.training and cfg.augment:
-            flat = augment_images(flat, cfg.shift_pixels, cfg.color_jitter)
+            flat = augment_images(flat, cfg.shift_pixels, cfg.color_jitter, cfg.shuffle_channels)
         features = self.encoder(flat).unflatten(0, (b, k, v))  # (B, K, V, D)
-        real = ~batch[f"{EEF_POS}_is_pad"]  # (B, K): the same frame indices for every key
+        pad = batch[f"{EEF_POS}_is_pad"]
+        real = ~(pad if pad.dim() == 2 else pad[:, None])  # (B, K): the same frame indices for every key
 
-        predictions = self.head(features)  # (B, K, V, target_dim)
-        targets = torch.cat([batch[key] for key in cfg.target_keys], dim=-1)[:, :, None]  # (B, K, 1, T)
-        squared = (predictions - targets).pow(2).mean(-1)  # (B, K, V)
-        reg_loss = (squared * real[:, :, None]).sum() / (real.sum() * v)
+        present = self._training_views(b, k, v, features.device)
+        outputs = self._head_outputs(features, present)  # (B, K, V', T)
+        targets = torch.cat(
+            [batch[key] if batch[key].dim() == 3 else batch[key][:, None] for key in cfg.target_keys], -1
+        )
+        squared = (outputs - targets[:, :, None]).pow(2).mean(-1)  # (B, K, V')
+        regressed = self._regressed(batch, real)
+        reg_loss = (squared * regressed[:, :, None]).sum() / (regressed.sum().clamp(min=1) * squared.shape[-1])
 
-        embeddings = F.normalize(features, dim=-1) if cfg.normalize_embeddings else features
-        tcn_loss, accuracy = self._tcn_loss(embeddings, real)
+        if cfg.uses_tcn_loss:
+            embeddings = F.normalize(features, dim=-1) if cfg.normalize_embeddings else features
+            tcn_loss, accuracy = self._tcn_loss(embeddings, real)
+        else:
+            tcn_loss = accuracy = torch.zeros((), device=features.device)
         loss = cfg.tcn_weight * tcn_loss + cfg.regression_weight * reg_loss
+        if self.training:
+            self._train_forwards += 1
+            if not torch.isfinite(loss):
+                raise RtcnError(
+                    f"non-finite training loss ({loss.item()}) at step {self._train_forwards}: stopping before a "
+                    "checkpoint is written; lower --policy.optimizer_lr or check the dataset (rtcn validate)"
+                )
 
         with torch.no_grad():
-            error = self._unnormalize(predictions[:, 0])[..., :3] - self._unnormalize(targets[:, 0])[..., :3]
+            anchor = self._fuse(outputs[:, 0], present[:, 0])
+            error = self._unnormalize(anchor)[..., :3] - self._unnormalize(targets[:, 0])[..., :3]
             eef_err_cm = error.norm(dim=-1).mean() * 100.0
         return loss, {
             "tcn_loss": tcn_loss.item(),

@@ -1,0 +1,463 @@
+"""Learning study: which set-up makes the tcn policy read the end-effector position from pixels.
+
+Screens variants of the real `TCNPolicy` (the same config, encoder, losses, augmentation and `forward` that
+lerobot-train runs) on frames decoded once and held in memory, each for the same wall-clock budget on this
+machine, and measures the held-out end-effector error as it trains. Two stages:
+
+- `screen`: regression only (tcn_weight 0) around the package defaults, one axis changed per variant:
+  view fusion, encoder width and normalisation, batch size, learning rate and schedule, augmentation,
+  image size, independent moments vs temporal stacks.
+- `tcn`: the TCN question at the defaults: supervised-only vs single-view triplet vs multi-view triplet vs
+  n-pairs on held-out episodes, leave-one-robot-out (strict, and with the left-out arm's videos unlabelled
+  for the TCN loss), and 10% of the episodes labelled.
+
+Each stage owns a section of docs/learning.md (between its BEGIN/END markers) and a figure; every number
+there is written by this script, with the command line that ran it. Per-variant results are saved as JSON
+under --results-dir as they finish, so an interrupted study resumes where it stopped.
+
+    python benchmarks/learning_study.py --root DATASET --stage screen [--budget-s 150] [--only NAME ...]
+"""
+
+import argparse
+import json
+import math
+import os
+import platform
+import shlex
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from datetime import UTC, datetime
+from pathlib import Path
+
+import numpy as np
+import torch
+from lerobot.datasets import LeRobotDatasetMetadata
+from lerobot.utils.feature_utils import dataset_to_policy_features
+from tqdm.auto import tqdm
+
+from rtcn.data.episodes import load_episode
+from rtcn.data.features import EEF_POS, image_key
+from rtcn.data.index import read_index
+from rtcn.data.locate import dataset_repo_id
+from rtcn.eval.embedding_metrics import alignment_error, nn_kendall_tau
+from rtcn.policies.tcn import TCNConfig, TCNPolicy
+from rtcn.runs.checkpoint import training_episodes
+
+REPO = Path(__file__).resolve().parents[1]
+DOC = REPO / "docs" / "learning.md"
+FIGURES = REPO / "docs" / "figures"
+EVAL_SPLIT = 0.1  # what the recipes pass to lerobot-train: the last 10% of each arm's episodes held out
+
+
+@dataclass
+class Variant:
+    """One training set-up: TCNConfig overrides plus how batches are drawn."""
+
+    name: str
+    axis: str
+    change: str  # what differs from the stage's base, in words
+    overrides: dict = field(default_factory=dict)
+    batch: int = 32  # moments per step (each with its delta frames, every camera)
+    offsets: list[int] | None = None  # frame offsets per moment; None: the config's observation_delta_indices
+    exclude_robot: str | None = None  # leave-one-robot-out: never trained on (TCN nor regression)
+    unlabelled_robot: str | None = None  # in the TCN loss, but never regressed
+    label_fraction: float | None = None  # regress only this share of each arm's training episodes
+    labelled_only: bool = False  # with label_fraction: sample only the labelled episodes (supervised baseline)
+
+
+SUPERVISED = {"tcn_weight": 0.0}
+STACK = [0, -1, 1, -2, 2, -3, 3]
+SCREEN = [
+    Variant("base", "-", "package defaults, regression only", SUPERVISED),
+    Variant("fusion-mean", "view fusion", "per-camera head, predictions averaged", SUPERVISED | {"fusion": "mean"}),
+    Variant("no-view-dropout", "view fusion", "concat head, no view dropout", SUPERVISED | {"view_dropout": 0.0}),
+    Variant("norm-none", "encoder", "no normalisation layers", SUPERVISED | {"conv_norm": "none"}),
+    Variant("norm-group", "encoder", "GroupNorm instead of BatchNorm", SUPERVISED | {"conv_norm": "group"}),
+    Variant("width-16", "encoder", "widths 16-16-32-32", SUPERVISED | {"conv_channels": 16}),
+    Variant("width-48", "encoder", "widths 48-48-96-96", SUPERVISED | {"conv_channels": 48}),
+    Variant("batch-8", "batch", "8 moments per step", SUPERVISED, batch=8),
+    Variant("batch-64", "batch", "64 moments per step", SUPERVISED, batch=64),
+    Variant("lr-1e-3", "optimiser", "learning rate 1e-3", SUPERVISED | {"optimizer_lr": 1e-3}),
+    Variant("lr-constant", "optimiser", "constant learning rate", SUPERVISED | {"scheduler": "constant"}),
+    Variant("aug-none", "augmentation", "no augmentation", SUPERVISED | {"augment": False}),
+    Variant(
+        "aug-strong", "augmentation", "shift 4 px, jitter 0.4", SUPERVISED | {"shift_pixels": 4, "color_jitter": 0.4}
+    ),
+    Variant("size-96", "image size", "encoder input 96 px", SUPERVISED | {"image_size": 96}),
+    Variant("size-128", "image size", "encoder input 128 px", SUPERVISED | {"image_size": 128}),
+    Variant("stack-7", "sample layout", "5 moments x 7 neighbouring frames", SUPERVISED, batch=5, offsets=STACK),
+]
+LEFT_OUT = "Jaco"
+# Each loss at the batch that gives about the same images per step (the triplet layout loads 7 frames per
+# moment and camera, mv_triplet 3, n-pairs and regression 1).
+TRIPLET = {"tcn_loss": "triplet"}
+NPAIRS_SHUFFLED = {"tcn_loss": "npairs", "shuffle_channels": True}
+TCN = [
+    Variant("supervised", "loss", "regression only, 32 moments", SUPERVISED),
+    Variant("triplet", "loss", "single-view triplet, 8 moments x 7 frames", TRIPLET, batch=8),
+    Variant("mv_triplet", "loss", "multi-view triplet, 16 moments x 3 frames", {"tcn_loss": "mv_triplet"}, batch=16),
+    Variant("npairs", "loss", "multi-view n-pairs, 32 moments", {"tcn_loss": "npairs"}),
+    Variant("npairs-shuffled", "loss", "n-pairs with colour channels shuffled per image", NPAIRS_SHUFFLED),
+    Variant("loro-supervised", "leave Jaco out", "regression only, Jaco unseen", SUPERVISED, exclude_robot=LEFT_OUT),
+    Variant(
+        "loro-triplet-unlabelled",
+        "leave Jaco out",
+        "triplet on all arms, Jaco's videos unlabelled",
+        TRIPLET,
+        batch=8,
+        unlabelled_robot=LEFT_OUT,
+    ),
+    Variant(
+        "labels10-supervised",
+        "10% labels",
+        "regression on the labelled 10% only",
+        SUPERVISED,
+        label_fraction=0.1,
+        labelled_only=True,
+    ),
+    Variant(
+        "labels10-triplet", "10% labels", "triplet on all, regression on 10%", TRIPLET, batch=8, label_fraction=0.1
+    ),
+]
+STAGES = {"screen": SCREEN, "tcn": TCN}
+
+
+@dataclass
+class StudyData:
+    """Every frame of a dataset in memory: images per camera (N, 3, H, W) uint8 and per-frame labels."""
+
+    images: dict[str, torch.Tensor]
+    eef: torch.Tensor  # (N, 3) metres
+    episode: torch.Tensor  # (N,) episode index of each frame
+    starts: dict[int, int]  # episode -> first frame row
+    lengths: dict[int, int]
+    robots: dict[int, str]
+    train: list[int]  # episodes lerobot-train with eval_split 0.1 learns from
+    held_out: list[int]
+    stats: dict  # the dataset's own stats (what lerobot-train normalises with)
+    features: dict
+    collection: dict
+
+
+def load_study_data(root: Path, cache: Path, exclude: list[int] = ()) -> StudyData:
+    """Decode every episode but `exclude` once through rtcn's episode reader; cache the arrays as .npz."""
+    index = read_index(root)
+    episodes = [ep for ep in range(len(index.robots)) if ep not in index.check_episodes(list(exclude))]
+    meta = LeRobotDatasetMetadata(dataset_repo_id(root), root=root)
+    if cache.exists():
+        arrays = dict(np.load(cache))
+    else:
+        parts: dict[str, list[np.ndarray]] = {}
+        for ep in tqdm(episodes, desc="decode episodes", unit="ep"):
+            episode = load_episode(root, ep)
+            for cam, frames in episode.images.items():
+                parts.setdefault(cam, []).append(frames)
+            parts.setdefault("eef", []).append(episode.eef_pos.astype(np.float32))
+            parts.setdefault("episode", []).append(np.full(len(episode), ep))
+        arrays = {key: np.concatenate(value) for key, value in parts.items()}
+        cache.parent.mkdir(parents=True, exist_ok=True)
+        np.savez(cache, **arrays)
+    episode = torch.from_numpy(arrays["episode"])
+    starts = {int(ep): int((episode == ep).nonzero()[0]) for ep in episode.unique()}
+    lengths = {int(ep): int((episode == ep).sum()) for ep in episode.unique()}
+    if sorted(starts) != sorted(episodes):
+        raise SystemExit(f"cache {cache} holds other episodes than asked for; delete it or pass the same --exclude")
+    train = sorted(training_episodes({"episodes": episodes, "eval_split": EVAL_SPLIT}, index))
+    collection_file = root / "meta" / "rtcn_collection.json"
+    return StudyData(
+        images={cam: torch.from_numpy(arrays[cam]).permute(0, 3, 1, 2).contiguous() for cam in index.cameras},
+        eef=torch.from_numpy(arrays["eef"]),
+        episode=episode,
+        starts=starts,
+        lengths=lengths,
+        robots=dict(enumerate(index.robots)),
+        train=train,
+        held_out=[ep for ep in episodes if ep not in set(train)],
+        stats=meta.stats,
+        features=meta.features,
+        collection=json.loads(collection_file.read_text()) if collection_file.exists() else {},
+    )
+
+
+def make_policy(data: StudyData, overrides: dict, label_episodes: list[int] | None) -> TCNPolicy:
+    features = dataset_to_policy_features(data.features)
+    config = TCNConfig(device="cpu", input_features=features, label_episodes=label_episodes, **overrides)
+    return TCNPolicy(config, dataset_stats=data.stats)
+
+
+def labelled_episodes(data: StudyData, episodes: list[int], fraction: float) -> list[int]:
+    """The first ceil(fraction * n) training episodes of each arm."""
+    by_robot: dict[str, list[int]] = {}
+    for ep in episodes:
+        by_robot.setdefault(data.robots[ep], []).append(ep)
+    return sorted(ep for eps in by_robot.values() for ep in eps[: math.ceil(len(eps) * fraction)])
+
+
+class BatchSampler:
+    """Draws training batches shaped like lerobot-train's: delta frames clamped to the episode, with pads."""
+
+    def __init__(self, data: StudyData, episodes: list[int], offsets: list[int], seed: int):
+        self.data, self.offsets = data, torch.tensor(offsets)
+        self.rows = torch.cat([torch.arange(data.starts[ep], data.starts[ep] + data.lengths[ep]) for ep in episodes])
+        self.generator = torch.Generator().manual_seed(seed)
+        mean, std = (torch.as_tensor(np.asarray(data.stats[EEF_POS][k]), dtype=torch.float32) for k in ("mean", "std"))
+        self.eef_norm = (data.eef - mean) / std
+
+    def __call__(self, batch_size: int) -> dict[str, torch.Tensor]:
+        anchors = self.rows[torch.randint(len(self.rows), (batch_size,), generator=self.generator)]
+        episode = self.data.episode[anchors]
+        start = torch.tensor([self.data.starts[int(e)] for e in episode])
+        end = start + torch.tensor([self.data.lengths[int(e)] for e in episode]) - 1
+        wanted = anchors[:, None] + self.offsets[None]
+        rows = torch.maximum(torch.minimum(wanted, end[:, None]), start[:, None])
+        batch = {image_key(cam): frames[rows].float() / 255.0 for cam, frames in self.data.images.items()}
+        batch[EEF_POS] = self.eef_norm[rows]
+        batch[f"{EEF_POS}_is_pad"] = rows != wanted
+        batch["episode_index"] = episode
+        return batch
+
+
+@torch.no_grad()
+def evaluate(policy: TCNPolicy, data: StudyData, episodes: list[int], final: bool = False) -> dict:
+    """Held-out end-effector errors (cm): all cameras fused and each camera alone; embedding alignment.
+
+    Points on the learning curve use every 4th held-out frame (cheap); the `final` one uses all.
+    """
+    policy.eval()
+    rows = torch.cat([torch.arange(data.starts[ep], data.starts[ep] + data.lengths[ep]) for ep in episodes])
+    rows = rows if final else rows[::4]
+    truth = data.eef[rows]
+    cams = list(data.images)
+    views = {"fused": cams} | ({cam: [cam] for cam in cams} if final else {})
+    out: dict = {}
+    for name, keep in views.items():
+        preds = []
+        for chunk in rows.split(256):
+            batch = {image_key(cam): data.images[cam][chunk].float() / 255.0 for cam in keep}
+            preds.append(policy.predict_targets(batch)[:, :3])
+        err = (torch.cat(preds) - truth).norm(dim=-1).numpy() * 100.0
+        out[name] = {"median": float(np.median(err)), "mean": float(err.mean()), "p95": float(np.percentile(err, 95))}
+    if final and len(cams) >= 2:
+        align, tau = [], []
+        for ep in episodes:
+            ep_rows = slice(data.starts[ep], data.starts[ep] + data.lengths[ep])
+            a, b = (policy.embed(data.images[cam][ep_rows].float() / 255.0).numpy() for cam in cams[:2])
+            align.append(alignment_error(a, b))
+            tau.append(nn_kendall_tau(a, b))
+        out["cross_camera"] = {"alignment_error": float(np.mean(align)), "kendall_tau": float(np.mean(tau))}
+    policy.train()
+    return out
+
+
+def mean_position_baseline(data: StudyData, train: list[int], held_out: list[int]) -> float:
+    """Median error (cm) of predicting the training frames' mean position for every held-out frame."""
+    train_rows = torch.cat([torch.arange(data.starts[e], data.starts[e] + data.lengths[e]) for e in train])
+    rows = torch.cat([torch.arange(data.starts[e], data.starts[e] + data.lengths[e]) for e in held_out])
+    err = (data.eef[rows] - data.eef[train_rows].mean(0)).norm(dim=-1) * 100.0
+    return float(err.median())
+
+
+def run_variant(data: StudyData, variant: Variant, budget_s: float, n_evals: int, seed: int) -> dict:
+    """Train one variant for `budget_s` seconds of optimisation (evaluation time excluded)."""
+    torch.manual_seed(seed)
+    train = [ep for ep in data.train if data.robots[ep] != variant.exclude_robot]
+    label_episodes = None
+    if variant.unlabelled_robot is not None:
+        label_episodes = [ep for ep in train if data.robots[ep] != variant.unlabelled_robot]
+    if variant.label_fraction is not None:
+        label_episodes = labelled_episodes(data, train, variant.label_fraction)
+        if variant.labelled_only:
+            train, label_episodes = label_episodes, None
+    policy = make_policy(data, variant.overrides, label_episodes)
+    config = policy.config
+    offsets = variant.offsets or config.observation_delta_indices
+    sample = BatchSampler(data, train, offsets, seed)
+    optimizer = config.get_optimizer_preset().build(policy.get_optim_params())
+    held_out = data.held_out
+    if variant.exclude_robot or variant.unlabelled_robot:
+        held_out = [
+            ep for ep in data.held_out if data.robots[ep] == (variant.exclude_robot or variant.unlabelled_robot)
+        ]
+
+    def step() -> float:
+        t0 = time.perf_counter()
+        loss, _ = policy.forward(sample(variant.batch))
+        optimizer.zero_grad()
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(policy.parameters(), 10.0)  # lerobot-train's default grad_clip_norm
+        optimizer.step()
+        if scheduler is not None:
+            scheduler.step()
+        return time.perf_counter() - t0
+
+    policy.train()
+    scheduler = None
+    probe = [step() for _ in range(4)]  # the first steps pay for allocation; time the later ones
+    steps = max(10, int(budget_s / float(np.mean(probe[1:]))))
+    policy = make_policy(data, variant.overrides, label_episodes)  # fresh weights for the timed run
+    torch.manual_seed(seed)
+    optimizer = config.get_optimizer_preset().build(policy.get_optim_params())
+    scheduler_cfg = policy.config.get_scheduler_preset()
+    scheduler = scheduler_cfg.build(optimizer, steps) if scheduler_cfg is not None else None
+    policy.train()
+    eval_at = set(np.unique(np.geomspace(max(1, steps // 50), steps, n_evals).round().astype(int)).tolist())
+    images_per_step = variant.batch * len(offsets) * len(data.images)
+    curve, wall = [], 0.0
+    for i in tqdm(range(1, steps + 1), desc=variant.name, unit="step", leave=False):
+        wall += step()
+        if i in eval_at:
+            metrics = evaluate(policy, data, held_out)
+            curve.append({"step": i, "images": i * images_per_step, "wall_s": wall, **metrics["fused"]})
+    final = evaluate(policy, data, held_out, final=True)
+    return {
+        "variant": asdict(variant),
+        "steps": steps,
+        "images_per_step": images_per_step,
+        "wall_s": wall,
+        "held_out_episodes": held_out,
+        "baseline_median_cm": mean_position_baseline(data, train, held_out),
+        "final": final,
+        "curve": curve,
+        "parameters": sum(p.numel() for p in policy.parameters()),
+    }
+
+
+def plot_stage(stage: str, results: list[dict], baseline: float, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(13, 5), sharey=True)
+    for res in results:
+        curve = res["curve"]
+        for ax, x in zip(axes, ("images", "wall_s"), strict=True):
+            ax.plot([c[x] for c in curve], [c["median"] for c in curve], marker=".", label=res["variant"]["name"])
+    for ax, label in zip(axes, ("images seen (frames x cameras)", "training wall time (s), 2 CPU cores"), strict=True):
+        ax.axhline(baseline, color="k", linestyle="--", linewidth=1, label="mean position")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel(label)
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0].set_ylabel("held-out median end-effector error (cm)")
+    axes[1].legend(fontsize=7, ncol=2)
+    fig.suptitle(f"learning study, stage '{stage}'")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _fmt(x: float) -> str:
+    return f"{x:.2f}" if x < 10 else f"{x:.1f}"
+
+
+def stage_section(stage: str, results: list[dict], data: StudyData, command: str, budget_s: float) -> str:
+    """The Markdown this script owns in docs/learning.md for `stage`."""
+    col = data.collection
+    cams = list(data.images)
+    baseline = mean_position_baseline(data, data.train, data.held_out)
+    lines = [
+        f"Command: `{command}`",
+        "",
+        f"Run {datetime.now(UTC):%Y-%m-%d %H:%M} UTC on {platform.machine()} with {os.cpu_count()} CPU cores, "
+        f"torch {torch.__version__} on {torch.get_num_threads()} threads. Data: {len(data.train) + len(data.held_out)} episodes "
+        f"of {col.get('episodes_per_robot', '?')} recorded per arm of {', '.join(col.get('robots', []))}, "
+        f"{col.get('frames', '?')} frames, {col.get('image_size', '?')} px, cameras {', '.join(cams)}, "
+        f"randomization {col.get('randomize', '?')}, seed {col.get('seed', '?')}); held out: the last "
+        f"{EVAL_SPLIT:.0%} of each arm's episodes ({len(data.held_out)} episodes, as lerobot-train's eval split). "
+        f"Each variant trains for {budget_s:.0f} s of optimisation (evaluations excluded) with batches drawn like "
+        f"lerobot-train's. Mean-position baseline on the held-out frames: median {_fmt(baseline)} cm.",
+        "",
+        f"![learning curves](figures/learning_{stage}.png)",
+        "",
+        "| variant | axis | change | steps | images seen | held-out median (cm) | mean (cm) | p95 (cm) | "
+        + " | ".join(f"{cam} only median (cm)" for cam in cams)
+        + " | cross-camera alignment error | cross-camera Kendall's tau | held-out set | baseline (cm) |",
+        "|" + "---|" * (12 + len(cams)),
+    ]
+    for res in sorted(results, key=lambda r: (r["variant"]["axis"] != "-", r["final"]["fused"]["median"])):
+        v, f = res["variant"], res["final"]
+        cross = f.get("cross_camera", {})
+        held = v["exclude_robot"] or v["unlabelled_robot"]
+        lines.append(
+            f"| {v['name']} | {v['axis']} | {v['change']} | {res['steps']} | {res['steps'] * res['images_per_step']} | "
+            f"**{_fmt(f['fused']['median'])}** | {_fmt(f['fused']['mean'])} | {_fmt(f['fused']['p95'])} | "
+            + " | ".join(_fmt(f[cam]["median"]) for cam in cams)
+            + f" | {cross.get('alignment_error', float('nan')):.3f} | {cross.get('kendall_tau', float('nan')):.3f} | "
+            f"{held + ' held-out' if held else 'all arms held-out'} | {_fmt(res['baseline_median_cm'])} |"
+        )
+    best = min(results, key=lambda r: r["final"]["fused"]["median"])
+    lines += [
+        "",
+        f"Lowest held-out median: **{best['variant']['name']}**, {_fmt(best['final']['fused']['median'])} cm "
+        f"after {best['steps']} steps ({best['wall_s'] / 60:.1f} min), against {_fmt(best['baseline_median_cm'])} cm "
+        f"for the mean position ({best['baseline_median_cm'] / best['final']['fused']['median']:.1f}x lower).",
+    ]
+    return "\n".join(lines)
+
+
+def write_section(doc: Path, stage: str, body: str) -> None:
+    """Replace this stage's section between its markers (appending it the first time)."""
+    begin, end = f"<!-- BEGIN learning_study {stage} -->", f"<!-- END learning_study {stage} -->"
+    text = doc.read_text() if doc.exists() else "# Learning study\n"
+    block = f"{begin}\n{body}\n{end}"
+    if begin in text:
+        head, rest = text.split(begin, 1)
+        text = head + block + rest.split(end, 1)[1]
+    else:
+        text = text.rstrip() + f"\n\n## Stage `{stage}`\n\n{block}\n"
+    doc.write_text(text)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument(
+        "--root", type=Path, required=True, help="rtcn dataset (rtcn collect) with >= 10 episodes per arm"
+    )
+    parser.add_argument("--stage", choices=list(STAGES), required=True)
+    parser.add_argument("--budget-s", type=float, default=150.0, help="optimisation seconds per variant")
+    parser.add_argument("--evals", type=int, default=8, help="held-out evaluations per variant (log-spaced)")
+    parser.add_argument("--only", nargs="+", default=None, metavar="NAME", help="run only these variants")
+    parser.add_argument(
+        "--exclude", type=int, nargs="+", default=[], metavar="EP", help="leave these episodes out (e.g. damaged ones)"
+    )
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--results-dir", type=Path, default=Path("outputs/learning_study"))
+    parser.add_argument("--doc", type=Path, default=DOC, help="Markdown file whose stage section is rewritten")
+    args = parser.parse_args()
+    torch.set_num_threads(min(2, os.cpu_count() or 1))
+    variants = STAGES[args.stage]
+    names = [v.name for v in variants]
+    for name in args.only or []:
+        if name not in names:
+            parser.error(f"unknown variant {name!r} for stage {args.stage}; valid: {', '.join(names)}")
+    data = load_study_data(args.root, args.results_dir / f"{args.root.name}_frames.npz", args.exclude)
+    out = args.results_dir / args.stage
+    out.mkdir(parents=True, exist_ok=True)
+    command = shlex.join(["python", "benchmarks/learning_study.py", *sys.argv[1:]])
+    for variant in variants:
+        path = out / f"{variant.name}.json"
+        if (args.only and variant.name not in args.only) or path.exists():
+            continue
+        result = run_variant(data, variant, args.budget_s, args.evals, args.seed)
+        path.write_text(json.dumps(result, indent=1))
+        f = result["final"]["fused"]
+        print(
+            f"{variant.name}: held-out median {f['median']:.2f} cm, mean {f['mean']:.2f} cm ({result['steps']} steps)"
+        )
+        results = [
+            json.loads((out / f"{v.name}.json").read_text()) for v in variants if (out / f"{v.name}.json").exists()
+        ]
+        plot_stage(
+            args.stage,
+            results,
+            mean_position_baseline(data, data.train, data.held_out),
+            args.doc.parent / "figures" / f"learning_{args.stage}.png",
+        )
+        write_section(args.doc, args.stage, stage_section(args.stage, results, data, command, args.budget_s))
+
+
+if __name__ == "__main__":
+    main()
