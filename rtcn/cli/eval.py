@@ -33,6 +33,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "targets": "target robots that imitate",
             "baseline_policy": f"supervised-only tcn checkpoint (tcn_weight=0) to compare against: {CHECKPOINT_HELP}",
             "holdout_robot": "leave-one-robot-out: evaluate only this robot as the source and report it as its own table",
+            "smoothing_hz": "low-pass cutoff (Hz) of the predicted path before robot B replays it; 0: the raw "
+            "per-frame path (the raw path is always reported too, as the `unsmoothed` baseline)",
             "device": "torch device for the policy",
         },
         policy={"metavar": "CKPT"},

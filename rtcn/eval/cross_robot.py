@@ -19,6 +19,7 @@ from rtcn.data.index import DatasetIndex, check_robots, read_index
 from rtcn.errors import RtcnError
 from rtcn.eval.artifacts import write_artifacts
 from rtcn.eval.embedding_metrics import alignment_stats
+from rtcn.eval.smoothing import smooth_path
 from rtcn.metrics import error_stats_cm
 from rtcn.robots import ROBOTS
 from rtcn.runs.checkpoint import load_checkpoint, training_episodes
@@ -26,6 +27,7 @@ from rtcn.sim.replay import ReplayResult, replay_trajectory
 
 MEAN_POSITION = "mean_position"
 SUPERVISED = "supervised"
+UNSMOOTHED = "unsmoothed"  # the policy's frame-by-frame path, before smoothing
 METRICS_FILE = "metrics.json"
 
 
@@ -41,6 +43,9 @@ class CrossRobotEvalConfig:
     targets: list[str] = field(default_factory=lambda: list(ROBOTS))
     baseline_policy: str | None = None  # supervised-only checkpoint (tcn_weight=0), local or Hub
     holdout_robot: str | None = None  # leave-one-robot-out: this robot is the only source
+    # Low-pass cutoff (Hz) of the predicted path handed to robot B; 0 hands over the raw per-frame path.
+    # The raw path is always evaluated too, as the `unsmoothed` baseline.
+    smoothing_hz: float = 2.0
     device: str = "cpu"
 
 
@@ -143,8 +148,11 @@ def evaluate(cfg: CrossRobotEvalConfig) -> tuple[dict, EpisodeResult]:
         ep = load_episode(index.root, ep_index, repo_id=index.repo_id)
         source, true = ep.robot, np.asarray(ep.eef_pos, dtype=np.float64)
         images = {cam: ep.images[cam] for cam in cameras}
-        predicted = runner.predict_eef(images)
+        raw = runner.predict_eef(images)
+        predicted = smooth_path(raw, index.fps, cfg.smoothing_hz)
         predictions = {MEAN_POSITION: np.broadcast_to(mean_position, true.shape)}
+        if cfg.smoothing_hz:
+            predictions[UNSMOOTHED] = raw
         if baseline is not None:
             predictions[SUPERVISED] = baseline_runner.predict_eef(images)
         embeddings = {cam: runner.embed(ep.images[cam], cam) for cam in cameras}
