@@ -122,7 +122,10 @@ def evaluate(cfg: CrossRobotEvalConfig) -> tuple[dict, EpisodeResult]:
     baseline, baseline_runner = (
         load_checkpoint(cfg.baseline_policy, cfg.device) if cfg.baseline_policy else (None, None)
     )
-    trained = training_episodes(main.train_config.get("dataset", {}), index) if main.train_config else set()
+    # Episodes seen in training count only on the dataset the policy trained on (a shipped checkpoint
+    # evaluated on freshly collected episodes has seen none of them).
+    trained_on = main.train_config.get("dataset", {}) if main.train_config else {}
+    trained = training_episodes(trained_on, index) if trained_on.get("repo_id") == index.repo_id else set()
     episodes = choose_episodes(cfg, index, trained)
     cameras = [cam for cam in runner.cameras if cam in index.cameras]
     if not cameras:
