@@ -23,9 +23,28 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--out", "--output-dir", dest="out", type=Path, required=True, help="new folder for checkpoints and train.log"
     )
-    p.add_argument("--steps", type=int, default=2000, help="optimizer steps")
-    p.add_argument("--batch-size", type=int, default=8, help="samples (anchor frames) per step")
-    p.add_argument("--loss", default="triplet", choices=LOSSES, help="time-contrastive loss, or regression only")
+    # The defaults are the recipes' (recipes/train_*.sh call this command) and the learning study's set-up.
+    p.add_argument("--steps", type=int, default=3000, help="optimizer steps")
+    p.add_argument("--batch-size", type=int, default=32, help="samples (moments) per step")
+    p.add_argument(
+        "--loss",
+        default=None,
+        choices=LOSSES,
+        help="time-contrastive loss, or regression only (unset: the policy's default)",
+    )
+    p.add_argument(
+        "--eval-split",
+        type=float,
+        default=0.1,
+        help="held-out share of each arm's episodes (lerobot's dataset.eval_split)",
+    )
+    p.add_argument(
+        "--eval-every",
+        type=int,
+        default=375,
+        help="steps between held-out evaluations and checkpoints (for early stopping)",
+    )
+    p.add_argument("--num-workers", type=int, default=1, help="lerobot-train data loader processes")
     p.add_argument("overrides", nargs="*", help="extra lerobot-train --key=value flags (after --)")
     p.set_defaults(func=handle_train)
 
@@ -65,7 +84,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def handle_train(args: argparse.Namespace) -> None:
     repo_id, root = locate_dataset(args.root, args.repo_id)
-    out = run_training(root, repo_id, args.out, args.steps, args.batch_size, args.loss, args.overrides)
+    split = [f"--dataset.eval_split={args.eval_split}", f"--eval_steps={args.eval_every}"] if args.eval_split else []
+    flags = [*split, f"--save_freq={args.eval_every}", f"--log_freq={max(1, args.eval_every // 5)}"]
+    flags.append(f"--num_workers={args.num_workers}")
+    out = run_training(root, repo_id, args.out, args.steps, args.batch_size, args.loss, [*flags, *args.overrides])
     print(f"checkpoints in {out / CHECKPOINTS_DIR}; log in {out / LOG_FILE}")
 
 

@@ -1,5 +1,6 @@
 """The lerobot-train invocation for the tcn policy, shared by the demo, the recipes and the tests."""
 
+import shlex
 import subprocess
 import sys
 from collections.abc import Sequence
@@ -9,7 +10,7 @@ from rtcn.errors import RtcnError, check_choice, check_positive
 from rtcn.policies.tcn.configuration_tcn import TCN_LOSSES
 from rtcn.runs.checkpoint import LOG_FILE
 
-# "supervised" is the regression-only baseline: the triplet data layout with tcn_weight 0.
+# "supervised" is the regression-only baseline (tcn_weight 0: one frame per sample, no contrastive term).
 LOSSES: tuple[str, ...] = (*TCN_LOSSES, "supervised")
 
 
@@ -19,14 +20,18 @@ def train_command(
     output_dir: str | Path,
     steps: int = 200,
     batch_size: int = 8,
-    loss: str = "triplet",
+    loss: str | None = None,
     overrides: Sequence[str] = (),
 ) -> list[str]:
-    """argv of `lerobot-train` for the tcn policy on CPU, offline; `overrides`: extra `--key=value` flags."""
-    check_choice("loss", loss, LOSSES)
+    """argv of `lerobot-train` for the tcn policy on CPU, offline; `overrides`: extra `--key=value` flags.
+
+    `loss` None keeps the policy's default objective (TCNConfig); "supervised" sets tcn_weight 0.
+    """
+    if loss is not None:
+        check_choice("loss", loss, LOSSES)
     check_positive("steps", steps)
     check_positive("batch_size", batch_size)
-    loss_flags = ["--policy.tcn_weight=0"] if loss == "supervised" else [f"--policy.tcn_loss={loss}"]
+    loss_flags = {None: [], "supervised": ["--policy.tcn_weight=0"]}.get(loss, [f"--policy.tcn_loss={loss}"])
     return [
         "lerobot-train",
         "--policy.discover_packages_path=rtcn",
@@ -49,7 +54,7 @@ def run_training(
     output_dir: str | Path,
     steps: int = 200,
     batch_size: int = 8,
-    loss: str = "triplet",
+    loss: str | None = None,
     overrides: Sequence[str] = (),
     quiet: bool = False,
 ) -> Path:
@@ -70,7 +75,7 @@ def run_training(
             lines.append(line)
             if not quiet:
                 print(line, end="", flush=True)
-    log = "".join(lines)
+    log = f"$ {shlex.join(argv)}\n" + "".join(lines)  # the stock command first, to rerun it as it was
     if output_dir.is_dir():
         (output_dir / LOG_FILE).write_text(log)
     if proc.returncode != 0:
