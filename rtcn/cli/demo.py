@@ -1,6 +1,8 @@
 """`rtcn demo`: the whole job on a tiny default (collect, replay, train, cross-robot eval) in outputs/demo/.
 
-A smoke run: tiny data, a few seconds of motion per arm. Real numbers come from recipes/benchmark.sh.
+Two policies are evaluated cross-robot on the episodes it collects: the shipped default policy
+(rtcn/pretrained, trained by recipes/make_default_policy.sh on other episodes), which shows imitation that
+works, and a policy the demo trains itself for a few steps, which shows the training path runs.
 """
 
 import argparse
@@ -19,6 +21,7 @@ from rtcn.data.index import read_index
 from rtcn.data.locate import read_collection
 from rtcn.eval.cross_robot import CrossRobotEvalConfig, run_eval
 from rtcn.eval.report import markdown_table
+from rtcn.pretrained import DEFAULT_POLICY
 from rtcn.robots import ROBOTS
 from rtcn.runs.train import run_training
 
@@ -28,9 +31,9 @@ class DemoConfig:
     out: Path = Path("outputs/demo")
     episodes: int = 2  # per robot
     frames: int = 40
-    image_size: int = 96
+    image_size: int = 128  # as the shipped policy's training data (it resizes to its own 64 px)
     workers: int = 1
-    seed: int = 0
+    seed: int = 2026  # not the shipped policy's training seed: every episode is new to it
     train_steps: int = 60
     batch_size: int = 8
 
@@ -60,7 +63,7 @@ def run_demo(config: DemoConfig) -> Path:
         shutil.rmtree(out)
     out.mkdir(parents=True)
     root = out / "dataset"
-    print(f"[1/5] collecting {len(ROBOTS)} arms x {config.episodes} episodes x {config.frames} frames")
+    print(f"[1/6] collecting {len(ROBOTS)} arms x {config.episodes} episodes x {config.frames} frames")
     collect_dataset(
         CollectConfig(
             root=root,
@@ -72,10 +75,10 @@ def run_demo(config: DemoConfig) -> Path:
             seed=config.seed,
         )
     )
-    print("[2/5] replaying Panda episode 0 on Sawyer (the ground-truth-replay floor)")
+    print("[2/6] replaying Panda episode 0 on Sawyer (the ground-truth-replay floor)")
     replay = replay_episode(root, 0, "Sawyer", out / "replay")
     print(
-        f"[3/5] training the tcn policy with lerobot-train ({config.train_steps} steps, last episode of each arm held out)"
+        f"[3/6] training the tcn policy with lerobot-train ({config.train_steps} steps, last episode of each arm held out)"
     )
     run_dir = run_training(
         root,
@@ -92,16 +95,35 @@ def run_demo(config: DemoConfig) -> Path:
         ],
         quiet=True,
     )
-    print("[4/5] cross-robot eval on the held-out episodes: every source arm x every target arm")
+    print("[4/6] cross-robot eval of the shipped policy on every new episode: every source arm x every target arm")
+    shipped = run_eval(CrossRobotEvalConfig(policy=str(DEFAULT_POLICY), root=root, out=out / "eval_pretrained"))
+    print("[5/6] cross-robot eval of the smoke-trained policy on its held-out episodes")
     metrics = run_eval(CrossRobotEvalConfig(policy=run_dir, root=root, out=out / "eval"))
-    print("[5/5] writing the report")
-    write_report(config, out, root, replay, metrics)
+    print("[6/6] writing the report")
+    write_report(config, out, root, replay, shipped, metrics)
     report = out / "report.md"
     print(f"report: {report}")
     return report
 
 
-def write_report(config: DemoConfig, out: Path, root: Path, replay: dict, metrics: dict) -> None:
+def imitation_summary(metrics: dict) -> str:
+    """The headline errors of one `rtcn eval` (cm, pooled over every frame) as a Markdown table."""
+    overall = metrics["aggregate"]["overall"]
+    rows = [
+        ["prediction (policy, smoothed)", overall["prediction_cm"]],
+        ["prediction (mean position)", overall["mean_position_prediction_cm"]],
+        ["imitation (robot B following the prediction)", overall["imitation_cm"]],
+        ["imitation (robot B at the mean position)", overall["mean_position_imitation_cm"]],
+        ["floor (robot B replaying the true path)", overall["floor_cm"]],
+    ]
+    table = markdown_table(
+        ["error (cm)", "median", "mean", "p95"],
+        [[name, f"{s['median']:.2f}", f"{s['mean']:.2f}", f"{s['p95']:.2f}"] for name, s in rows],
+    )
+    return f"{table}\n\nImitation / floor (means): {overall['imitation_over_floor']:.2f}."
+
+
+def write_report(config: DemoConfig, out: Path, root: Path, replay: dict, shipped: dict, metrics: dict) -> None:
     sheet = contact_sheet(root, out / "contact_sheet.png")
     collection = read_collection(root)
     err = replay["tracking_error_cm"]
@@ -112,9 +134,9 @@ def write_report(config: DemoConfig, out: Path, root: Path, replay: dict, metric
     (out / "report.md").write_text(
         f"""# rtcn demo (smoke run)
 
-This is a tiny smoke run ({config.episodes} episodes x {config.frames} frames per arm, {config.image_size} px,
-{config.train_steps} training steps): it shows that the pipeline runs end to end, not how well it works; its
-errors are those of a barely trained policy. For real numbers run `recipes/benchmark.sh` (docs/RESULTS.md).
+A small run ({config.episodes} episodes x {config.frames} frames per arm, {config.image_size} px, seed
+{config.seed}): collection, ground-truth replay, the shipped policy imitating cross-robot, and a
+{config.train_steps}-step training through lerobot-train. Full numbers: docs/learning.md and docs/RESULTS.md.
 
 ## Dataset
 `{root}`: {len(ROBOTS) * config.episodes} episodes, cameras {", ".join(collection["cameras"])},
@@ -130,8 +152,18 @@ Tracking error of the collecting arm (commanded vs achieved end-effector, cm):
 Sawyer replaying Panda's recorded end-effector path: mean {err["mean"]:.2f} cm, median {err["median"]:.2f} cm,
 p95 {err["p95"]:.2f} cm, max {err["max"]:.2f} cm. Video: `{Path(replay["video"]).relative_to(out)}`.
 
-## Training and cross-robot eval
-lerobot-train run: `train/` (log: `train/train.log`). The eval report, with the 4x4 imitation-error heatmap,
+## The shipped policy watching robot A, robot B imitating
+`{DEFAULT_POLICY.name}` (rtcn/pretrained, model card: its README.md) never saw these episodes: a new seed,
+{len(shipped["evaluated_episodes"])} source episodes x {len(shipped["aggregate"]["matrix"]["targets"])} target arms.
+
+{imitation_summary(shipped)}
+
+Report with the source x target heatmap, predicted vs true paths and the video of robot B following robot A:
+[eval_pretrained/report.md](eval_pretrained/report.md).
+
+## Smoke training and its cross-robot eval
+lerobot-train run: `train/` (log: `train/train.log`), {config.train_steps} steps: it shows the training path
+runs, not how well a trained policy does. The eval report, with the 4x4 imitation-error heatmap,
 loss curves, predicted vs true paths, embedding plots and the side-by-side video: [eval/report.md](eval/report.md)
 (metrics: `eval/metrics.json`, {len(metrics.get("pairs", []))} source-target pairs).
 """

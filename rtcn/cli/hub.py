@@ -6,6 +6,7 @@ from pathlib import Path
 from rtcn.cli.flags import OUT_HELP, REPO_ID_HELP, ROOT_HELP, add_command, add_config_flags, config_from_args
 from rtcn.data.locate import locate_dataset
 from rtcn.hub.dataset_card import CardConfig, write_dataset_card
+from rtcn.hub.policy_export import PolicyExportConfig, export_policy
 from rtcn.hub.policy_push import PolicyPushConfig, push_policy
 from rtcn.hub.push import PushConfig, push_dataset
 
@@ -32,6 +33,11 @@ def handle_card(args: argparse.Namespace) -> None:
 def handle_push_policy(args: argparse.Namespace) -> None:
     url = push_policy(config_from_args(PolicyPushConfig, args))
     print(f"pushed {args.checkpoint} to {url}")
+
+
+def handle_export_policy(args: argparse.Namespace) -> None:
+    out = export_policy(config_from_args(PolicyExportConfig, args))
+    print(f"exported {args.checkpoint} to {out} (card: {out / 'README.md'})")
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -108,3 +114,25 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         **TAGS,
     )
     policy.set_defaults(func=handle_push_policy)
+
+    export = add_command(
+        subparsers,
+        "export-policy",
+        "copy a trained tcn checkpoint into a standalone folder with its model card",
+        "Load the checkpoint, then write its policy, processors and train_config.json into OUT with a README.md "
+        "model card (the card push-policy would upload) naming the recipe that made it.",
+    )
+    add_config_flags(
+        export,
+        PolicyExportConfig,
+        {
+            "checkpoint": "lerobot-train output dir, a checkpoints/<step> dir, its pretrained_model/ folder, "
+            "or a Hub model repo id",
+            "out": f"{OUT_HELP} for the exported policy (replaced)",
+            "repo_id": "the name the card gives the policy, USER/NAME",
+            "metrics": "metrics.json of `rtcn eval` of this checkpoint, for the card",
+            "recipe": "the command that made the checkpoint, shown on the card",
+        },
+        out={"metavar": "DIR"},
+    )
+    export.set_defaults(func=handle_export_policy)

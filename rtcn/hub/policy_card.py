@@ -31,6 +31,7 @@ class PolicyCardConfig:
     tags: list[str] = field(default_factory=list)
     metrics: Path | None = None  # metrics.json written by `rtcn eval` for this checkpoint
     dataset_repo_id: str | None = None  # Hub dataset it trained on; default: train_config's dataset.repo_id
+    recipe: str | None = None  # the command that made the checkpoint (collection to selection), if known
 
 
 def training_summary(train_config: dict[str, Any], dataset_repo_id: str | None) -> dict[str, Any] | None:
@@ -97,6 +98,7 @@ def build_policy_card(policy: TCNPolicy, checkpoint: Checkpoint, config: PolicyC
         losses=losses,
         losses_step=losses_step,
         evaluation=evaluation_summary(config.metrics),
+        recipe=config.recipe,
         citations=CITATIONS,
     )
     return ModelCard(text)
