@@ -91,13 +91,20 @@ SCREEN = [
 LEFT_OUT = "Jaco"
 # Each loss at the batch that gives about the same images per step (the triplet layout loads 7 frames per
 # moment and camera, mv_triplet 3, n-pairs and regression 1).
-TRIPLET = {"tcn_loss": "triplet"}
-NPAIRS_SHUFFLED = {"tcn_loss": "npairs", "shuffle_channels": True}
+SEED_WEIGHT = {"tcn_weight": 0.4}  # the seed's weight of the TCN term
+TRIPLET = SEED_WEIGHT | {"tcn_loss": "triplet"}
+NPAIRS_SHUFFLED = SEED_WEIGHT | {"tcn_loss": "npairs", "shuffle_channels": True}
 TCN = [
     Variant("supervised", "loss", "regression only, 32 moments", SUPERVISED),
     Variant("triplet", "loss", "single-view triplet, 8 moments x 7 frames", TRIPLET, batch=8),
-    Variant("mv_triplet", "loss", "multi-view triplet, 16 moments x 3 frames", {"tcn_loss": "mv_triplet"}, batch=16),
-    Variant("npairs", "loss", "multi-view n-pairs, 32 moments", {"tcn_loss": "npairs"}),
+    Variant(
+        "mv_triplet",
+        "loss",
+        "multi-view triplet, 16 moments x 3 frames",
+        SEED_WEIGHT | {"tcn_loss": "mv_triplet"},
+        batch=16,
+    ),
+    Variant("npairs", "loss", "multi-view n-pairs, 32 moments", SEED_WEIGHT | {"tcn_loss": "npairs"}),
     Variant("npairs-shuffled", "loss", "n-pairs with colour channels shuffled per image", NPAIRS_SHUFFLED),
     Variant("loro-supervised", "leave Jaco out", "regression only, Jaco unseen", SUPERVISED, exclude_robot=LEFT_OUT),
     Variant(

@@ -73,7 +73,7 @@ def test_npairs_loss_prefers_matching_pairs():
 @pytest.mark.parametrize("tcn_loss", ["triplet", "mv_triplet", "npairs"])
 @pytest.mark.parametrize("backbone", ["conv_softargmax", "resnet18"])
 def test_forward_finite_and_trains(tcn_loss, backbone):
-    policy = make_policy(tcn_loss=tcn_loss, backbone=backbone, regress_state=True)
+    policy = make_policy(tcn_loss=tcn_loss, tcn_weight=0.4, backbone=backbone, regress_state=True)
     policy.train()
     loss, logs = policy.forward(training_batch(policy))
     assert set(logs) == {"tcn_loss", "reg_loss", "eef_err_cm", "triplet_acc"}
@@ -83,12 +83,13 @@ def test_forward_finite_and_trains(tcn_loss, backbone):
 
 
 def test_delta_indices_follow_the_loss():
-    triplet = TCNConfig(device="cpu", tcn_loss="triplet", pos_window=2, neg_window=5)
+    triplet = TCNConfig(device="cpu", tcn_weight=0.4, tcn_loss="triplet", pos_window=2, neg_window=5)
     assert triplet.observation_delta_indices == [0, -1, 1, -2, 2, -5, 5]
-    assert TCNConfig(device="cpu", tcn_loss="mv_triplet", neg_window=5).observation_delta_indices == [0, -5, 5]
-    assert TCNConfig(device="cpu", tcn_loss="npairs").observation_delta_indices == [0]
-    # Regression only needs no neighbours: every sample of the batch is an independent moment.
-    assert TCNConfig(device="cpu", tcn_loss="triplet", tcn_weight=0).observation_delta_indices == [0]
+    mv_triplet = TCNConfig(device="cpu", tcn_weight=0.4, tcn_loss="mv_triplet", neg_window=5)
+    assert mv_triplet.observation_delta_indices == [0, -5, 5]
+    assert TCNConfig(device="cpu", tcn_weight=0.4, tcn_loss="npairs").observation_delta_indices == [0]
+    # Regression only (the default) needs no neighbours: every sample of the batch is an independent moment.
+    assert TCNConfig(device="cpu", tcn_loss="triplet").observation_delta_indices == [0]
 
 
 def test_save_load_gives_identical_outputs(tmp_path):
@@ -130,8 +131,9 @@ def test_dataset_without_eef_pos_is_refused():
 
 def test_multi_view_loss_needs_two_cameras():
     with pytest.raises(RtcnError, match="two or more cameras"):
-        make_policy(cameras=["front"], tcn_loss="npairs")
-    make_policy(cameras=["front"], tcn_loss="triplet")  # single-view is fine with one camera
+        make_policy(cameras=["front"], tcn_loss="npairs", tcn_weight=0.4)
+    make_policy(cameras=["front"], tcn_loss="triplet", tcn_weight=0.4)  # single-view is fine with one camera
+    make_policy(cameras=["front"], tcn_loss="npairs")  # no TCN loss (the default weight 0): no second view needed
 
 
 def test_train_command_rejects_unknown_loss():
@@ -184,7 +186,7 @@ def test_view_dropout_hides_all_cameras_but_one_for_a_share_of_samples():
 
 def test_label_episodes_limit_regression_but_not_the_tcn_loss():
     torch.manual_seed(0)
-    unlabelled = make_policy(tcn_loss="npairs", label_episodes=[7]).train()
+    unlabelled = make_policy(tcn_loss="npairs", tcn_weight=0.4, label_episodes=[7]).train()
     batch = training_batch(unlabelled)
     batch["episode_index"] = torch.tensor([0, 0, 1, 1])
     loss, logs = unlabelled.forward(batch)

@@ -33,13 +33,13 @@ class TCNConfig(PreTrainedConfig):
       t +- k * neg_window (k = 1..n_negative_offsets), all from the same camera and episode.
     - `mv_triplet`: anchor and positive at the same instant from two cameras, negatives from the
       anchor's camera at t +- k * neg_window.
-    - `npairs` (default): same-instant pairs across cameras; the other pairs of the batch are the
-      negatives. It needs only frame t, so every sample of a batch is an independent moment.
+    - `npairs`: same-instant pairs across cameras; the other pairs of the batch are the negatives. It
+      needs only frame t, so every sample of a batch is an independent moment.
 
     The frames come through `observation_delta_indices`, so the stock LeRobot loop loads them; frames
     that LeRobot clamped at an episode edge (`*_is_pad`) never serve as a positive or negative.
-    Total loss = tcn_weight * L_tcn + regression_weight * L_regression; `tcn_weight=0` is the
-    supervised-only baseline (one frame per sample) and `regression_weight=0` pure TCN.
+    Total loss = tcn_weight * L_tcn + regression_weight * L_regression. The default `tcn_weight=0` is
+    regression alone (one frame per sample), the study's winner; `regression_weight=0` is pure TCN.
     The defaults are the winners of the learning study (docs/learning.md).
     """
 
@@ -90,9 +90,10 @@ class TCNConfig(PreTrainedConfig):
     label_episodes: list[int] | None = None
     held_gripper: float = -1.0  # gripper command select_action returns (-1 open, 1 closed)
 
-    # Time-contrastive loss.
-    tcn_loss: str = "npairs"
-    tcn_weight: float = 0.4  # the seed's value
+    # Time-contrastive loss. Off by default: in the learning study (docs/learning.md) no TCN variant beat
+    # regression alone at the same budget; the seed trained with tcn_weight 0.4.
+    tcn_loss: str = "triplet"
+    tcn_weight: float = 0.0
     margin: float = 0.2  # on squared distances (the original TCN: 0.2 with normalised embeddings)
     pos_window: int = 2
     neg_window: int = 6
