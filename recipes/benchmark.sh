@@ -1,29 +1,23 @@
 #!/usr/bin/env bash
-# Accuracy benchmark: collect 4 arms x 40 episodes x 120 frames (2 cameras, randomized every frame), train
-# single-view TCN, multi-view TCN and the supervised-only baseline on the training episodes (plus TCN and
-# supervised without one arm), evaluate all on the held-out episodes and leave-one-robot-out, and write the
-# comparison table and wall times to docs/RESULTS.md.
+# Accuracy benchmark: collect 4 arms x 20 episodes x 60 frames (2 cameras, 128 px, randomized every frame), train
+# the default (regression only), single-view TCN and multi-view TCN on the training episodes (plus the default
+# without one arm), evaluate all on the held-out episodes and leave-one-robot-out, and write the comparison
+# table and wall times to docs/RESULTS.md. Sized for one session on 2 CPU cores: the training runs are the
+# recipes at STEPS steps each; stage wall times are written beside the table.
 #
-#   bash recipes/benchmark.sh                                    # the real run, about 3-5 hours on 2 CPU cores
-#   EPISODES=2 FRAMES=24 STEPS=2 EVAL_STEPS=1 RESULTS_TITLE= OUT=/tmp/bench bash recipes/benchmark.sh  # smoke
+#   bash recipes/benchmark.sh
+#   EPISODES=2 FRAMES=24 STEPS=2 RESULTS_TITLE= OUT=/tmp/bench bash recipes/benchmark.sh  # smoke
 #
-# Budget on 2 cores, measured on a run of 4 arms x 20 episodes x 60 frames (docs/RESULTS.md has its stage
-# times): collection ~15 frames/s with 2 workers (64 px, randomized every frame), so the 19200 frames here take
-# ~25 min; training 0.4-1 s per step (batch 8, 64 px; the multi-view loss is faster), so 5 runs x 3000 steps take
-# ~2-3 h; the evals ~10 s per (episode, target) pair, 224 pairs: ~40 min. 600 steps per run were far too few: losses had barely
-# moved from the mean-position level, so the default is 3000 (raise it if you have the time).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 OUT=${OUT:-outputs/benchmark}
-EPISODES=${EPISODES:-40}        # per arm
-FRAMES=${FRAMES:-120}
-IMAGE_SIZE=${IMAGE_SIZE:-64}
+EPISODES=${EPISODES:-20}        # per arm
+FRAMES=${FRAMES:-60}
+IMAGE_SIZE=${IMAGE_SIZE:-128}
 WORKERS=${WORKERS:-2}
-STEPS=${STEPS:-3000}
-BATCH=${BATCH:-8}
-EVAL_SPLIT=${EVAL_SPLIT:-0.1}   # the last ceil(EPISODES * EVAL_SPLIT) episodes of each arm are held out
-EVAL_STEPS=${EVAL_STEPS:-500}   # held-out loss every this many training steps
+STEPS=${STEPS:-1200}
+EVAL_SPLIT=0.1                  # rtcn train's split: the last ceil(EPISODES / 10) episodes of each arm are held out
 HOLDOUT=${HOLDOUT:-Jaco}        # the arm left out for leave-one-robot-out
 RESULTS_TITLE=${RESULTS_TITLE-"Benchmark: cross-robot imitation (${EPISODES} episodes x ${FRAMES} frames per arm, ${STEPS} steps)"}
 REPO_ID=local/rtcn_benchmark
@@ -53,31 +47,29 @@ fi
 HELDOUT=$("$RTCN" episodes --root "$DATA" --held-out "$EVAL_SPLIT")
 NO_HOLDOUT=$("$RTCN" episodes --root "$DATA" --exclude-robot "$HOLDOUT")
 
-train() {  # train NAME LOSS [EPISODES]: one lerobot-train run of the tcn policy (`rtcn train` saves train.log)
-  local name=$1 loss=$2 episodes=${3:-}
-  [ -e "$OUT/train/$name/checkpoints/last" ] && { echo "=== train $name: done before, kept"; return; }
+train() {  # train NAME RECIPE [EPISODES]: one recipe run (rtcn train + best-checkpoint; train.log kept)
+  local name=$1 recipe=$2 episodes=${3:-}
+  [ -e "$OUT/train/$name/best_checkpoint.json" ] && { echo "=== train $name: done before, kept"; return; }
   rm -rf "${OUT:?}/train/$name"  # an unfinished run: start over
-  stage "train $name" "$RTCN" train --root "$DATA" --repo-id "$REPO_ID" --out "$OUT/train/$name" \
-    --loss "$loss" --steps "$STEPS" --batch-size "$BATCH" -- "--dataset.eval_split=$EVAL_SPLIT" \
-    "--eval_steps=$EVAL_STEPS" "--log_freq=$(( STEPS < 20 ? 1 : STEPS / 20 ))" "--save_freq=$STEPS" \
-    "--num_workers=1" ${episodes:+"--dataset.episodes=[$episodes]"}
+  # rtcn train's defaults hold out the last 10% of each arm and checkpoint every 375 steps (and at the end).
+  STEPS=$STEPS RTCN=$RTCN stage "train $name" bash "recipes/$recipe.sh" "$DATA" "$OUT/train/$name" \
+    ${episodes:+"--dataset.episodes=[$episodes]"}
 }
 
-train tcn triplet
-train mv_tcn mv_triplet
-train supervised supervised
-train "tcn_no_$HOLDOUT" triplet "$NO_HOLDOUT"
-train "supervised_no_$HOLDOUT" supervised "$NO_HOLDOUT"
+train supervised train_supervised
+train tcn train_tcn
+train mv_tcn train_mvtcn
+train "supervised_no_$HOLDOUT" train_supervised "$NO_HOLDOUT"
 
 stage "eval (all runs)" "$RTCN" compare --root "$DATA" --out "$OUT/eval" \
   --episodes ${HELDOUT//,/ } \
   --policy "tcn=$OUT/train/tcn" --policy "mv_tcn=$OUT/train/mv_tcn" --policy "supervised=$OUT/train/supervised" \
-  --loo "$HOLDOUT=tcn=$OUT/train/tcn_no_$HOLDOUT" --loo "$HOLDOUT=supervised=$OUT/train/supervised_no_$HOLDOUT"
+  --loo "$HOLDOUT=supervised=$OUT/train/supervised_no_$HOLDOUT"
 
 cat "$TIMES"
 if [ -n "$RESULTS_TITLE" ]; then
-  SETTINGS="EPISODES=$EPISODES FRAMES=$FRAMES IMAGE_SIZE=$IMAGE_SIZE WORKERS=$WORKERS STEPS=$STEPS BATCH=$BATCH"
-  SETTINGS="$SETTINGS EVAL_SPLIT=$EVAL_SPLIT EVAL_STEPS=$EVAL_STEPS HOLDOUT=$HOLDOUT OUT=$OUT"
+  SETTINGS="EPISODES=$EPISODES FRAMES=$FRAMES IMAGE_SIZE=$IMAGE_SIZE WORKERS=$WORKERS STEPS=$STEPS"
+  SETTINGS="$SETTINGS EVAL_SPLIT=$EVAL_SPLIT HOLDOUT=$HOLDOUT OUT=$OUT"
   printf '%s\n' "Held-out episodes: LeRobot's split, the last $(echo "$EVAL_SPLIT * 100" | bc)% of each arm." \
     "Leave-one-robot-out rows: policies trained without that arm, evaluated with it as the only source on" \
     "the same held-out episodes." > "$OUT/settings.md"
