@@ -72,7 +72,8 @@ def feature_rows(summary: DatasetSummary) -> list[dict[str, str]]:
 def train_command(repo_id: str) -> str:
     return (
         "lerobot-train --policy.discover_packages_path=rtcn --policy.type=tcn \\\n"
-        f"  --dataset.repo_id={repo_id} --policy.push_to_hub=false --output_dir=outputs/tcn"
+        f"  --dataset.repo_id={repo_id} --policy.push_to_hub=false --output_dir=outputs/tcn \\\n"
+        "  --steps=3000 --batch_size=32 --dataset.eval_split=0.1 --eval_steps=375 --save_freq=375"
     )
 
 
