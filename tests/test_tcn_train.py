@@ -9,13 +9,14 @@ import numpy as np
 import pytest
 from conftest import collect_tiny
 
+from rtcn.cli.main import main as rtcn_main
 from rtcn.data.episodes import load_episode
 from rtcn.errors import RtcnError
 from rtcn.metrics import error_stats_cm
 from rtcn.policies.tcn.inference import load_tcn
 from rtcn.robots import ROBOTS
-from rtcn.runs.best_checkpoint import select_best_checkpoint
-from rtcn.runs.checkpoint import held_out_episodes, load_checkpoint
+from rtcn.runs.best_checkpoint import select_best_checkpoint, write_scores
+from rtcn.runs.checkpoint import BEST, LAST_STEP, held_out_episodes, load_checkpoint, resolve_checkpoint
 from rtcn.runs.train import run_training, train_command
 
 # A narrower net and fewer frames per triplet keep each step cheap on two cores.
@@ -73,7 +74,7 @@ def test_overfits_one_episode_below_mean_position_baseline(tiny_dataset, tmp_pat
     assert model < 0.3 * baseline, (model, baseline)
 
 
-def test_held_out_loss_and_best_checkpoint(two_episode_dataset, tmp_path):
+def test_held_out_loss_and_best_checkpoint(two_episode_dataset, tmp_path, capsys):
     repo_id, root = two_episode_dataset
     overrides = [*SMALL, "--dataset.eval_split=0.5", "--eval_steps=2", "--save_freq=2", "--log_freq=2"]
     out = run_training(root, repo_id, tmp_path / "run", steps=4, batch_size=4, loss="supervised", overrides=overrides)
@@ -84,8 +85,38 @@ def test_held_out_loss_and_best_checkpoint(two_episode_dataset, tmp_path):
     assert held_out_episodes(train_config) == [1]
     best, scores = select_best_checkpoint(out)
     assert [s.step for s in scores] == [2, 4]
-    assert best.eef_err_cm == min(s.eef_err_cm for s in scores) and np.isfinite(best.eef_err_cm)
+    # Each score is the held-out episode's (episode 1's) mean error, recomputed here from the checkpoint.
+    held_out = load_episode(root, 1, repo_id)
+    for score in scores:
+        predicted = load_tcn(score.path).predict_eef(held_out.images)
+        assert score.eef_err_cm == pytest.approx(error_stats_cm(predicted, held_out.eef_pos)["mean"], rel=1e-6)
     assert load_tcn(best.path).policy.config.tcn_weight == 0
+
+    # Before `rtcn best-checkpoint`, a run folder means its last checkpoint; after, the selected one.
+    before = resolve_checkpoint(out)
+    assert (before.step, before.selected_by) == (4, LAST_STEP)
+    assert rtcn_main(["best-checkpoint", "--run-dir", str(out)]) == 0
+    after = resolve_checkpoint(out)
+    assert (after.step, after.selected_by, after.path) == (best.step, BEST, best.path)
+
+    # Force the selection to the earlier step (as if it had scored best): the run folder follows it,
+    # and `rtcn eval --policy RUN_DIR` evaluates step 2, not checkpoints/last (step 4), and says so.
+    write_scores(out, scores[0], scores)
+    picked = resolve_checkpoint(out)
+    assert picked.step == 2 and picked.path == out / "checkpoints" / "000002" / "pretrained_model"
+    assert resolve_checkpoint(out / "checkpoints" / "last").step == 4  # a step folder is taken as given
+    eval_out = tmp_path / "eval"
+    argv = ["eval", "--policy", str(out), "--root", str(root), "--out", str(eval_out)]
+    assert rtcn_main([*argv, "--episodes", "1", "--targets", "Panda", "--smoothing-hz", "0"]) == 0
+    policy = json.loads((eval_out / "metrics.json").read_text())["policy"]
+    assert policy["step"] == 2 and policy["selected_by"] == BEST and policy["path"] == str(picked.path)
+    assert "at step 2 (best_checkpoint.json)" in capsys.readouterr().out
+    assert "step 2, chosen by `rtcn best-checkpoint`" in (eval_out / "report.md").read_text()
+
+    # A selection that names a step the run no longer holds fails with one clear line.
+    shutil.rmtree(out / "checkpoints" / "000002")
+    with pytest.raises(RtcnError, match="selects step 2, which .* no longer holds"):
+        resolve_checkpoint(out)
 
 
 def test_bad_policy_flag_fails_at_start(tiny_dataset, tmp_path):

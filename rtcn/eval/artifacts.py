@@ -80,6 +80,14 @@ def write_figures(metrics: dict, result, out: Path) -> dict:
     return {name: str(path.relative_to(out)) for name, path in drawn.items()}
 
 
+def _step_phrase(policy: dict) -> str:
+    """Which training step the eval ran, and why that one (older metrics.json files lack the keys)."""
+    step = policy.get("step")
+    how = {"best_checkpoint.json": "chosen by `rtcn best-checkpoint`", "checkpoints/last": "the run's last"}
+    phrase = "step unknown" if step is None else f"step {step}"
+    return f"{phrase}, {how[policy['selected_by']]}" if policy.get("selected_by") in how else phrase
+
+
 def build_report(metrics: dict, figures: dict) -> Report:
     agg, overall = metrics["aggregate"], metrics["aggregate"]["overall"]
     baselines = [k.removesuffix("_prediction_cm") for k in overall if k.endswith("_prediction_cm")]
@@ -87,7 +95,8 @@ def build_report(metrics: dict, figures: dict) -> Report:
     seen = metrics["episodes_seen_in_training"]
     report.add(
         Paragraph(
-            f"Policy `{metrics['policy']['path']}` on dataset `{metrics['dataset']['root']}`: "
+            f"Policy `{metrics['policy']['path']}` ({_step_phrase(metrics['policy'])}) "
+            f"on dataset `{metrics['dataset']['root']}`: "
             f"{len(metrics['evaluated_episodes'])} source episodes x "
             f"{len(agg['matrix']['targets'])} target robots. "
             "Errors are Euclidean end-effector distances in cm, pooled over frames."

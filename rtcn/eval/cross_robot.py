@@ -219,6 +219,8 @@ def evaluate(cfg: CrossRobotEvalConfig) -> tuple[dict, EpisodeResult]:
         },
         "policy": {
             "path": str(main.path),
+            "step": main.step,  # the training step of the evaluated checkpoint (None: unknown, e.g. a Hub copy)
+            "selected_by": main.selected_by,  # "best_checkpoint.json", "checkpoints/last" or "given"
             "cameras": cameras,
             "held_gripper": gripper_cmd,
             "train_log": None if main.train_log is None else str(main.train_log),

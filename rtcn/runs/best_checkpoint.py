@@ -14,16 +14,17 @@ from tqdm import tqdm
 from rtcn.data.episodes import Episode, load_episode
 from rtcn.metrics import error_stats_cm
 from rtcn.policies.tcn.inference import load_tcn
-from rtcn.runs.checkpoint import checkpoint_dirs, held_out_episodes, resolve_checkpoint
+from rtcn.runs.checkpoint import BEST_FILE, checkpoint_dirs, held_out_episodes, resolve_checkpoint
 
-SCORES_FILE = "best_checkpoint.json"  # written next to checkpoints/ by write_scores
+SCORES_FILE = BEST_FILE  # written next to checkpoints/ by write_scores; read by resolve_checkpoint
 
 
 @dataclass
 class CheckpointScore:
     step: int
     path: Path  # the checkpoint's pretrained_model folder
-    eef_err_cm: float  # mean over every frame of the held-out episodes
+    eef_err_cm: float  # mean over every frame of the held-out episodes (the selection criterion)
+    eef_median_cm: float  # median over the same frames
 
 
 def score_checkpoints(run_dir: str | Path, episodes: list[int] | None = None) -> list[CheckpointScore]:
@@ -39,7 +40,7 @@ def score_checkpoints(run_dir: str | Path, episodes: list[int] | None = None) ->
         runner = load_tcn(path)
         predicted = [runner.predict_eef({c: ep.images[c] for c in runner.cameras if c in ep.images}) for ep in data]
         errors = error_stats_cm(np.concatenate(predicted), np.concatenate([ep.eef_pos for ep in data]))
-        scores.append(CheckpointScore(step=step, path=path, eef_err_cm=errors["mean"]))
+        scores.append(CheckpointScore(step=step, path=path, eef_err_cm=errors["mean"], eef_median_cm=errors["median"]))
     return scores
 
 
@@ -52,7 +53,8 @@ def select_best_checkpoint(
 
 
 def write_scores(run_dir: str | Path, best: CheckpointScore, scores: list[CheckpointScore]) -> Path:
-    """Save the selection as `<run_dir>/best_checkpoint.json` (best path first) for the eval to pick up."""
+    """Save the selection as `<run_dir>/best_checkpoint.json` (best first); from then on `resolve_checkpoint`
+    (so `rtcn eval --policy RUN_DIR`, `rtcn push-policy`) takes that checkpoint for the run folder."""
     path = Path(run_dir) / SCORES_FILE
     rows = [asdict(s) | {"path": str(s.path)} for s in scores]
     path.write_text(json.dumps({"best": asdict(best) | {"path": str(best.path)}, "scores": rows}, indent=2))

@@ -3,8 +3,9 @@
 lerobot-train 0.6.1 writes `OUTPUT_DIR/checkpoints/<step>/pretrained_model/` (config.json, weights, the
 processors and train_config.json) with `checkpoints/last` pointing at the newest step; `rtcn train` adds
 `OUTPUT_DIR/train.log`; `rtcn push-policy` uploads the pretrained_model files to a Hub model repo's root.
-A spec is any of: a pretrained_model folder, a step folder, a run folder (its last checkpoint), or a Hub
-repo id USER/NAME (downloaded into the Hugging Face cache; offline, the cached copy is used).
+A spec is any of: a pretrained_model folder, a step folder, a run folder, or a Hub repo id USER/NAME
+(downloaded into the Hugging Face cache; offline, the cached copy is used). A run folder means the
+checkpoint `rtcn best-checkpoint` selected when the run has its `best_checkpoint.json`, else its last one.
 """
 
 import json
@@ -25,6 +26,9 @@ LAST = "last"
 PRETRAINED_DIR = "pretrained_model"
 TRAIN_CONFIG_FILE = "train_config.json"
 LOG_FILE = "train.log"  # written by rtcn.runs.train next to checkpoints/
+BEST_FILE = "best_checkpoint.json"  # written next to checkpoints/ by `rtcn best-checkpoint`
+# How a checkpoint was chosen: named directly, a run folder's best_checkpoint.json, or its checkpoints/last.
+GIVEN, BEST, LAST_STEP = "given", "best_checkpoint.json", "checkpoints/last"
 
 
 @dataclass(frozen=True)
@@ -33,6 +37,8 @@ class Checkpoint:
 
     path: Path  # the folder holding config.json (a pretrained_model folder, or a Hub snapshot)
     run_dir: Path | None  # the lerobot-train OUTPUT_DIR it sits in; None for a Hub download or a loose folder
+    step: int | None = None  # the training step it was saved at (its checkpoints/<step> folder); None if unknown
+    selected_by: str = GIVEN  # GIVEN, BEST or LAST_STEP
 
     @property
     def train_config(self) -> dict[str, Any]:
@@ -58,10 +64,37 @@ def run_dir_of(pretrained: Path) -> Path | None:
     return None
 
 
+def step_of(pretrained: Path) -> int | None:
+    """The step of `.../checkpoints/<step>/pretrained_model` (`last` is a link to the newest step), else None."""
+    if run_dir_of(pretrained) is None:
+        return None
+    name = pretrained.parent.resolve().name
+    return int(name) if name.isdigit() else None
+
+
+def _best_of_run(run_dir: Path) -> Path | None:
+    """The pretrained_model folder `best_checkpoint.json` selected, found by its step in this run folder
+    (so a moved or copied run folder still resolves); None when the run has no such file."""
+    scores = run_dir / BEST_FILE
+    if not scores.is_file():
+        return None
+    try:
+        step = int(json.loads(scores.read_text())["best"]["step"])
+    except (ValueError, KeyError, TypeError) as err:
+        raise RtcnError(f"{scores} is not a best-checkpoint file ({err}); rerun `rtcn best-checkpoint`") from err
+    for found_step, pretrained in checkpoint_dirs(run_dir):
+        if found_step == step:
+            return pretrained
+    raise RtcnError(f"{scores} selects step {step}, which {run_dir / CHECKPOINTS_DIR} no longer holds")
+
+
 def _local(path: Path) -> Checkpoint | None:
-    for candidate in (path, path / PRETRAINED_DIR, path / CHECKPOINTS_DIR / LAST / PRETRAINED_DIR):
+    best = _best_of_run(path) if (path / CHECKPOINTS_DIR).is_dir() else None
+    candidates = [(path, GIVEN), (path / PRETRAINED_DIR, GIVEN)]
+    candidates += [(best, BEST)] if best is not None else [(path / CHECKPOINTS_DIR / LAST / PRETRAINED_DIR, LAST_STEP)]
+    for candidate, how in candidates:
         if (candidate / CONFIG_FILE).is_file():
-            return Checkpoint(path=candidate, run_dir=run_dir_of(candidate))
+            return Checkpoint(path=candidate, run_dir=run_dir_of(candidate), step=step_of(candidate), selected_by=how)
     return None
 
 
@@ -93,6 +126,13 @@ def resolve_checkpoint(spec: str | Path) -> Checkpoint:
     if found is None:
         raise RtcnError(f"Hub model {repo_id} holds no {CONFIG_FILE}: it is not a LeRobot policy")
     return Checkpoint(path=found.path, run_dir=None)
+
+
+def describe(checkpoint: Checkpoint) -> str:
+    """One phrase for the user: which step, and why that one."""
+    step = "step unknown" if checkpoint.step is None else f"step {checkpoint.step}"
+    why = {BEST: "selected by best_checkpoint.json", LAST_STEP: "the run's last checkpoint", GIVEN: "as given"}
+    return f"{checkpoint.path} ({step}, {why[checkpoint.selected_by]})"
 
 
 def load_checkpoint(spec: str | Path, device: str = "cpu") -> tuple[Checkpoint, TCNRunner]:
