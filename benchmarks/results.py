@@ -13,17 +13,36 @@ from pathlib import Path
 from rtcn.eval.report import markdown_table
 
 RESULTS_PATH = Path(__file__).resolve().parent.parent / "docs" / "RESULTS.md"
-__all__ = ["RESULTS_PATH", "markdown_table", "write_section"]
+__all__ = ["RESULTS_PATH", "markdown_table", "markers", "write_section"]
+
+
+def markers(title: str) -> tuple[str, str]:
+    """The comment lines that delimit the section this module writes for `title`."""
+    return f"<!-- BEGIN results {title} -->", f"<!-- END results {title} -->"
 
 
 def write_section(title: str, body: str, command: str | None = None, path: Path = RESULTS_PATH) -> Path:
-    """Replace (or append) the `## title` section of the results file; other sections are kept."""
+    """Replace (or append) the `## title` section of the results file; other sections are kept.
+
+    The section is written between `markers(title)`, so a check (tests/test_docs.py) can tell the text a
+    script wrote, numbers and all, from hand-written prose; a section written before the markers existed
+    (a bare `## title` up to the next heading) is replaced by the marked form.
+    """
     command = command or " ".join(["python", os.path.relpath(sys.argv[0]), *sys.argv[1:]])
     stamp = datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC")
-    section = f"## {title}\n\nCommand: `{command}` ({stamp})\n\n{body.strip()}\n"
+    begin, end = markers(title)
+    section = f"## {title}\n\n{begin}\nCommand: `{command}` ({stamp})\n\n{body.strip()}\n{end}\n"
     text = path.read_text() if path.exists() else "# Results\n\nEvery number here was measured by the command shown.\n"
-    pattern = re.compile(rf"^## {re.escape(title)}\n.*?(?=^## |\Z)", re.S | re.M)
-    text = pattern.sub(lambda _: section + "\n", text) if pattern.search(text) else text.rstrip() + "\n\n" + section
+    if begin in text and end in text:
+        head, rest = text.split(begin, 1)
+        head = head.removesuffix(f"## {title}\n\n")
+        text = head + section + rest.split(end, 1)[1].removeprefix("\n")
+    else:
+        pattern = re.compile(rf"^## {re.escape(title)}\n.*?(?=^## |\Z)", re.S | re.M)
+        if pattern.search(text):
+            text = pattern.sub(lambda _: section + "\n", text)
+        else:
+            text = text.rstrip() + "\n\n" + section
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(text)
     return path
