@@ -365,8 +365,9 @@ def stage_section(stage: str, results: list[dict], data: StudyData, command: str
     col = data.collection
     cams = list(data.images)
     baseline = mean_position_baseline(data, data.train, data.held_out)
+    commands = list(dict.fromkeys(r.get("command", command) for r in results))
     lines = [
-        f"Command: `{command}`",
+        *(f"Command: `{c}`" + ("" if len(commands) == 1 else "  ") for c in commands),
         "",
         f"Run {datetime.now(UTC):%Y-%m-%d %H:%M} UTC on {platform.machine()} with {os.cpu_count()} CPU cores, "
         f"torch {torch.__version__} on {torch.get_num_threads()} threads. Data: {len(data.train) + len(data.held_out)} episodes "
@@ -448,7 +449,7 @@ def main() -> None:
         path = out / f"{variant.name}.json"
         if (args.only and variant.name not in args.only) or path.exists():
             continue
-        result = run_variant(data, variant, args.budget_s, args.evals, args.seed)
+        result = run_variant(data, variant, args.budget_s, args.evals, args.seed) | {"command": command}
         path.write_text(json.dumps(result, indent=1))
         f = result["final"]["fused"]
         print(

@@ -94,7 +94,9 @@ def handle_train(args: argparse.Namespace) -> None:
 def handle_best_checkpoint(args: argparse.Namespace) -> None:
     best, scores = select_best_checkpoint(args.run_dir, args.episodes)
     for score in scores:
-        print(f"step {score.step:>7}: held-out eef error {score.eef_err_cm:6.2f} cm")
+        print(
+            f"step {score.step:>7}: held-out eef error mean {score.eef_err_cm:6.2f} cm, median {score.eef_median_cm:6.2f} cm"
+        )
     print(
         f"best: {best.path} ({best.eef_err_cm:.2f} cm at step {best.step}); saved to {write_scores(args.run_dir, best, scores)}"
     )
