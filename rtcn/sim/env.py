@@ -54,7 +54,8 @@ class RtcnTable(ManipulationEnv):
             pos, quat_wxyz = camera_pose(name)
             arena.set_camera(name, pos, quat_wxyz, camera_attribs={"fovy": str(CAMERAS[name].fovy)})
         self.model = ManipulationTask(mujoco_arena=arena, mujoco_robots=[robot_model])
-        # Rendering dominates collection: no multisampling and no shadow maps (STACK.md: ~2.5x faster).
+        # Rendering dominates collection (software EGL, llvmpipe): no multisampling and no shadow maps. Measured
+        # once on robosuite's Panda Lift scene, one 128 px camera: about 14 frames/s with the defaults, 36 without.
         visual = self.model.root.find("visual")
         if visual is None:
             visual = self.model.root.makeelement("visual", {})

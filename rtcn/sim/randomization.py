@@ -1,6 +1,7 @@
 """Domain randomization applied between control steps: colours, lighting, small camera-pose jitter.
 
-robosuite's TextureModder needs mujoco 3.1.1 exactly (STACK.md), so colours are drawn straight into the
+robosuite 1.5.1's TextureModder (behind `DomainRandomizationWrapper(randomize_color=True)`) refuses to run
+unless mujoco is exactly 3.1.1, and the project pins mujoco >=3.2.3,<3.3, so colours are drawn straight into the
 model's `geom_rgba` and `mat_rgba`; the next render shows them. Lighting and camera use robosuite's modders,
 which perturb around the nominal values saved at construction.
 """
