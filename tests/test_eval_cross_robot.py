@@ -73,15 +73,11 @@ def test_metrics_json_has_every_number(eval_out, tiny_dataset):
     overall = m["aggregate"]["overall"]
     for key in ("prediction", "imitation", "floor", "mean_position_prediction", "supervised_imitation"):
         assert _finite_stats(overall[f"{key}_cm"])
-    assert overall["imitation_over_floor"] == pytest.approx(
-        overall["imitation_cm"]["mean"] / overall["floor_cm"]["mean"]
-    )
     matrix = m["aggregate"]["matrix"]
     assert np.isfinite(np.array(matrix["imitation_mean_cm"], dtype=float)).all()
     assert np.array(matrix["floor_mean_cm"], dtype=float).shape == (len(SOURCES), len(TARGETS))
-    # Pooling is over frames: with equal-length episodes the pooled mean is the mean of the pair means.
-    pair_means = [p["imitation_cm"]["mean"] for p in m["pairs"]]
-    assert overall["imitation_cm"]["mean"] == pytest.approx(np.mean(pair_means))
+    # The aggregation's arithmetic (pooling over unequal episodes, imitation / floor, the matrix's
+    # orientation) is checked against a hand computation in tests/test_eval_numbers.py.
 
 
 def test_figures_video_and_report_are_written(eval_out):

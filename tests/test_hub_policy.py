@@ -35,21 +35,17 @@ def run_dir(tiny_dataset, tmp_path_factory) -> Path:
     )
 
 
-def eval_metrics(tmp_path: Path) -> Path:
-    """A metrics.json shaped as `rtcn eval` writes it (only the parts the card reads)."""
-    stats = {"mean": 1.25, "median": 1.0, "p95": 3.5, "max": 4.75}
-    metrics = {
-        "evaluated_episodes": [0, 1, 2],
-        "episodes_seen_in_training": [0],
-        "aggregate": {"overall": {"prediction_cm": stats, "imitation_cm": stats, "imitation_over_floor": 2.0}},
-    }
-    path = tmp_path / "metrics.json"
-    path.write_text(json.dumps(metrics))
-    return path
+@pytest.fixture(scope="module")
+def eval_metrics(run_dir: Path, tiny_dataset, tmp_path_factory) -> Path:
+    """The metrics.json a real `rtcn eval` of the run wrote (two source episodes, one target)."""
+    out = tmp_path_factory.mktemp("card_eval") / "eval"
+    argv = ["eval", "--policy", str(run_dir), "--root", str(tiny_dataset[1]), "--out", str(out)]
+    assert main([*argv, "--episodes", "0", "1", "--targets", "Panda", "--smoothing-hz", "0"]) == 0
+    return out / "metrics.json"
 
 
-def test_push_policy_round_trips(hub, run_dir: Path, tiny_dataset, tmp_path: Path) -> None:
-    url = push_policy(PolicyPushConfig(checkpoint=run_dir, repo_id=REPO_ID, metrics=eval_metrics(tmp_path)))
+def test_push_policy_round_trips(hub, run_dir: Path, tiny_dataset, eval_metrics: Path) -> None:
+    url = push_policy(PolicyPushConfig(checkpoint=run_dir, repo_id=REPO_ID, metrics=eval_metrics))
     assert url == f"https://huggingface.co/{REPO_ID}"
     checkpoint = resolve_checkpoint(run_dir).path
     repo = hub.repo_dir(REPO_ID)
@@ -82,8 +78,14 @@ def test_push_policy_round_trips(hub, run_dir: Path, tiny_dataset, tmp_path: Pat
     assert f"`{config['backbone']}`, embedding dim {config['embedding_dim']}" in card.text
     assert f"| Steps | {STEPS} (batch size 4" in card.text
     assert f"Last logged losses (step {STEPS}): `train/loss`" in card.text
-    assert "on 3 source episodes\n(2 not seen in training)" in card.text
-    assert "| prediction | 1.25 | 1.00 | 3.50 | 4.75 |" in card.text
+    # The tiny run trained on every episode, and the card says so rather than calling them held out.
+    assert "on 2 source episodes\n(0 not seen in training)" in card.text
+    overall = json.loads(eval_metrics.read_text())["aggregate"]["overall"]
+    for name in ("prediction", "imitation", "floor", "mean_position_prediction", "mean_position_imitation"):
+        stats = overall[f"{name}_cm"]
+        row = f"| {name} | {stats['mean']:.2f} | {stats['median']:.2f} | {stats['p95']:.2f} | {stats['max']:.2f} |"
+        assert row in card.text, (row, card.text)
+    assert "unsmoothed" not in card.text  # --smoothing-hz 0: no unsmoothed baseline was measured
     assert f'load_tcn(snapshot_download("{REPO_ID}"))' in card.text
 
 

@@ -63,6 +63,22 @@ def test_trains_on_four_robots_and_checkpoint_predicts(tiny_dataset, tmp_path):
         load_tcn(not_tcn)
 
 
+@pytest.mark.parametrize("loss", ["npairs", "mv_triplet"])
+def test_multi_view_and_npairs_losses_train_through_lerobot_train(tiny_dataset, tmp_path, loss):
+    """`rtcn train --loss npairs|mv_triplet` (with a TCN weight) runs the stock loop and logs the TCN term."""
+    repo_id, root = tiny_dataset
+    overrides = [*SMALL, "--policy.tcn_weight=0.4", "--log_freq=1"]
+    out = run_training(root, repo_id, tmp_path / "run", steps=2, batch_size=4, loss=loss, overrides=overrides)
+    config = load_tcn(out / "checkpoints" / "last" / "pretrained_model").policy.config
+    assert (config.tcn_loss, config.tcn_weight) == (loss, 0.4)
+    logged = [line for line in (out / "train.log").read_text().splitlines() if "tcn_loss:" in line]
+    assert len(logged) == 2, logged  # one line per step at log_freq 1
+    for line in logged:
+        value, accuracy = (float(line.split(f"{key}:")[1].split()[0]) for key in ("tcn_loss", "triplet_acc"))
+        # Skipped, the term logs 0 and accuracy 0; computed, a loss of 0 means every triplet was already right.
+        assert np.isfinite(value) and (value > 0 or accuracy == 1), line
+
+
 def test_overfits_one_episode_below_mean_position_baseline(tiny_dataset, tmp_path):
     repo_id, root = tiny_dataset
     overrides = ["--dataset.episodes=[0]", "--policy.augment=false", "--log_freq=50", *SMALL]
@@ -121,9 +137,12 @@ def test_held_out_loss_and_best_checkpoint(two_episode_dataset, tmp_path, capsys
 
 def test_bad_policy_flag_fails_at_start(tiny_dataset, tmp_path):
     repo_id, root = tiny_dataset
-    with pytest.raises(RtcnError, match="pos_window"):
+    with pytest.raises(RtcnError, match="pos_window") as failure:
         run_training(root, repo_id, tmp_path / "run", steps=2, overrides=["--policy.pos_window=9"], quiet=True)
     assert not (tmp_path / "run" / "checkpoints").exists()
+    # docs/policy.md: the message is the command line, then lerobot-train's tail, ending with the one line.
+    lines = str(failure.value).strip().splitlines()
+    assert "--policy.pos_window=9" in lines[0] and "pos_window (9) must be smaller" in lines[-1], lines
 
 
 def test_found_without_discovery_flag(tiny_dataset, tmp_path):
