@@ -141,6 +141,10 @@ def test_train_command_rejects_unknown_loss():
         train_command("data", "local/x", "out", loss="tcn")
     argv = train_command("data", "local/x", "out", loss="supervised", overrides=["--log_freq=1"])
     assert "--policy.tcn_weight=0" in argv and argv[-1] == "--log_freq=1"
+    # Naming a TCN loss turns the term on (the policy's default weight is 0).
+    argv = train_command("data", "local/x", "out", loss="npairs")
+    assert "--policy.tcn_loss=npairs" in argv and "--policy.tcn_weight=0.4" in argv
+    assert not any(flag.startswith("--policy.tcn") for flag in train_command("data", "local/x", "out"))
 
 
 def test_random_shift_is_a_whole_pixel_translation():

@@ -12,6 +12,7 @@ from rtcn.runs.checkpoint import LOG_FILE
 
 # "supervised" is the regression-only baseline (tcn_weight 0: one frame per sample, no contrastive term).
 LOSSES: tuple[str, ...] = (*TCN_LOSSES, "supervised")
+SEED_TCN_WEIGHT = 0.4  # the seed paper's weight of the time-contrastive term
 
 
 def train_command(
@@ -31,7 +32,10 @@ def train_command(
         check_choice("loss", loss, LOSSES)
     check_positive("steps", steps)
     check_positive("batch_size", batch_size)
-    loss_flags = {None: [], "supervised": ["--policy.tcn_weight=0"]}.get(loss, [f"--policy.tcn_loss={loss}"])
+    # A named TCN loss turns the term on at the seed's weight (the policy's default weight is 0: regression
+    # alone); a later --policy.tcn_weight in `overrides` still wins.
+    tcn_flags = [f"--policy.tcn_loss={loss}", f"--policy.tcn_weight={SEED_TCN_WEIGHT}"]
+    loss_flags = {None: [], "supervised": ["--policy.tcn_weight=0"]}.get(loss, tcn_flags)
     return [
         "lerobot-train",
         "--policy.discover_packages_path=rtcn",
