@@ -95,10 +95,13 @@ def run_demo(config: DemoConfig) -> Path:
         ],
         quiet=True,
     )
-    print("[4/6] cross-robot eval of the shipped policy on every new episode: every source arm x every target arm")
-    shipped = run_eval(CrossRobotEvalConfig(policy=str(DEFAULT_POLICY), root=root, out=out / "eval_pretrained"))
-    print("[5/6] cross-robot eval of the smoke-trained policy on its held-out episodes")
-    metrics = run_eval(CrossRobotEvalConfig(policy=run_dir, root=root, out=out / "eval"))
+    print("[4/6] cross-robot eval of the shipped policy on each arm's first new episode, every target arm")
+    firsts = sorted({robot: ep for ep, robot in reversed(list(enumerate(read_index(root).robots)))}.values())
+    shipped = run_eval(
+        CrossRobotEvalConfig(policy=str(DEFAULT_POLICY), root=root, out=out / "eval_pretrained", episodes=firsts)
+    )
+    print("[5/6] cross-robot eval of the smoke-trained policy on its held-out episodes, Sawyer imitating")
+    metrics = run_eval(CrossRobotEvalConfig(policy=run_dir, root=root, out=out / "eval", targets=["Sawyer"]))
     print("[6/6] writing the report")
     write_report(config, out, root, replay, shipped, metrics)
     report = out / "report.md"
