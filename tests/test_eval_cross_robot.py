@@ -63,7 +63,7 @@ def test_metrics_json_has_every_number(eval_out, tiny_dataset):
     assert len(m["pairs"]) == len(SOURCES) * len(TARGETS)
     for pair in m["pairs"]:
         assert _finite_stats(pair["imitation_cm"]) and _finite_stats(pair["floor_cm"])
-        assert set(pair["baselines"]) == {"mean_position", "supervised"}
+        assert set(pair["baselines"]) == {"mean_position", "supervised", "unsmoothed"}
         emb = pair["embedding"]["source_vs_imitation"]["mean"]
         assert 0 <= emb["alignment_error"] <= 1 and -1 <= emb["kendall_tau"] <= 1
     for ep in m["episodes"]:
@@ -99,7 +99,8 @@ def test_figures_video_and_report_are_written(eval_out):
 
 
 def test_lerobot_eval_agrees_with_rtcn_eval(eval_out, checkpoint, tiny_dataset, tmp_path):
-    """The stock evaluator, on the same episode and pair, gives the same mean imitation error."""
+    """The stock evaluator, on the same episode and pair, gives the same mean imitation error as rtcn eval's
+    raw per-frame path (lerobot-eval acts frame by frame, so it cannot smooth the path offline)."""
     repo_id, root = tiny_dataset
     m = json.loads((eval_out / METRICS_FILE).read_text())
     pair = next(p for p in m["pairs"] if (p["source"], p["target"]) == ("Panda", "Sawyer"))
@@ -126,7 +127,7 @@ def test_lerobot_eval_agrees_with_rtcn_eval(eval_out, checkpoint, tiny_dataset, 
     info = json.loads((out / "eval_info.json").read_text())
     (sum_reward,) = info["per_task"][0]["metrics"]["sum_rewards"]
     frames = next(e["frames"] for e in m["episodes"] if e["episode"] == pair["episode"])
-    assert -sum_reward / frames == pytest.approx(pair["imitation_cm"]["mean"], abs=1e-3)
+    assert -sum_reward / frames == pytest.approx(pair["baselines"]["unsmoothed"]["imitation_cm"]["mean"], abs=1e-3)
     assert list((out / "videos").rglob("*.mp4")), "lerobot-eval rendered no video"
 
 

@@ -157,7 +157,8 @@ def evaluate(cfg: CrossRobotEvalConfig) -> tuple[dict, EpisodeResult]:
         if cfg.smoothing_hz:
             predictions[UNSMOOTHED] = raw
         if baseline is not None:
-            predictions[SUPERVISED] = baseline_runner.predict_eef(images)
+            # Smoothed like the policy's path, so the two compare on equal terms.
+            predictions[SUPERVISED] = smooth_path(baseline_runner.predict_eef(images), index.fps, cfg.smoothing_hz)
         embeddings = {cam: runner.embed(ep.images[cam], cam) for cam in cameras}
         record = {
             "episode": ep_index,
