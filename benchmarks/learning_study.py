@@ -7,6 +7,10 @@ machine, and measures the held-out end-effector error as it trains. Two stages:
 - `screen`: regression only (tcn_weight 0) around the package defaults, one axis changed per variant:
   view fusion, encoder width and normalisation, batch size, learning rate and schedule, augmentation,
   image size, independent moments vs temporal stacks.
+- `randomization`: what each domain-randomization part costs: the defaults trained and evaluated on datasets
+  collected with the same plan and seed (so the same motions) and more parts randomized each time: none,
+  colours, colours + lighting, and all three with camera jitter (`--root`, the default collection). The
+  other three datasets are named with `--variant-roots NAME=DIR`.
 - `tcn`: the TCN question at the defaults: supervised-only vs single-view triplet vs multi-view triplet vs
   n-pairs on held-out episodes, leave-one-robot-out (strict, and with the left-out arm's videos unlabelled
   for the TCN loss), and 10% of the episodes labelled.
@@ -39,7 +43,7 @@ from tqdm.auto import tqdm
 from rtcn.data.episodes import load_episode
 from rtcn.data.features import EEF_POS, image_key
 from rtcn.data.index import read_index
-from rtcn.data.locate import dataset_repo_id
+from rtcn.data.locate import dataset_repo_id, read_collection
 from rtcn.eval.embedding_metrics import alignment_error, nn_kendall_tau
 from rtcn.policies.tcn import TCNConfig, TCNPolicy
 from rtcn.runs.checkpoint import training_episodes
@@ -64,6 +68,7 @@ class Variant:
     unlabelled_robot: str | None = None  # in the TCN loss, but never regressed
     label_fraction: float | None = None  # regress only this share of each arm's training episodes
     labelled_only: bool = False  # with label_fraction: sample only the labelled episodes (supervised baseline)
+    own_dataset: bool = False  # trains and evaluates on the dataset given as --variant-roots NAME=DIR
 
 
 SUPERVISED = {"tcn_weight": 0.0}
@@ -127,7 +132,19 @@ TCN = [
         "labels10-triplet", "10% labels", "triplet on all, regression on 10%", TRIPLET, batch=8, label_fraction=0.1
     ),
 ]
-STAGES = {"screen": SCREEN, "tcn": TCN}
+RANDOMIZATION = [
+    Variant("none", "randomization", "no randomization (--randomize none)", SUPERVISED, own_dataset=True),
+    Variant("colours", "randomization", "colours only (--randomize-parts colours)", SUPERVISED, own_dataset=True),
+    Variant(
+        "colours+lighting",
+        "randomization",
+        "colours and lighting (--randomize-parts colours lighting)",
+        SUPERVISED,
+        own_dataset=True,
+    ),
+    Variant("all", "randomization", "colours, lighting and camera jitter (the default)", SUPERVISED),
+]
+STAGES = {"screen": SCREEN, "tcn": TCN, "randomization": RANDOMIZATION}
 
 
 @dataclass
@@ -171,7 +188,6 @@ def load_study_data(root: Path, cache: Path, exclude: list[int] = ()) -> StudyDa
     if sorted(starts) != sorted(episodes):
         raise SystemExit(f"cache {cache} holds other episodes than asked for; delete it or pass the same --exclude")
     train = sorted(training_episodes({"episodes": episodes, "eval_split": EVAL_SPLIT}, index))
-    collection_file = root / "meta" / "rtcn_collection.json"
     return StudyData(
         images={cam: torch.from_numpy(arrays[cam]).permute(0, 3, 1, 2).contiguous() for cam in index.cameras},
         eef=torch.from_numpy(arrays["eef"]),
@@ -183,7 +199,7 @@ def load_study_data(root: Path, cache: Path, exclude: list[int] = ()) -> StudyDa
         held_out=[ep for ep in episodes if ep not in set(train)],
         stats=meta.stats,
         features=meta.features,
-        collection=json.loads(collection_file.read_text()) if collection_file.exists() else {},
+        collection=read_collection(root) or {},
     )
 
 
@@ -424,6 +440,13 @@ def main() -> None:
     parser.add_argument(
         "--root", type=Path, required=True, help="rtcn dataset (rtcn collect) with >= 10 episodes per arm"
     )
+    parser.add_argument(
+        "--variant-roots",
+        nargs="+",
+        default=[],
+        metavar="NAME=DIR",
+        help="the datasets of the variants that bring their own (stage randomization: none, colours, colours+lighting)",
+    )
     parser.add_argument("--stage", choices=list(STAGES), required=True)
     parser.add_argument("--budget-s", type=float, default=150.0, help="optimisation seconds per variant")
     parser.add_argument("--evals", type=int, default=8, help="held-out evaluations per variant (log-spaced)")
@@ -441,7 +464,15 @@ def main() -> None:
     for name in args.only or []:
         if name not in names:
             parser.error(f"unknown variant {name!r} for stage {args.stage}; valid: {', '.join(names)}")
-    data = load_study_data(args.root, args.results_dir / f"{args.root.name}_frames.npz", args.exclude)
+    roots = dict(spec.split("=", 1) for spec in args.variant_roots if "=" in spec)
+    missing = [v.name for v in variants if v.own_dataset and v.name not in roots and v.name in (args.only or names)]
+    if missing or len(roots) != len(args.variant_roots):
+        parser.error(f"stage {args.stage} needs --variant-roots NAME=DIR for {', '.join(missing) or 'each entry'}")
+
+    def study_data(root: Path) -> StudyData:
+        return load_study_data(root, args.results_dir / f"{root.name}_frames.npz", args.exclude)
+
+    data = study_data(args.root)
     out = args.results_dir / args.stage
     out.mkdir(parents=True, exist_ok=True)
     command = shlex.join(["python", "benchmarks/learning_study.py", *sys.argv[1:]])
@@ -449,7 +480,9 @@ def main() -> None:
         path = out / f"{variant.name}.json"
         if (args.only and variant.name not in args.only) or path.exists():
             continue
-        result = run_variant(data, variant, args.budget_s, args.evals, args.seed) | {"command": command}
+        own = study_data(Path(roots[variant.name])) if variant.own_dataset else data
+        result = run_variant(own, variant, args.budget_s, args.evals, args.seed)
+        result |= {"command": command, "collection": own.collection}
         path.write_text(json.dumps(result, indent=1))
         f = result["final"]["fused"]
         print(

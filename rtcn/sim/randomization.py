@@ -40,11 +40,24 @@ class RandomizeSchedule:
         return self.every > 0 and frame % self.every == 0
 
 
-class DomainRandomizer:
-    """Randomizes one sim in place, reproducibly from `seed`."""
+PARTS = ("colours", "lighting", "camera")  # what `DomainRandomizer` can perturb, all on by default
 
-    def __init__(self, sim, cameras: list[str], seed: int):
+
+def check_parts(parts: list[str]) -> list[str]:
+    """The randomization parts, each checked against `PARTS` (none given means no randomization at all)."""
+    for part in parts:
+        if part not in PARTS:
+            raise RtcnError(f"unknown randomization part {part!r}; valid: {', '.join(PARTS)}")
+    return list(parts)
+
+
+class DomainRandomizer:
+    """Randomizes one sim in place, reproducibly from `seed`; `parts` picks which of `PARTS` it perturbs
+    (the learning study measures what each one costs)."""
+
+    def __init__(self, sim, cameras: list[str], seed: int, parts: tuple[str, ...] | list[str] = PARTS):
         self.sim = sim
+        self.parts = frozenset(check_parts(list(parts)))
         self.rng = np.random.RandomState(seed)
         model = sim.model._model
         self._geom_rgba = model.geom_rgba.copy()
@@ -61,11 +74,14 @@ class DomainRandomizer:
 
     def randomize(self) -> None:
         model = self.sim.model._model
-        # Keep alpha: invisible and transparent geoms stay so.
-        model.geom_rgba[:, :3] = self.rng.uniform(0.05, 1.0, size=(model.ngeom, 3))
-        model.mat_rgba[:, :3] = self.rng.uniform(0.05, 1.0, size=(model.nmat, 3))
-        self.lighting.randomize()
-        self.camera.randomize()
+        if "colours" in self.parts:
+            # Keep alpha: invisible and transparent geoms stay so.
+            model.geom_rgba[:, :3] = self.rng.uniform(0.05, 1.0, size=(model.ngeom, 3))
+            model.mat_rgba[:, :3] = self.rng.uniform(0.05, 1.0, size=(model.nmat, 3))
+        if "lighting" in self.parts:
+            self.lighting.randomize()
+        if "camera" in self.parts:
+            self.camera.randomize()
 
     def restore(self) -> None:
         model = self.sim.model._model
