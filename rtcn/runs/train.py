@@ -4,7 +4,9 @@ import shlex
 import subprocess
 import sys
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from rtcn.errors import RtcnError, check_choice, check_positive
 from rtcn.policies.tcn.configuration_tcn import TCN_LOSSES
@@ -15,62 +17,66 @@ LOSSES: tuple[str, ...] = (*TCN_LOSSES, "supervised")
 SEED_TCN_WEIGHT = 0.4  # the seed paper's weight of the time-contrastive term
 
 
-def train_command(
-    dataset_root: str | Path,
-    repo_id: str,
-    output_dir: str | Path,
-    steps: int = 200,
-    batch_size: int = 8,
-    loss: str | None = None,
-    overrides: Sequence[str] = (),
-) -> list[str]:
-    """argv of `lerobot-train` for the tcn policy on CPU, offline; `overrides`: extra `--key=value` flags.
+@dataclass(frozen=True)
+class TrainJob:
+    """One lerobot-train run of the tcn policy on CPU, offline: what `train_command` and `run_training` take.
 
     `loss` None keeps the policy's default objective (TCNConfig); "supervised" sets tcn_weight 0.
+    `overrides`: extra `--key=value` flags, placed last so they win over rtcn's own.
     """
-    if loss is not None:
-        check_choice("loss", loss, LOSSES)
-    check_positive("steps", steps)
-    check_positive("batch_size", batch_size)
-    # A named TCN loss turns the term on at the seed's weight (the policy's default weight is 0: regression
-    # alone); a later --policy.tcn_weight in `overrides` still wins.
-    tcn_flags = [f"--policy.tcn_loss={loss}", f"--policy.tcn_weight={SEED_TCN_WEIGHT}"]
-    loss_flags = {None: [], "supervised": ["--policy.tcn_weight=0"]}.get(loss, tcn_flags)
-    return [
-        "lerobot-train",
-        "--policy.discover_packages_path=rtcn",
-        "--policy.type=tcn",
-        f"--dataset.repo_id={repo_id}",
-        f"--dataset.root={dataset_root}",
-        "--policy.device=cpu",
-        "--policy.push_to_hub=false",
-        f"--steps={steps}",
-        f"--batch_size={batch_size}",
-        f"--output_dir={output_dir}",
-        *loss_flags,
-        *overrides,
-    ]
+
+    dataset_root: str | Path
+    repo_id: str
+    output_dir: str | Path
+    steps: int = 200
+    batch_size: int = 8
+    loss: str | None = None
+    overrides: Sequence[str] = ()
+
+    def __post_init__(self) -> None:
+        if self.loss is not None:
+            check_choice("loss", self.loss, LOSSES)
+        check_positive("steps", self.steps)
+        check_positive("batch_size", self.batch_size)
+
+    def command(self) -> list[str]:
+        """argv of `lerobot-train`."""
+        # A named TCN loss turns the term on at the seed's weight (the policy's default weight is 0: regression
+        # alone); a later --policy.tcn_weight in `overrides` still wins.
+        tcn_flags = [f"--policy.tcn_loss={self.loss}", f"--policy.tcn_weight={SEED_TCN_WEIGHT}"]
+        loss_flags = {None: [], "supervised": ["--policy.tcn_weight=0"]}.get(self.loss, tcn_flags)
+        return [
+            "lerobot-train",
+            "--policy.discover_packages_path=rtcn",
+            "--policy.type=tcn",
+            f"--dataset.repo_id={self.repo_id}",
+            f"--dataset.root={self.dataset_root}",
+            "--policy.device=cpu",
+            "--policy.push_to_hub=false",
+            f"--steps={self.steps}",
+            f"--batch_size={self.batch_size}",
+            f"--output_dir={self.output_dir}",
+            *loss_flags,
+            *self.overrides,
+        ]
 
 
-def run_training(
-    dataset_root: str | Path,
-    repo_id: str,
-    output_dir: str | Path,
-    steps: int = 200,
-    batch_size: int = 8,
-    loss: str | None = None,
-    overrides: Sequence[str] = (),
-    quiet: bool = False,
-) -> Path:
-    """Run lerobot-train in a subprocess; return `output_dir`, which then holds checkpoints/ and train.log.
+def train_command(*args: Any, **kwargs: Any) -> list[str]:
+    """argv of `lerobot-train` for `TrainJob(*args, **kwargs)` (dataset_root, repo_id, output_dir, steps, ...)."""
+    return TrainJob(*args, **kwargs).command()
+
+
+def run_training(*args: Any, quiet: bool = False, **kwargs: Any) -> Path:
+    """Run `TrainJob(*args, **kwargs)` in a subprocess; return its output_dir (checkpoints/ and train.log).
 
     A subprocess keeps LeRobot's global logging and plugin registration out of the caller. Its output is
     echoed (unless `quiet`) and saved to `<output_dir>/train.log`, which rtcn.runs.train_log parses.
     """
-    output_dir = Path(output_dir)
+    job = TrainJob(*args, **kwargs)
+    output_dir = Path(job.output_dir)
     if output_dir.exists():
         raise RtcnError(f"output_dir {output_dir} already exists; lerobot-train refuses to overwrite it")
-    argv = train_command(dataset_root, repo_id, output_dir, steps, batch_size, loss, overrides)
+    argv = job.command()
     cmd = [sys.executable, "-m", "lerobot.scripts.lerobot_train", *argv[1:]]
     lines = []
     with subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True) as proc:
