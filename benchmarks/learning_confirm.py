@@ -17,6 +17,7 @@ from pathlib import Path
 
 from learning_study import DOC, write_section
 
+from rtcn.eval.metrics_schema import MEAN_POSITION, UNSMOOTHED, BaselineErrors, EvalMetrics
 from rtcn.runs.checkpoint import BEST_FILE, LOG_FILE, TRAIN_CONFIG_FILE, checkpoint_dirs
 
 PROGRESS = re.compile(r"Training:\s+\d+%\|[^|]*\|\s*(\d+)/(\d+) \[(?:(\d+):)?(\d+):(\d+)<")
@@ -66,11 +67,11 @@ def main() -> None:
     times = wall_times(log)
     scores = json.loads((args.run_dir / BEST_FILE).read_text())
     train_config = json.loads((checkpoint_dirs(args.run_dir)[-1][1] / TRAIN_CONFIG_FILE).read_text())
-    metrics = json.loads(args.metrics.read_text())
-    overall = metrics["aggregate"]["overall"]
+    metrics = EvalMetrics.load(args.metrics)
+    overall = metrics.aggregate.overall
     rows = [(s["step"], nearest(times, s["step"]), s["eef_err_cm"], s["eef_median_cm"]) for s in scores["scores"]]
     best = scores["best"]
-    baseline = overall["mean_position_prediction_cm"]["median"]
+    baseline = overall.baselines[MEAN_POSITION].prediction_cm.median
     figure = args.doc.parent / "figures" / "learning_confirm.png"
     plot(rows, baseline, figure)
 
@@ -95,25 +96,26 @@ def main() -> None:
         "",
         f"Selected checkpoint (lowest held-out mean): step {best['step']}, median {best['eef_median_cm']:.2f} cm, "
         f"mean {best['eef_err_cm']:.2f} cm. Cross-robot eval of it (`rtcn eval`, "
-        f"{len(metrics['evaluated_episodes'])} held-out source episodes x {len(metrics['aggregate']['matrix']['targets'])}"
+        f"{len(metrics.evaluated_episodes)} held-out source episodes x {len(metrics.aggregate.matrix.targets)}"
         " target arms, errors pooled over every frame, cm):",
         "",
         "| error | median | mean | p95 |",
         "|---|---|---|---|",
     ]
-    for name, key in (
-        ("prediction, smoothed (handed to robot B)", "prediction_cm"),
-        ("prediction, raw per frame", "unsmoothed_prediction_cm"),
-        ("prediction, mean position", "mean_position_prediction_cm"),
-        ("imitation (robot B following the smoothed prediction)", "imitation_cm"),
-        ("imitation, raw per-frame path", "unsmoothed_imitation_cm"),
-        ("imitation, mean position", "mean_position_imitation_cm"),
-        ("floor (robot B replaying the true path)", "floor_cm"),
+    unsmoothed = overall.baselines.get(UNSMOOTHED, BaselineErrors())
+    mean_position = overall.baselines[MEAN_POSITION]
+    for name, stats in (
+        ("prediction, smoothed (handed to robot B)", overall.prediction_cm),
+        ("prediction, raw per frame", unsmoothed.prediction_cm),
+        ("prediction, mean position", mean_position.prediction_cm),
+        ("imitation (robot B following the smoothed prediction)", overall.imitation_cm),
+        ("imitation, raw per-frame path", unsmoothed.imitation_cm),
+        ("imitation, mean position", mean_position.imitation_cm),
+        ("floor (robot B replaying the true path)", overall.floor_cm),
     ):
-        stats = overall.get(key)
         if stats:
-            lines.append(f"| {name} | {stats['median']:.2f} | {stats['mean']:.2f} | {stats['p95']:.2f} |")
-    lines += ["", f"Imitation / floor (means): {overall['imitation_over_floor']:.2f}."]
+            lines.append(f"| {name} | {stats.median:.2f} | {stats.mean:.2f} | {stats.p95:.2f} |")
+    lines += ["", f"Imitation / floor (means): {overall.imitation_over_floor:.2f}."]
     write_section(args.doc, "confirm", "\n".join(lines))
 
 

@@ -19,6 +19,7 @@ from rtcn.data.index import read_index
 from rtcn.envs.configuration import GYM_NAMESPACE, GYM_TASK
 from rtcn.errors import RtcnError
 from rtcn.eval.cross_robot import METRICS_FILE, CrossRobotEvalConfig, choose_episodes, run_eval
+from rtcn.eval.metrics_schema import ErrorStats, EvalMetrics, Holdout
 from rtcn.runs.checkpoint import training_episodes
 from rtcn.runs.train import run_training
 from rtcn.sim.replay import replay_trajectory
@@ -50,43 +51,48 @@ def eval_out(tiny_dataset, checkpoint, tmp_path_factory) -> Path:
     return out
 
 
-def _finite_stats(stats: dict) -> bool:
-    return set(stats) == {"mean", "median", "p95", "max"} and all(np.isfinite(v) and v >= 0 for v in stats.values())
+def _finite_stats(stats: ErrorStats | None) -> bool:
+    values = [stats.mean, stats.median, stats.p95, stats.max] if stats is not None else [float("nan")]
+    return all(np.isfinite(v) and v >= 0 for v in values)
 
 
 def test_metrics_json_has_every_number(eval_out, tiny_dataset):
-    m = json.loads((eval_out / METRICS_FILE).read_text())
-    assert m["dataset"]["root"] == str(tiny_dataset[1]) and m["config"]["targets"] == TARGETS
+    m = EvalMetrics.load(eval_out / METRICS_FILE)
+    assert m.dataset.root == str(tiny_dataset[1]) and m.config["targets"] == TARGETS
     # The tiny run trains on every episode: the eval says so instead of pretending they are held out.
-    assert m["episodes_seen_in_training"] == m["evaluated_episodes"]
-    assert [m["dataset"]["episode_robots"][e] for e in m["evaluated_episodes"]] == SOURCES
-    assert len(m["pairs"]) == len(SOURCES) * len(TARGETS)
-    for pair in m["pairs"]:
-        assert _finite_stats(pair["imitation_cm"]) and _finite_stats(pair["floor_cm"])
-        assert set(pair["baselines"]) == {"mean_position", "supervised", "unsmoothed"}
-        emb = pair["embedding"]["source_vs_imitation"]["mean"]
-        assert 0 <= emb["alignment_error"] <= 1 and -1 <= emb["kendall_tau"] <= 1
-    for ep in m["episodes"]:
-        assert _finite_stats(ep["prediction_cm"]) and "front_vs_side" in ep["embedding"]
+    assert m.episodes_seen_in_training == m.evaluated_episodes
+    assert [m.dataset.episode_robots[e] for e in m.evaluated_episodes] == SOURCES
+    assert len(m.pairs) == len(SOURCES) * len(TARGETS)
+    for pair in m.pairs:
+        assert _finite_stats(pair.imitation_cm) and _finite_stats(pair.floor_cm)
+        assert set(pair.baselines) == {"mean_position", "supervised", "unsmoothed"}
+        emb = pair.embedding.source_vs_imitation
+        assert set(emb.cameras) == {"front", "side"}
+        assert 0 <= emb.mean.alignment_error <= 1 and -1 <= emb.mean.kendall_tau <= 1
+    for ep in m.episodes:
+        assert _finite_stats(ep.prediction_cm) and "front_vs_side" in ep.embedding
         # The baseline is the same checkpoint, so it must predict exactly what the policy predicts.
-        assert ep["baselines"]["supervised"]["prediction_cm"] == ep["prediction_cm"]
-    overall = m["aggregate"]["overall"]
-    for key in ("prediction", "imitation", "floor", "mean_position_prediction", "supervised_imitation"):
-        assert _finite_stats(overall[f"{key}_cm"])
-    matrix = m["aggregate"]["matrix"]
-    assert np.isfinite(np.array(matrix["imitation_mean_cm"], dtype=float)).all()
-    assert np.array(matrix["floor_mean_cm"], dtype=float).shape == (len(SOURCES), len(TARGETS))
+        assert ep.baselines["supervised"].prediction_cm == ep.prediction_cm
+    overall = m.aggregate.overall
+    for stats in (overall.prediction_cm, overall.imitation_cm, overall.floor_cm):
+        assert _finite_stats(stats)
+    assert _finite_stats(overall.baselines["mean_position"].prediction_cm)
+    assert _finite_stats(overall.baselines["supervised"].imitation_cm)
+    matrix = m.aggregate.matrix
+    assert np.isfinite(np.array(matrix.imitation_mean_cm, dtype=float)).all()
+    assert np.array(matrix.floor_mean_cm, dtype=float).shape == (len(SOURCES), len(TARGETS))
     # The aggregation's arithmetic (pooling over unequal episodes, imitation / floor, the matrix's
     # orientation) is checked against a hand computation in tests/test_eval_numbers.py.
 
 
 def test_figures_video_and_report_are_written(eval_out):
-    outputs = json.loads((eval_out / METRICS_FILE).read_text())["outputs"]
+    metrics = EvalMetrics.load(eval_out / METRICS_FILE)
+    outputs = metrics.outputs
     for name in FIGURES:
         path = eval_out / outputs[name]
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
         assert iio.imread(path).std() > 0, f"{name} is blank"
-    frames = json.loads((eval_out / METRICS_FILE).read_text())["episodes"][0]["frames"]
+    frames = metrics.episodes[0].frames
     mp4 = iio.imread(eval_out / outputs["video_mp4"], plugin="pyav")
     gif = iio.imread(eval_out / outputs["video_gif"])
     assert mp4.shape[0] == frames and mp4.shape[2] > mp4.shape[1]  # two panels side by side
@@ -102,8 +108,8 @@ def test_lerobot_eval_agrees_with_rtcn_eval(eval_out, checkpoint, tiny_dataset, 
     """The stock evaluator, on the same episode and pair, gives the same mean imitation error as rtcn eval's
     raw per-frame path (lerobot-eval acts frame by frame, so it cannot smooth the path offline)."""
     repo_id, root = tiny_dataset
-    m = json.loads((eval_out / METRICS_FILE).read_text())
-    pair = next(p for p in m["pairs"] if (p["source"], p["target"]) == ("Panda", "Sawyer"))
+    m = EvalMetrics.load(eval_out / METRICS_FILE)
+    pair = next(p for p in m.pairs if (p.source, p.target) == ("Panda", "Sawyer"))
     out = tmp_path / "lerobot_eval"
     cmd = [
         sys.executable,
@@ -126,8 +132,8 @@ def test_lerobot_eval_agrees_with_rtcn_eval(eval_out, checkpoint, tiny_dataset, 
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
     info = json.loads((out / "eval_info.json").read_text())
     (sum_reward,) = info["per_task"][0]["metrics"]["sum_rewards"]
-    frames = next(e["frames"] for e in m["episodes"] if e["episode"] == pair["episode"])
-    assert -sum_reward / frames == pytest.approx(pair["baselines"]["unsmoothed"]["imitation_cm"]["mean"], abs=1e-3)
+    frames = next(e.frames for e in m.episodes if e.episode == pair.episode)
+    assert -sum_reward / frames == pytest.approx(pair.baselines["unsmoothed"].imitation_cm.mean, abs=1e-3)
     assert list((out / "videos").rglob("*.mp4")), "lerobot-eval rendered no video"
 
 
@@ -170,8 +176,9 @@ def test_holdout_robot_gets_its_own_table(tiny_dataset, checkpoint, tmp_path):
     cfg = CrossRobotEvalConfig(policy=checkpoint, root=root, out=tmp_path, repo_id=repo_id, targets=["Jaco"])
     cfg.holdout_robot = "Jaco"
     m = run_eval(cfg)
-    assert m["holdout"] == {"robot": "Jaco", "robot_seen_in_training": True}
-    assert list(m["aggregate"]["by_source"]) == ["Jaco"]
+    assert m.holdout == Holdout(robot="Jaco", robot_seen_in_training=True)
+    assert list(m.aggregate.by_source) == ["Jaco"]
+    assert EvalMetrics.load(tmp_path / METRICS_FILE) == m
     report = (tmp_path / "report.md").read_text()
     assert "## Leave-one-robot-out: Jaco as the source" in report and "not a true leave-one-robot-out" in report
 

@@ -2,12 +2,15 @@
 of unequal length, median and p95, the source x target matrix's orientation, imitation / floor, and the
 mean-position baseline's one prediction."""
 
+from dataclasses import asdict
+
 import numpy as np
 import pytest
 
 from rtcn.data.episodes import load_episode
 from rtcn.data.index import read_index
 from rtcn.eval.cross_robot import MEAN_POSITION, PathErrors, _aggregate, _training_mean_position
+from rtcn.eval.metrics_schema import Aggregate, Alignment
 from rtcn.metrics import error_stats_cm
 
 
@@ -25,7 +28,7 @@ def test_error_stats_by_hand():
 
 
 @pytest.fixture()
-def synthetic() -> dict:
+def synthetic() -> Aggregate:
     """Panda's episode has 2 frames, Sawyer's 4; each is imitated by both robots."""
     errors = PathErrors()
     prediction = {"Panda": [1, 3], "Sawyer": [2, 2, 2, 10]}
@@ -40,40 +43,40 @@ def synthetic() -> dict:
         errors.add("imitation", source, target, *path_off_by([cm] * frames[source]))
         errors.add("floor", source, target, *path_off_by([floor[source, target]] * frames[source]))
         errors.add(f"{MEAN_POSITION}/imitation", source, target, *path_off_by([21] * frames[source]))
-        align[("imitation", source, target)] = [{"kendall_tau": 0.2, "alignment_error": 0.1 * cm}]
-    align[("imitation", "Panda", "Sawyer")].append({"kendall_tau": 0.6, "alignment_error": 0.0})
+        align[("imitation", source, target)] = [Alignment(kendall_tau=0.2, alignment_error=0.1 * cm)]
+    align[("imitation", "Panda", "Sawyer")].append(Alignment(kendall_tau=0.6, alignment_error=0.0))
     return _aggregate(errors, align, ["Panda", "Sawyer"], ["Panda", "Sawyer"], [MEAN_POSITION])
 
 
 def test_overall_pools_frames_not_episode_means(synthetic):
-    overall = synthetic["overall"]
+    overall = synthetic.overall
     # Pooled over the 6 frames: (1+3+2+2+2+10)/6; the mean of the two episode means would be (2+4)/2 = 3.
-    assert overall["prediction_cm"] == pytest.approx({"mean": 20 / 6, "median": 2.0, "p95": 8.25, "max": 10.0})
+    assert asdict(overall.prediction_cm) == pytest.approx({"mean": 20 / 6, "median": 2.0, "p95": 8.25, "max": 10.0})
     # Imitation frames: Panda's 2 frames x (1, 5), Sawyer's 4 frames x (7, 2).
-    assert overall["imitation_cm"]["mean"] == pytest.approx((2 * 1 + 2 * 5 + 4 * 7 + 4 * 2) / 12)
+    assert overall.imitation_cm.mean == pytest.approx((2 * 1 + 2 * 5 + 4 * 7 + 4 * 2) / 12)
     floor_mean = (2 * 0.5 + 2 * 1 + 4 * 1.5 + 4 * 0.5) / 12
-    assert overall["floor_cm"]["mean"] == pytest.approx(floor_mean)
-    assert overall["imitation_over_floor"] == pytest.approx((48 / 12) / floor_mean)
-    assert overall[f"{MEAN_POSITION}_prediction_cm"]["mean"] == pytest.approx(20.0)
-    assert overall[f"{MEAN_POSITION}_imitation_cm"]["mean"] == pytest.approx(21.0)
+    assert overall.floor_cm.mean == pytest.approx(floor_mean)
+    assert overall.imitation_over_floor == pytest.approx((48 / 12) / floor_mean)
+    assert overall.baselines[MEAN_POSITION].prediction_cm.mean == pytest.approx(20.0)
+    assert overall.baselines[MEAN_POSITION].imitation_cm.mean == pytest.approx(21.0)
 
 
 def test_by_source_and_by_pair(synthetic):
-    assert synthetic["by_source"]["Sawyer"]["prediction_cm"]["mean"] == pytest.approx(4.0)
-    assert synthetic["by_source"]["Panda"]["imitation_cm"]["mean"] == pytest.approx(3.0)  # (1 + 5) / 2
-    pair = synthetic["by_pair"]["Panda->Sawyer"]
-    assert pair["imitation_cm"]["mean"] == pytest.approx(5.0) and pair["floor_cm"]["mean"] == pytest.approx(1.0)
-    assert "prediction_cm" not in pair  # a prediction does not depend on the target
-    assert pair["embedding"] == pytest.approx({"kendall_tau": 0.4, "alignment_error": 0.25})
+    assert synthetic.by_source["Sawyer"].prediction_cm.mean == pytest.approx(4.0)
+    assert synthetic.by_source["Panda"].imitation_cm.mean == pytest.approx(3.0)  # (1 + 5) / 2
+    pair = synthetic.pair("Panda", "Sawyer")
+    assert pair.imitation_cm.mean == pytest.approx(5.0) and pair.floor_cm.mean == pytest.approx(1.0)
+    assert "prediction_cm" not in pair.to_json()  # a prediction does not depend on the target
+    assert asdict(pair.embedding) == pytest.approx({"kendall_tau": 0.4, "alignment_error": 0.25})
 
 
 def test_matrix_rows_are_sources_and_columns_targets(synthetic):
-    matrix = synthetic["matrix"]
-    assert matrix["sources"] == ["Panda", "Sawyer"] and matrix["targets"] == ["Panda", "Sawyer"]
+    matrix = synthetic.matrix
+    assert matrix.sources == ["Panda", "Sawyer"] and matrix.targets == ["Panda", "Sawyer"]
     # Panda -> Sawyer is 5 cm and Sawyer -> Panda 7 cm: a transposed matrix would swap them.
-    np.testing.assert_allclose(matrix["imitation_mean_cm"], [[1, 5], [7, 2]])
-    np.testing.assert_allclose(matrix["floor_mean_cm"], [[0.5, 1], [1.5, 0.5]])
-    np.testing.assert_allclose(matrix[f"{MEAN_POSITION}_imitation_mean_cm"], [[21, 21], [21, 21]])
+    np.testing.assert_allclose(matrix.imitation_mean_cm, [[1, 5], [7, 2]])
+    np.testing.assert_allclose(matrix.floor_mean_cm, [[0.5, 1], [1.5, 0.5]])
+    np.testing.assert_allclose(matrix.baselines[MEAN_POSITION], [[21, 21], [21, 21]])
 
 
 def test_missing_pair_is_none_not_zero():
@@ -81,8 +84,8 @@ def test_missing_pair_is_none_not_zero():
     errors.add("prediction", "Panda", None, *path_off_by([1.0]))
     errors.add("imitation", "Panda", "Sawyer", *path_off_by([4.0]))
     errors.add("floor", "Panda", "Sawyer", *path_off_by([2.0]))
-    matrix = _aggregate(errors, {}, ["Panda"], ["Panda", "Sawyer"], [])["matrix"]
-    assert matrix["imitation_mean_cm"] == [[None, pytest.approx(4.0)]]
+    matrix = _aggregate(errors, {}, ["Panda"], ["Panda", "Sawyer"], []).matrix
+    assert matrix.imitation_mean_cm == [[None, pytest.approx(4.0)]]
 
 
 def test_mean_position_is_the_mean_over_training_frames(tiny_dataset):

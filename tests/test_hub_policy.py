@@ -16,6 +16,7 @@ from huggingface_hub import ModelCard
 
 from rtcn.cli.main import main
 from rtcn.errors import RtcnError
+from rtcn.eval.metrics_schema import EvalMetrics
 from rtcn.hub import PolicyPushConfig, push_policy
 from rtcn.policies.tcn import TCNPolicy
 from rtcn.policies.tcn.inference import load_tcn
@@ -80,10 +81,16 @@ def test_push_policy_round_trips(hub, run_dir: Path, tiny_dataset, eval_metrics:
     assert f"Last logged losses (step {STEPS}): `train/loss`" in card.text
     # The tiny run trained on every episode, and the card says so rather than calling them held out.
     assert "on 2 source episodes\n(0 not seen in training)" in card.text
-    overall = json.loads(eval_metrics.read_text())["aggregate"]["overall"]
-    for name in ("prediction", "imitation", "floor", "mean_position_prediction", "mean_position_imitation"):
-        stats = overall[f"{name}_cm"]
-        row = f"| {name} | {stats['mean']:.2f} | {stats['median']:.2f} | {stats['p95']:.2f} | {stats['max']:.2f} |"
+    overall = EvalMetrics.load(eval_metrics).aggregate.overall
+    mean_position = overall.baselines["mean_position"]
+    for name, stats in (
+        ("prediction", overall.prediction_cm),
+        ("imitation", overall.imitation_cm),
+        ("floor", overall.floor_cm),
+        ("mean_position_prediction", mean_position.prediction_cm),
+        ("mean_position_imitation", mean_position.imitation_cm),
+    ):
+        row = f"| {name} | {stats.mean:.2f} | {stats.median:.2f} | {stats.p95:.2f} | {stats.max:.2f} |"
         assert row in card.text, (row, card.text)
     assert "unsmoothed" not in card.text  # --smoothing-hz 0: no unsmoothed baseline was measured
     assert f'load_tcn(snapshot_download("{REPO_ID}"))' in card.text
@@ -107,10 +114,10 @@ def test_eval_loads_the_policy_by_repo_id(hub, run_dir: Path, tiny_dataset, tmp_
     out = tmp_path / "eval"
     argv = ["eval", "--policy", REPO_ID, "--repo-id", tiny_dataset[0], "--root", str(tiny_dataset[1])]
     assert main([*argv, "--out", str(out), "--episodes", "0", "--targets", "Panda"]) == 0
-    metrics = json.loads((out / "metrics.json").read_text())
-    assert metrics["policy"]["path"] == str(resolve_checkpoint(REPO_ID).path)
-    assert metrics["policy"]["train_log"] is None  # a Hub snapshot has no run folder around it
-    assert [pair["target"] for pair in metrics["pairs"]] == ["Panda"]
+    metrics = EvalMetrics.load(out / "metrics.json")
+    assert metrics.policy.path == str(resolve_checkpoint(REPO_ID).path)
+    assert metrics.policy.train_log is None  # a Hub snapshot has no run folder around it
+    assert [pair.target for pair in metrics.pairs] == ["Panda"]
 
 
 def test_resolve_checkpoint_errors(hub, tmp_path: Path) -> None:

@@ -4,7 +4,9 @@ write their comparison table.
 Each `--policy NAME=CKPT` is evaluated on the episodes it did not train on, or on `--episodes` (every
 source robot, every target robot); each `--loo ROBOT=NAME=CKPT` (a checkpoint trained without ROBOT) is
 evaluated with ROBOT as the only source, on the same episodes. Every run writes its own OUT/<run>/
-(metrics.json, report.md, figures); the table goes to OUT/comparison.md.
+(metrics.json, report.md, figures); the table goes to OUT/comparison.md. The ground-truth-replay floors
+do not depend on the policy: they are replayed once for all runs and kept in OUT/floor_cache.json, which a
+rerun into the same OUT reuses.
 
     rtcn compare --root data/bench --out outputs/bench_eval \\
         --policy tcn=runs/tcn --policy supervised=runs/sup --loo Jaco=tcn=runs/tcn_no_jaco
@@ -15,9 +17,12 @@ import time
 from pathlib import Path
 
 from rtcn.cli.flags import OUT_HELP, add_command, add_dataset_flags
+from rtcn.data.index import check_robots
 from rtcn.errors import RtcnError
 from rtcn.eval.compare import comparison_table
 from rtcn.eval.cross_robot import CrossRobotEvalConfig, run_eval
+from rtcn.eval.floor_cache import FLOOR_CACHE_FILE, FloorCache
+from rtcn.robots import ROBOTS
 
 COMPARISON_FILE = "comparison.md"
 
@@ -49,6 +54,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         default=None,
         help="source episodes for every run (default: each one's held-out)",
     )
+    p.add_argument(
+        "--targets", nargs="+", default=list(ROBOTS), metavar="ROBOT", help="target robots that imitate (default: all)"
+    )
     p.add_argument("--device", default="cpu", help="torch device for the policies")
     p.set_defaults(func=handle_compare)
 
@@ -58,6 +66,8 @@ def handle_compare(args: argparse.Namespace) -> None:
     plans += [(name, ckpt, robot) for robot, name, ckpt in (_fields(s, 3, "--loo") for s in args.loo)]
     if not plans:
         raise RtcnError("nothing to compare: pass --policy NAME=CKPT and/or --loo ROBOT=NAME=CKPT")
+    check_robots([*args.targets, *(robot for _, _, robot in plans if robot is not None)])  # before any slow run
+    floors = FloorCache(args.out / FLOOR_CACHE_FILE)
     runs, lines = {}, []
     for name, ckpt, holdout in plans:
         label = name if holdout is None else f"{name}, leave {holdout} out"
@@ -69,11 +79,17 @@ def handle_compare(args: argparse.Namespace) -> None:
             repo_id=args.repo_id,
             out=run_dir,
             episodes=args.episodes,
+            targets=list(args.targets),
             holdout_robot=holdout,
             device=args.device,
         )
-        runs[label] = run_eval(cfg)
+        runs[label] = run_eval(cfg, floors)
+        floors.save()  # after every run, so an interrupted compare keeps the floors it replayed
         lines.append(f"- {label}: `{run_dir}/report.md` ({time.monotonic() - start:.0f} s)")
+    lines.append(
+        f"- ground-truth-replay floors: {floors.replays} replayed, shared by every run "
+        f"(`{args.out / FLOOR_CACHE_FILE}` holds {len(floors)})"
+    )
     body = f"{comparison_table(runs)}\n\n" + "\n".join(lines)
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / COMPARISON_FILE).write_text(body + "\n")

@@ -20,6 +20,7 @@ from rtcn.data.episodes import load_episode
 from rtcn.data.index import read_index
 from rtcn.data.locate import read_collection
 from rtcn.eval.cross_robot import CrossRobotEvalConfig, run_eval
+from rtcn.eval.metrics_schema import MEAN_POSITION, EvalMetrics
 from rtcn.eval.report import markdown_table
 from rtcn.pretrained import DEFAULT_POLICY
 from rtcn.robots import ROBOTS
@@ -109,24 +110,27 @@ def run_demo(config: DemoConfig) -> Path:
     return report
 
 
-def imitation_summary(metrics: dict) -> str:
+def imitation_summary(metrics: EvalMetrics) -> str:
     """The headline errors of one `rtcn eval` (cm, pooled over every frame) as a Markdown table."""
-    overall = metrics["aggregate"]["overall"]
+    overall = metrics.aggregate.overall
+    mean_position = overall.baselines[MEAN_POSITION]
     rows = [
-        ["prediction (policy, smoothed)", overall["prediction_cm"]],
-        ["prediction (mean position)", overall["mean_position_prediction_cm"]],
-        ["imitation (robot B following the prediction)", overall["imitation_cm"]],
-        ["imitation (robot B at the mean position)", overall["mean_position_imitation_cm"]],
-        ["floor (robot B replaying the true path)", overall["floor_cm"]],
+        ["prediction (policy, smoothed)", overall.prediction_cm],
+        ["prediction (mean position)", mean_position.prediction_cm],
+        ["imitation (robot B following the prediction)", overall.imitation_cm],
+        ["imitation (robot B at the mean position)", mean_position.imitation_cm],
+        ["floor (robot B replaying the true path)", overall.floor_cm],
     ]
     table = markdown_table(
         ["error (cm)", "median", "mean", "p95"],
-        [[name, f"{s['median']:.2f}", f"{s['mean']:.2f}", f"{s['p95']:.2f}"] for name, s in rows],
+        [[name, f"{s.median:.2f}", f"{s.mean:.2f}", f"{s.p95:.2f}"] for name, s in rows],
     )
-    return f"{table}\n\nImitation / floor (means): {overall['imitation_over_floor']:.2f}."
+    return f"{table}\n\nImitation / floor (means): {overall.imitation_over_floor:.2f}."
 
 
-def write_report(config: DemoConfig, out: Path, root: Path, replay: dict, shipped: dict, metrics: dict) -> None:
+def write_report(
+    config: DemoConfig, out: Path, root: Path, replay: dict, shipped: EvalMetrics, metrics: EvalMetrics
+) -> None:
     sheet = contact_sheet(root, out / "contact_sheet.png")
     collection = read_collection(root)
     err = replay["tracking_error_cm"]
@@ -157,7 +161,7 @@ p95 {err["p95"]:.2f} cm, max {err["max"]:.2f} cm. Video: `{Path(replay["video"])
 
 ## The shipped policy watching robot A, robot B imitating
 `{DEFAULT_POLICY.name}` (rtcn/pretrained, model card: its README.md) never saw these episodes: a new seed,
-{len(shipped["evaluated_episodes"])} source episodes x {len(shipped["aggregate"]["matrix"]["targets"])} target arms.
+{len(shipped.evaluated_episodes)} source episodes x {len(shipped.aggregate.matrix.targets)} target arms.
 
 {imitation_summary(shipped)}
 
@@ -168,7 +172,7 @@ Report with the source x target heatmap, predicted vs true paths and the video o
 lerobot-train run: `train/` (log: `train/train.log`), {config.train_steps} steps: it shows the training path
 runs, not how well a trained policy does. The eval report, with the 4x4 imitation-error heatmap,
 loss curves, predicted vs true paths, embedding plots and the side-by-side video: [eval/report.md](eval/report.md)
-(metrics: `eval/metrics.json`, {len(metrics.get("pairs", []))} source-target pairs).
+(metrics: `eval/metrics.json`, {len(metrics.pairs)} source-target pairs).
 """
     )
 

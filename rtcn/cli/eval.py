@@ -51,9 +51,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def handle_eval(args: argparse.Namespace) -> None:
     metrics = run_eval(config_from_args(CrossRobotEvalConfig, args))
-    policy, overall = metrics["policy"], metrics["aggregate"]["overall"]
-    step = "unknown step" if policy["step"] is None else f"step {policy['step']}"
-    print(f"evaluated {policy['path']} at {step} ({policy['selected_by']})")
-    means = {k: overall[f"{k}_cm"]["mean"] for k in ("prediction", "imitation", "floor")}
-    print(", ".join(f"{k} {v:.2f} cm" for k, v in means.items()) + " (means over frames)")
-    print(f"wrote {args.out / METRICS_FILE} and {args.out / metrics['outputs']['report_md']}")
+    policy, overall = metrics.policy, metrics.aggregate.overall
+    step = "unknown step" if policy.step is None else f"step {policy.step}"
+    print(f"evaluated {policy.path} at {step} ({policy.selected_by})")
+    means = {"prediction": overall.prediction_cm, "imitation": overall.imitation_cm, "floor": overall.floor_cm}
+    print(", ".join(f"{k} {v.mean:.2f} cm" for k, v in means.items()) + " (means over frames)")
+    print(f"wrote {args.out / METRICS_FILE} and {args.out / metrics.outputs['report_md']}")

@@ -6,6 +6,7 @@ import numpy as np
 
 from rtcn import video
 from rtcn.eval import plots
+from rtcn.eval.metrics_schema import Alignment, ErrorStats, EvalMetrics, PolicyRecord
 from rtcn.eval.report import Figure, Heading, Paragraph, Report, Table, write_report
 from rtcn.runs.checkpoint import LOG_FILE
 from rtcn.runs.train_log import read_train_log
@@ -18,30 +19,34 @@ def _fmt(value: float | None, digits: int = 2) -> str:
     return "n/a" if value is None else f"{value:.{digits}f}"
 
 
-def _stats_row(label: str, stats: dict[str, float] | None) -> list[str]:
-    return [label, *(_fmt((stats or {}).get(k)) for k in STATS)]
+def _stats_row(label: str, stats: ErrorStats | None) -> list[str]:
+    return [label, *(_fmt(getattr(stats, k, None)) for k in STATS)]
 
 
-def write_figures(metrics: dict, result, out: Path) -> dict:
+def _mean(stats: ErrorStats | None) -> str:
+    return _fmt(getattr(stats, "mean", None))
+
+
+def write_figures(metrics: EvalMetrics, result, out: Path) -> dict:
     """Draw every figure into OUT/figures from the metrics and the sample episode's arrays (an
     `EpisodeResult`); returns name -> path relative to OUT."""
     fig_dir = out / FIGURES_DIR
-    matrix = metrics["aggregate"]["matrix"]
-    sources, targets = matrix["sources"], matrix["targets"]
+    matrix = metrics.aggregate.matrix
+    sources, targets = matrix.sources, matrix.targets
     # The sample's imitator: the first target that is a different robot, if there is one.
     target = next((t for t in targets if t != result.episode.robot), targets[0])
-    ep, cam = result.episode, metrics["policy"]["cameras"][0]
-    fps = metrics["dataset"]["fps"]
+    ep, cam = result.episode, metrics.policy.cameras[0]
+    fps = metrics.dataset.fps
     drawn = {
         "imitation_heatmap": plots.plot_error_heatmap(
-            np.array(matrix["imitation_mean_cm"], dtype=float),
+            np.array(matrix.imitation_mean_cm, dtype=float),
             sources,
             targets,
             fig_dir / "imitation_heatmap.png",
             "mean imitation error (cm)",
         ),
         "floor_heatmap": plots.plot_error_heatmap(
-            np.array(matrix["floor_mean_cm"], dtype=float),
+            np.array(matrix.floor_mean_cm, dtype=float),
             sources,
             targets,
             fig_dir / "floor_heatmap.png",
@@ -73,32 +78,31 @@ def write_figures(metrics: dict, result, out: Path) -> dict:
     drawn["video_mp4"], drawn["video_gif"] = video.write_videos(
         frames, out / "side_by_side.mp4", fig_dir / "side_by_side.gif", fps
     )
-    train_log = metrics["policy"]["train_log"]
-    curves = read_train_log(Path(train_log), metrics["policy"]["log_freq"]) if train_log else {}
+    train_log = metrics.policy.train_log
+    curves = read_train_log(Path(train_log), metrics.policy.log_freq) if train_log else {}
     if curves:
         drawn["losses"] = plots.plot_loss_curves(curves, fig_dir / "losses.png")
     return {name: str(path.relative_to(out)) for name, path in drawn.items()}
 
 
-def _step_phrase(policy: dict) -> str:
-    """Which training step the eval ran, and why that one (older metrics.json files lack the keys)."""
-    step = policy.get("step")
+def _step_phrase(policy: PolicyRecord) -> str:
+    """Which training step the eval ran, and why that one."""
     how = {"best_checkpoint.json": "chosen by `rtcn best-checkpoint`", "checkpoints/last": "the run's last"}
-    phrase = "step unknown" if step is None else f"step {step}"
-    return f"{phrase}, {how[policy['selected_by']]}" if policy.get("selected_by") in how else phrase
+    phrase = "step unknown" if policy.step is None else f"step {policy.step}"
+    return f"{phrase}, {how[policy.selected_by]}" if policy.selected_by in how else phrase
 
 
-def build_report(metrics: dict, figures: dict) -> Report:
-    agg, overall = metrics["aggregate"], metrics["aggregate"]["overall"]
-    baselines = [k.removesuffix("_prediction_cm") for k in overall if k.endswith("_prediction_cm")]
+def build_report(metrics: EvalMetrics, figures: dict) -> Report:
+    agg, overall = metrics.aggregate, metrics.aggregate.overall
+    baselines = list(overall.baselines)
     report = Report("rtcn cross-robot imitation eval")
-    seen = metrics["episodes_seen_in_training"]
+    seen = metrics.episodes_seen_in_training
     report.add(
         Paragraph(
-            f"Policy `{metrics['policy']['path']}` ({_step_phrase(metrics['policy'])}) "
-            f"on dataset `{metrics['dataset']['root']}`: "
-            f"{len(metrics['evaluated_episodes'])} source episodes x "
-            f"{len(agg['matrix']['targets'])} target robots. "
+            f"Policy `{metrics.policy.path}` ({_step_phrase(metrics.policy)}) "
+            f"on dataset `{metrics.dataset.root}`: "
+            f"{len(metrics.evaluated_episodes)} source episodes x "
+            f"{len(agg.matrix.targets)} target robots. "
             "Errors are Euclidean end-effector distances in cm, pooled over frames."
         )
     )
@@ -110,42 +114,48 @@ def build_report(metrics: dict, figures: dict) -> Report:
             )
         )
     rows = [
-        _stats_row("prediction (predicted vs source's true path)", overall["prediction_cm"]),
-        _stats_row("imitation (target's achieved vs source's true path)", overall["imitation_cm"]),
-        _stats_row("floor (target replays the true path)", overall["floor_cm"]),
+        _stats_row("prediction (predicted vs source's true path)", overall.prediction_cm),
+        _stats_row("imitation (target's achieved vs source's true path)", overall.imitation_cm),
+        _stats_row("floor (target replays the true path)", overall.floor_cm),
     ]
-    for name in baselines:
-        rows.append(_stats_row(f"{name} baseline: prediction", overall[f"{name}_prediction_cm"]))
-        rows.append(_stats_row(f"{name} baseline: imitation", overall[f"{name}_imitation_cm"]))
+    for name, errors in overall.baselines.items():
+        rows.append(_stats_row(f"{name} baseline: prediction", errors.prediction_cm))
+        rows.append(_stats_row(f"{name} baseline: imitation", errors.imitation_cm))
     report.add(Heading("Overall"), Table(["error (cm)", *STATS], rows))
-    report.add(Paragraph(f"Imitation error / floor (means): {overall['imitation_over_floor']:.2f}."))
+    report.add(Paragraph(f"Imitation error / floor (means): {overall.imitation_over_floor:.2f}."))
 
-    columns = {k: k for k in ("prediction", "imitation", "floor")}  # metrics key -> column label
-    columns |= {f"{b}_{k}": f"{b} {k}" for b in baselines for k in ("prediction", "imitation")}
-    header = ["source robot", *columns.values()]
-    rows = [[src, *(_fmt((s[f"{k}_cm"] or {}).get("mean")) for k in columns)] for src, s in agg["by_source"].items()]
+    header = ["source robot", "prediction", "imitation", "floor"]
+    header += [f"{b} {k}" for b in baselines for k in ("prediction", "imitation")]
+    rows = [
+        [
+            src,
+            *(_mean(stats) for stats in (s.prediction_cm, s.imitation_cm, s.floor_cm)),
+            *(_mean(stats) for b in baselines for stats in (s.baselines[b].prediction_cm, s.baselines[b].imitation_cm)),
+        ]
+        for src, s in agg.by_source.items()
+    ]
     report.add(Heading("By source robot (mean cm)"), Table(header, rows))
-    if "holdout" in metrics:
-        holdout = metrics["holdout"]
+    if metrics.holdout is not None:
+        holdout = metrics.holdout
         note = (
             "It was also in the training set, so this is not a true leave-one-robot-out result."
-            if holdout["robot_seen_in_training"]
+            if holdout.robot_seen_in_training
             else "The policy never saw this robot during training."
         )
         report.add(
-            Heading(f"Leave-one-robot-out: {holdout['robot']} as the source"),
+            Heading(f"Leave-one-robot-out: {holdout.robot} as the source"),
             Paragraph(note),
-            Table(["source robot", *header[1:]], [r for r in rows if r[0] == holdout["robot"]]),
+            Table(["source robot", *header[1:]], [r for r in rows if r[0] == holdout.robot]),
         )
     report.add(
         Heading("Source x target"),
         Figure(figures["imitation_heatmap"], "Mean imitation error, source robot (rows) x target robot (columns)"),
         Figure(figures["floor_heatmap"], "Floor: the target robot replaying the source's true path"),
     )
-    emb = agg["embedding"]
-    rows = [["source video vs target's imitation video", *_alignment(emb["source_vs_imitation"])]]
-    if emb["cross_view"] is not None:
-        rows.append(["two cameras of one episode", *_alignment(emb["cross_view"])])
+    emb = agg.embedding
+    rows = [["source video vs target's imitation video", *_alignment(emb.source_vs_imitation)]]
+    if emb.cross_view is not None:
+        rows.append(["two cameras of one episode", *_alignment(emb.cross_view)])
     report.add(
         Heading("Embeddings"),
         Paragraph(
@@ -171,12 +181,11 @@ def build_report(metrics: dict, figures: dict) -> Report:
     return report
 
 
-def _alignment(stats: dict[str, float] | None) -> list[str]:
-    stats = stats or {}
-    return [_fmt(stats.get("alignment_error"), 3), _fmt(stats.get("kendall_tau"), 3)]
+def _alignment(stats: Alignment | None) -> list[str]:
+    return [_fmt(getattr(stats, "alignment_error", None), 3), _fmt(getattr(stats, "kendall_tau", None), 3)]
 
 
-def write_artifacts(metrics: dict, sample, out: Path) -> dict:
+def write_artifacts(metrics: EvalMetrics, sample, out: Path) -> dict:
     """Figures, videos, report.md and report.html in `out`; returns the paths, relative to `out`."""
     figures = write_figures(metrics, sample, out)
     md, page = write_report(build_report(metrics, figures), out)

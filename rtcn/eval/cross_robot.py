@@ -6,7 +6,6 @@ A's true path), plus the same for the baselines; and the embedding alignment bet
 replay video, and between two cameras of one episode. `run_eval` writes metrics.json and the report.
 """
 
-import json
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -19,15 +18,39 @@ from rtcn.data.index import DatasetIndex, check_robots, read_index
 from rtcn.errors import RtcnError
 from rtcn.eval.artifacts import write_artifacts
 from rtcn.eval.embedding_metrics import alignment_stats
+from rtcn.eval.floor_cache import FloorCache, FloorKey
+from rtcn.eval.metrics_schema import (
+    MEAN_POSITION,
+    SUPERVISED,
+    UNSMOOTHED,
+    Aggregate,
+    Alignment,
+    BaselineErrors,
+    BaselineImitation,
+    BaselinePrediction,
+    DatasetRecord,
+    EmbeddingSummary,
+    EpisodeRecord,
+    ErrorMatrix,
+    ErrorStats,
+    ErrorTable,
+    EvalMetrics,
+    Holdout,
+    ImitationAlignment,
+    OverallErrors,
+    PairEmbedding,
+    PairErrors,
+    PairRecord,
+    PolicyRecord,
+    pair_key,
+)
 from rtcn.eval.smoothing import smooth_path
 from rtcn.metrics import error_stats_cm
+from rtcn.policies.tcn.inference import TCNRunner
 from rtcn.robots import ROBOTS
-from rtcn.runs.checkpoint import load_checkpoint, training_episodes
+from rtcn.runs.checkpoint import Checkpoint, load_checkpoint, training_episodes
 from rtcn.sim.replay import ReplayResult, replay_trajectory
 
-MEAN_POSITION = "mean_position"
-SUPERVISED = "supervised"
-UNSMOOTHED = "unsmoothed"  # the policy's frame-by-frame path, before smoothing
 METRICS_FILE = "metrics.json"
 
 
@@ -83,24 +106,29 @@ class PathErrors:
 
     def add(
         self, kind: str, source: str, target: str | None, achieved: np.ndarray, reference: np.ndarray
-    ) -> dict[str, float]:
+    ) -> ErrorStats:
         self._entries.append((kind, source, target, achieved, reference))
-        return error_stats_cm(achieved, reference)
+        return ErrorStats.of(error_stats_cm(achieved, reference))
 
-    def pooled(self, kind: str, source: str | None = None, target: str | None = None) -> dict[str, float] | None:
+    def pooled(self, kind: str, source: str | None = None, target: str | None = None) -> ErrorStats | None:
         """Stats over every entry of `kind` matching `source` and `target` (None matches any)."""
         picked = [
             (a, r) for k, s, t, a, r in self._entries if k == kind and source in (None, s) and target in (None, t)
         ]
         if not picked:
             return None
-        return error_stats_cm(np.concatenate([a for a, _ in picked]), np.concatenate([r for _, r in picked]))
+        return ErrorStats.of(
+            error_stats_cm(np.concatenate([a for a, _ in picked]), np.concatenate([r for _, r in picked]))
+        )
 
 
-def _mean_alignment(records: list[dict[str, float]]) -> dict[str, float] | None:
+def _mean_alignment(records: list[Alignment]) -> Alignment | None:
     if not records:
         return None
-    return {k: float(np.mean([r[k] for r in records])) for k in records[0]}
+    return Alignment(
+        alignment_error=float(np.mean([r.alignment_error for r in records])),
+        kendall_tau=float(np.mean([r.kendall_tau for r in records])),
+    )
 
 
 @dataclass
@@ -113,9 +141,113 @@ class EpisodeResult:
     imitations: dict[str, ReplayResult] = field(default_factory=dict)  # target robot -> its imitation
 
 
-def evaluate(cfg: CrossRobotEvalConfig) -> tuple[dict, EpisodeResult]:
-    """Run every (source episode, target robot) pair; return metrics.json's content and the first episode's
-    arrays (the report's sample; the others are dropped as they go, to bound memory)."""
+@dataclass
+class _EvalContext:
+    """What every episode and pair step reads, fixed for the run; plus the errors and alignments they add to."""
+
+    cfg: CrossRobotEvalConfig
+    index: DatasetIndex
+    runner: TCNRunner
+    baseline_runner: TCNRunner | None
+    cameras: list[str]
+    gripper_cmd: float
+    mean_position: np.ndarray
+    trained: set[int]
+    floors: FloorCache
+    errors: PathErrors = field(default_factory=PathErrors)
+    align: dict[tuple, list[Alignment]] = field(default_factory=dict)
+
+    def replay(self, robot: str, path: np.ndarray, render: bool) -> ReplayResult:
+        """Robot B follows `path` as `rtcn replay` does, with the policy's held gripper command."""
+        gripper = np.full(len(path), self.gripper_cmd)
+        cameras = self.cameras if render else []
+        return replay_trajectory(robot, path, gripper, cameras, self.index.image_size, fps=self.index.fps)
+
+    def floor(self, episode: int, target: str, true: np.ndarray) -> np.ndarray:
+        """Robot B replaying the true path: the same for every policy, so from the (maybe shared) cache."""
+        key = FloorKey.of(self.index.repo_id, episode, target, self.index.fps, self.gripper_cmd, true)
+        return self.floors.achieved(key, true, self.index.image_size)
+
+
+@dataclass
+class _Episode:
+    """One source episode's predictions: the policy's (smoothed) path and every baseline's."""
+
+    result: EpisodeResult
+    true: np.ndarray
+    predictions: dict[str, np.ndarray]  # baseline name -> its path
+
+
+def _evaluate_episode(ctx: _EvalContext, ep_index: int) -> tuple[EpisodeRecord, _Episode]:
+    """Predict the episode's path with the policy and the baselines; score the predictions and cross-view."""
+    cfg, index, errors = ctx.cfg, ctx.index, ctx.errors
+    ep = load_episode(index.root, ep_index, repo_id=index.repo_id)
+    source, true = ep.robot, np.asarray(ep.eef_pos, dtype=np.float64)
+    images = {cam: ep.images[cam] for cam in ctx.cameras}
+    raw = ctx.runner.predict_eef(images)
+    predicted = smooth_path(raw, index.fps, cfg.smoothing_hz)
+    predictions = {MEAN_POSITION: np.broadcast_to(ctx.mean_position, true.shape)}
+    if cfg.smoothing_hz:
+        predictions[UNSMOOTHED] = raw
+    if ctx.baseline_runner is not None:
+        # Smoothed like the policy's path, so the two compare on equal terms.
+        predictions[SUPERVISED] = smooth_path(ctx.baseline_runner.predict_eef(images), index.fps, cfg.smoothing_hz)
+    embeddings = {cam: ctx.runner.embed(ep.images[cam], cam) for cam in ctx.cameras}
+    record = EpisodeRecord(
+        episode=ep_index,
+        robot=source,
+        frames=len(true),
+        seen_in_training=ep_index in ctx.trained,
+        prediction_cm=errors.add("prediction", source, None, predicted, true),
+        baselines={
+            name: BaselinePrediction(errors.add(f"{name}/prediction", source, None, path, true))
+            for name, path in predictions.items()
+        },
+    )
+    if len(ctx.cameras) >= 2:
+        first, second = ctx.cameras[:2]
+        cross = Alignment.of(alignment_stats(embeddings[first], embeddings[second]))
+        record.embedding[f"{first}_vs_{second}"] = cross
+        ctx.align.setdefault(("cross_view",), []).append(cross)
+    result = EpisodeResult(episode=ep, predicted=predicted, embeddings=embeddings)
+    return record, _Episode(result=result, true=true, predictions=predictions)
+
+
+def _evaluate_pair(ctx: _EvalContext, episode: _Episode, target: str) -> tuple[PairRecord, ReplayResult]:
+    """Robot `target` imitates the predicted path (rendered, to align its video with the source's), replays
+    the true path (the floor) and each baseline's path; returns the pair's numbers and the imitation."""
+    ep, true, errors = episode.result.episode, episode.true, ctx.errors
+    imitation = ctx.replay(target, episode.result.predicted, render=True)
+    floor = ctx.floor(ep.index, target, true)
+    embeddings = episode.result.embeddings
+    alignment = {
+        cam: Alignment.of(alignment_stats(embeddings[cam], ctx.runner.embed(imitation.images[cam], cam)))
+        for cam in ctx.cameras
+    }
+    mean_align = _mean_alignment(list(alignment.values()))
+    ctx.align.setdefault(("imitation", ep.robot, target), []).append(mean_align)
+    imitation_cm = errors.add("imitation", ep.robot, target, imitation.achieved, true)
+    floor_cm = errors.add("floor", ep.robot, target, floor, true)
+    baselines = {}
+    for name, path in episode.predictions.items():
+        achieved = ctx.replay(target, path, render=False).achieved
+        baselines[name] = BaselineImitation(errors.add(f"{name}/imitation", ep.robot, target, achieved, true))
+    record = PairRecord(
+        episode=ep.index,
+        source=ep.robot,
+        target=target,
+        imitation_cm=imitation_cm,
+        floor_cm=floor_cm,
+        baselines=baselines,
+        embedding=PairEmbedding(ImitationAlignment(cameras=alignment, mean=mean_align)),
+    )
+    return record, imitation
+
+
+def _prepare(
+    cfg: CrossRobotEvalConfig, floors: FloorCache
+) -> tuple[_EvalContext, list[int], Checkpoint, Checkpoint | None]:
+    """Load the dataset index and the checkpoints; choose the episodes and the cameras."""
     index = read_index(cfg.root, cfg.repo_id)
     source_robots(cfg)  # bad robot names fail before the slow checkpoint load
     main, runner = load_checkpoint(cfg.policy, cfg.device)
@@ -132,167 +264,139 @@ def evaluate(cfg: CrossRobotEvalConfig) -> tuple[dict, EpisodeResult]:
         raise RtcnError(
             f"the policy reads cameras {', '.join(runner.cameras)}; the dataset has {', '.join(index.cameras)}"
         )
-    gripper_cmd = float(runner.policy.config.held_gripper)
+    ctx = _EvalContext(
+        cfg=cfg,
+        index=index,
+        runner=runner,
+        baseline_runner=baseline_runner,
+        cameras=cameras,
+        gripper_cmd=float(runner.policy.config.held_gripper),
+        mean_position=_training_mean_position(index, trained or set(range(len(index.robots)))),
+        trained=trained,
+        floors=floors,
+    )
+    return ctx, episodes, main, baseline
 
+
+def evaluate(cfg: CrossRobotEvalConfig, floors: FloorCache | None = None) -> tuple[EvalMetrics, EpisodeResult]:
+    """Run every (source episode, target robot) pair; return metrics.json's content and the first episode's
+    arrays (the report's sample; the others are dropped as they go, to bound memory). `floors` may be shared
+    by several evals of one dataset (`rtcn compare`): the true-path replays do not depend on the policy."""
+    ctx, episodes, main, baseline = _prepare(cfg, FloorCache() if floors is None else floors)
     sample: EpisodeResult | None = None
-
-    def replay(robot: str, path: np.ndarray, render: bool) -> ReplayResult:
-        """Robot B follows `path` as `rtcn replay` does, with the policy's held gripper command."""
-        gripper = np.full(len(path), gripper_cmd)
-        return replay_trajectory(robot, path, gripper, cameras if render else [], index.image_size, fps=index.fps)
-
-    mean_position = _training_mean_position(index, trained or set(range(len(index.robots))))
-
-    errors = PathErrors()
-    episode_records, pair_records = [], []
-    align_pairs: dict[tuple, list[dict[str, float]]] = {}
+    episode_records, pair_records, predictions = [], [], []
     progress = tqdm(total=len(episodes) * len(cfg.targets), desc="eval (episode x target)", unit="pair")
     for ep_index in episodes:
-        ep = load_episode(index.root, ep_index, repo_id=index.repo_id)
-        source, true = ep.robot, np.asarray(ep.eef_pos, dtype=np.float64)
-        images = {cam: ep.images[cam] for cam in cameras}
-        raw = runner.predict_eef(images)
-        predicted = smooth_path(raw, index.fps, cfg.smoothing_hz)
-        predictions = {MEAN_POSITION: np.broadcast_to(mean_position, true.shape)}
-        if cfg.smoothing_hz:
-            predictions[UNSMOOTHED] = raw
-        if baseline is not None:
-            # Smoothed like the policy's path, so the two compare on equal terms.
-            predictions[SUPERVISED] = smooth_path(baseline_runner.predict_eef(images), index.fps, cfg.smoothing_hz)
-        embeddings = {cam: runner.embed(ep.images[cam], cam) for cam in cameras}
-        record = {
-            "episode": ep_index,
-            "robot": source,
-            "frames": len(true),
-            "seen_in_training": ep_index in trained,
-            "prediction_cm": errors.add("prediction", source, None, predicted, true),
-            "baselines": {
-                name: {"prediction_cm": errors.add(f"{name}/prediction", source, None, path, true)}
-                for name, path in predictions.items()
-            },
-        }
-        if len(cameras) >= 2:
-            cross = alignment_stats(embeddings[cameras[0]], embeddings[cameras[1]])
-            record["embedding"] = {f"{cameras[0]}_vs_{cameras[1]}": cross}
-            align_pairs.setdefault(("cross_view",), []).append(cross)
+        record, episode = _evaluate_episode(ctx, ep_index)
         episode_records.append(record)
+        predictions = list(episode.predictions)
         if sample is None:
-            sample = EpisodeResult(episode=ep, predicted=predicted, embeddings=embeddings)
-
+            sample = episode.result
         for target in cfg.targets:
-            imitation = replay(target, predicted, render=True)
-            floor = replay(target, true, render=False)
-            alignment = {
-                cam: alignment_stats(embeddings[cam], runner.embed(imitation.images[cam], cam)) for cam in cameras
-            }
-            mean_align = _mean_alignment(list(alignment.values()))
-            align_pairs.setdefault(("imitation", source, target), []).append(mean_align)
-            pair = {
-                "episode": ep_index,
-                "source": source,
-                "target": target,
-                "imitation_cm": errors.add("imitation", source, target, imitation.achieved, true),
-                "floor_cm": errors.add("floor", source, target, floor.achieved, true),
-                "baselines": {},
-                "embedding": {"source_vs_imitation": {**alignment, "mean": mean_align}},
-            }
-            for name, path in predictions.items():
-                achieved = replay(target, path, render=False).achieved
-                pair["baselines"][name] = {
-                    "imitation_cm": errors.add(f"{name}/imitation", source, target, achieved, true)
-                }
+            pair, imitation = _evaluate_pair(ctx, episode, target)
             pair_records.append(pair)
-            if sample.episode is ep:
+            if sample is episode.result:
                 sample.imitations[target] = imitation
             progress.update()
     progress.close()
 
+    index, trained = ctx.index, ctx.trained
     sources = sorted({index.robots[ep] for ep in episodes}, key=ROBOTS.index)
-    metrics = {
-        "config": {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(cfg).items()},
-        "dataset": {
-            "root": str(index.root),
-            "repo_id": index.repo_id,
-            "fps": index.fps,
-            "cameras": list(index.cameras),
-            "episodes": len(index.robots),
-            "episode_robots": list(index.robots),
-        },
-        "policy": {
-            "path": str(main.path),
-            "step": main.step,  # the training step of the evaluated checkpoint (None: unknown, e.g. a Hub copy)
-            "selected_by": main.selected_by,  # "best_checkpoint.json", "checkpoints/last" or "given"
-            "cameras": cameras,
-            "held_gripper": gripper_cmd,
-            "train_log": None if main.train_log is None else str(main.train_log),
-            "log_freq": main.log_freq,
-        },
-        "baseline_policy": None if baseline is None else str(baseline.path),
-        "evaluated_episodes": episodes,
-        "episodes_seen_in_training": sorted(set(episodes) & trained),
-        "mean_position_m": mean_position.tolist(),
-        "episodes": episode_records,
-        "pairs": pair_records,
-        "aggregate": _aggregate(errors, align_pairs, sources, cfg.targets, list(predictions)),
-    }
+    metrics = EvalMetrics(
+        config={k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(cfg).items()},
+        dataset=DatasetRecord.of(index),
+        policy=_policy_record(main, ctx),
+        baseline_policy=None if baseline is None else str(baseline.path),
+        evaluated_episodes=episodes,
+        episodes_seen_in_training=sorted(set(episodes) & trained),
+        mean_position_m=ctx.mean_position.tolist(),
+        episodes=episode_records,
+        pairs=pair_records,
+        aggregate=_aggregate(ctx.errors, ctx.align, sources, cfg.targets, predictions),
+    )
     if cfg.holdout_robot is not None:
-        metrics["holdout"] = {
-            "robot": cfg.holdout_robot,
-            "robot_seen_in_training": any(index.robots[ep] == cfg.holdout_robot for ep in trained),
-        }
+        metrics.holdout = Holdout(
+            robot=cfg.holdout_robot,
+            robot_seen_in_training=any(index.robots[ep] == cfg.holdout_robot for ep in trained),
+        )
     return metrics, sample
 
 
-def run_eval(cfg: CrossRobotEvalConfig) -> dict:
+def _policy_record(main: Checkpoint, ctx: _EvalContext) -> PolicyRecord:
+    return PolicyRecord(
+        path=str(main.path),
+        step=main.step,
+        selected_by=main.selected_by,
+        cameras=ctx.cameras,
+        held_gripper=ctx.gripper_cmd,
+        train_log=None if main.train_log is None else str(main.train_log),
+        log_freq=main.log_freq,
+    )
+
+
+def run_eval(cfg: CrossRobotEvalConfig, floors: FloorCache | None = None) -> EvalMetrics:
     """`rtcn eval`: evaluate, then write OUT/metrics.json, the figures, the videos and report.md/.html."""
     out = Path(cfg.out)
-    metrics, sample = evaluate(cfg)
+    metrics, sample = evaluate(cfg, floors)
     out.mkdir(parents=True, exist_ok=True)
-    metrics["outputs"] = write_artifacts(metrics, sample, out)
-    (out / METRICS_FILE).write_text(json.dumps(metrics, indent=2))
+    metrics.outputs = write_artifacts(metrics, sample, out)
+    metrics.save(out / METRICS_FILE)
     return metrics
 
 
 def _aggregate(
-    errors: PathErrors, align: dict[tuple, list], sources: list[str], targets: list[str], baselines: list[str]
-) -> dict:
+    errors: PathErrors,
+    align: dict[tuple, list[Alignment]],
+    sources: list[str],
+    targets: list[str],
+    baselines: list[str],
+) -> Aggregate:
     """Pooled-frame stats overall, per source robot and per (source, target) pair, plus the error matrices."""
-    kinds = ["prediction", "imitation", "floor"]
-    kinds += [f"{b}/{k}" for b in baselines for k in ("prediction", "imitation")]
 
     def table(source: str | None = None, target: str | None = None) -> dict:
-        return {f"{k.replace('/', '_')}_cm": errors.pooled(k, source, target) for k in kinds}
+        return {
+            "prediction_cm": errors.pooled("prediction", source, target),
+            "imitation_cm": errors.pooled("imitation", source, target),
+            "floor_cm": errors.pooled("floor", source, target),
+            "baselines": {
+                b: BaselineErrors(
+                    errors.pooled(f"{b}/prediction", source, target), errors.pooled(f"{b}/imitation", source, target)
+                )
+                for b in baselines
+            },
+        }
 
-    overall = table()
-    overall["imitation_over_floor"] = overall["imitation_cm"]["mean"] / max(overall["floor_cm"]["mean"], 1e-9)
+    def means(kind: str) -> list[list[float | None]]:
+        return [[getattr(errors.pooled(kind, s, t), "mean", None) for t in targets] for s in sources]
+
+    overall = OverallErrors(**table())
+    overall.imitation_over_floor = overall.imitation_cm.mean / max(overall.floor_cm.mean, 1e-9)
     imitations = [r for key, records in align.items() if key[0] == "imitation" for r in records]
-    return {
-        "overall": overall,
-        "by_source": {s: table(s) for s in sources},
-        "by_pair": {
-            f"{s}->{t}": {
-                **{k: v for k, v in table(s, t).items() if "prediction" not in k},
-                "embedding": _mean_alignment(align.get(("imitation", s, t), [])),
-            }
+    return Aggregate(
+        overall=overall,
+        by_source={s: ErrorTable(**table(s)) for s in sources},
+        by_pair={
+            pair_key(s, t): PairErrors(
+                imitation_cm=errors.pooled("imitation", s, t),
+                floor_cm=errors.pooled("floor", s, t),
+                baselines={b: errors.pooled(f"{b}/imitation", s, t) for b in baselines},
+                embedding=_mean_alignment(align.get(("imitation", s, t), [])),
+            )
             for s in sources
             for t in targets
         },
-        "matrix": {
-            "sources": sources,
-            "targets": targets,
-            **{
-                f"{k.replace('/', '_')}_mean_cm": [
-                    [(errors.pooled(k, s, t) or {}).get("mean") for t in targets] for s in sources
-                ]
-                for k in kinds
-                if "prediction" not in k
-            },
-        },
-        "embedding": {
-            "source_vs_imitation": _mean_alignment(imitations),
-            "cross_view": _mean_alignment(align.get(("cross_view",), [])),
-        },
-    }
+        matrix=ErrorMatrix(
+            sources=sources,
+            targets=targets,
+            imitation_mean_cm=means("imitation"),
+            floor_mean_cm=means("floor"),
+            baselines={b: means(f"{b}/imitation") for b in baselines},
+        ),
+        embedding=EmbeddingSummary(
+            source_vs_imitation=_mean_alignment(imitations),
+            cross_view=_mean_alignment(align.get(("cross_view",), [])),
+        ),
+    )
 
 
 def _training_mean_position(index: DatasetIndex, episodes: set[int]) -> np.ndarray:

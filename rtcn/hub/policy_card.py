@@ -5,7 +5,6 @@ optimizer), the run's train.log (last logged losses) and, when given, an `rtcn e
 (held-out errors); a missing source leaves its section saying so, never a made-up number.
 """
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -15,6 +14,7 @@ from huggingface_hub import ModelCard, ModelCardData
 from rtcn import __version__
 from rtcn.data.features import camera_from_key
 from rtcn.errors import RtcnError
+from rtcn.eval.metrics_schema import EvalMetrics
 from rtcn.hub.cards import CITATIONS, render
 from rtcn.policies.tcn import TCNPolicy
 from rtcn.runs.checkpoint import Checkpoint
@@ -64,13 +64,10 @@ def evaluation_summary(metrics_path: Path | None) -> dict[str, Any] | None:
         return None
     if not Path(metrics_path).is_file():
         raise RtcnError(f"--metrics {metrics_path} does not exist; pass the metrics.json `rtcn eval` wrote")
-    metrics = json.loads(Path(metrics_path).read_text())
-    try:
-        overall = metrics["aggregate"]["overall"]
-        evaluated, seen = metrics["evaluated_episodes"], metrics["episodes_seen_in_training"]
-    except KeyError as err:
-        raise RtcnError(f"{metrics_path} is not an `rtcn eval` metrics.json (no {err})") from err
-    errors = {key.removesuffix("_cm"): stats for key, stats in overall.items() if key.endswith("_cm") and stats}
+    metrics = EvalMetrics.load(metrics_path)
+    evaluated, seen = metrics.evaluated_episodes, metrics.episodes_seen_in_training
+    flat = metrics.aggregate.overall.flat()  # prediction, imitation, floor, then each baseline's
+    errors = {key.removesuffix("_cm"): stats for key, stats in flat.items() if stats is not None}
     return {"episodes": len(evaluated), "held_out": len(evaluated) - len(seen), "errors": errors}
 
 
