@@ -1,0 +1,187 @@
+"""`rtcn compare` over two real checkpoints (the floors replayed once and shared, the comparison table's rows
+from each run's metrics.json) and `rtcn episodes` against the dataset's own episode table."""
+
+import math
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from conftest import collect_tiny
+
+import rtcn.eval.cross_robot
+import rtcn.eval.floor_cache
+from rtcn.cli.compare import COMPARISON_FILE
+from rtcn.cli.main import main as rtcn_main
+from rtcn.data.episodes import load_episode
+from rtcn.data.index import read_index
+from rtcn.eval.cross_robot import METRICS_FILE
+from rtcn.eval.floor_cache import FLOOR_CACHE_FILE, FloorCache, FloorKey
+from rtcn.eval.metrics_schema import EvalMetrics
+from rtcn.metrics import error_stats_cm
+from rtcn.runs.train import run_training
+from rtcn.sim.replay import replay_trajectory
+
+TARGETS = ["Sawyer", "Jaco"]
+EPISODE = 0  # the tiny dataset's Panda episode
+RUNS = ("early", "late")
+
+
+@pytest.fixture(scope="module")
+def two_checkpoints(tiny_dataset, tmp_path_factory) -> dict[str, Path]:
+    """Steps 1 and 2 of one real lerobot-train run: two different policies for one training's cost."""
+    repo_id, root = tiny_dataset
+    out = tmp_path_factory.mktemp("compare_train") / "run"
+    run_training(root, repo_id, out, steps=2, batch_size=4, overrides=["--save_freq=1", "--num_workers=0"], quiet=True)
+    return {
+        name: out / "checkpoints" / f"{step:06d}" / "pretrained_model" for name, step in zip(RUNS, (1, 2), strict=True)
+    }
+
+
+class ReplayCounter:
+    """Wraps the real `replay_trajectory` where the eval calls it, recording (robot, path, rendered cameras)."""
+
+    def __init__(self) -> None:
+        self.calls: list[tuple[str, np.ndarray, tuple[str, ...]]] = []
+
+    def __call__(self, robot, targets, gripper=None, cameras=("front", "side"), *args, **kwargs):
+        self.calls.append((robot, np.array(targets, dtype=np.float64), tuple(cameras)))
+        return replay_trajectory(robot, targets, gripper, cameras, *args, **kwargs)
+
+    def replays_of(self, path: np.ndarray, robot: str) -> int:
+        return sum(1 for r, p, _ in self.calls if r == robot and p.shape == path.shape and np.array_equal(p, path))
+
+
+@pytest.fixture(scope="module")
+def compared(tiny_dataset, two_checkpoints, tmp_path_factory) -> tuple[Path, ReplayCounter]:
+    """`rtcn compare --policy early=... --policy late=...` on one episode x two targets, replays counted."""
+    _, root = tiny_dataset
+    out = tmp_path_factory.mktemp("compare") / "out"
+    counter = ReplayCounter()
+    argv = ["compare", "--root", str(root), "--out", str(out), "--episodes", str(EPISODE), "--targets", *TARGETS]
+    argv += [arg for name in RUNS for arg in ("--policy", f"{name}={two_checkpoints[name]}")]
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(rtcn.eval.floor_cache, "replay_trajectory", counter)
+        mp.setattr(rtcn.eval.cross_robot, "replay_trajectory", counter)
+        assert rtcn_main(argv) == 0
+    return out, counter
+
+
+def test_compare_replays_each_floor_once_and_shares_it(compared, tiny_dataset):
+    out, counter = compared
+    repo_id, root = tiny_dataset
+    true = np.asarray(load_episode(root, EPISODE, repo_id).eef_pos, dtype=np.float64)
+    runs = {name: EvalMetrics.load(out / name / METRICS_FILE) for name in RUNS}
+    for target in TARGETS:
+        assert counter.replays_of(true, target) == 1, target  # two policies, one floor replay
+    # Every other replay is per policy: per pair, the imitation and the mean-position and unsmoothed baselines.
+    assert len(counter.calls) == len(TARGETS) + len(RUNS) * len(TARGETS) * 3
+    index = read_index(root, repo_id)
+    gripper = runs["early"].policy.held_gripper
+    for target in TARGETS:
+        # What an uncached floor replay gives, computed here without the eval.
+        achieved = replay_trajectory(target, true, np.full(len(true), gripper), [], index.image_size, fps=index.fps)
+        expected = error_stats_cm(achieved.achieved, true)
+        for name in RUNS:
+            (pair,) = [p for p in runs[name].pairs if p.target == target]
+            assert asdict(pair.floor_cm) == expected, (name, target)
+    early, late = runs["early"].aggregate.overall, runs["late"].aggregate.overall
+    assert early.floor_cm == late.floor_cm
+    assert early.prediction_cm != late.prediction_cm  # the two checkpoints are different policies
+
+    # The floors persist: a rerun into the same OUT answers them from OUT/floor_cache.json, replaying nothing.
+    cache, before = FloorCache(out / FLOOR_CACHE_FILE), len(counter.calls)
+    assert len(cache) == len(TARGETS)
+    for target in TARGETS:
+        key = FloorKey.of(repo_id, EPISODE, target, index.fps, gripper, true)
+        (pair,) = [p for p in runs["late"].pairs if p.target == target]
+        assert error_stats_cm(cache.achieved(key, true, index.image_size), true) == asdict(pair.floor_cm)
+    assert cache.replays == 0 and len(counter.calls) == before
+
+
+def test_comparison_md_has_one_row_per_run_from_its_metrics(compared):
+    out, _ = compared
+    lines = (out / COMPARISON_FILE).read_text().splitlines()
+    header = [c.strip() for c in lines[0].strip("|").split("|")]
+    rows = {
+        r[0]: r for r in ([c.strip() for c in line.strip("|").split("|")] for line in lines[2:] if line.startswith("|"))
+    }
+    assert list(rows) == list(RUNS)
+    for name in RUNS:
+        m = EvalMetrics.load(out / name / METRICS_FILE)
+        overall, emb = m.aggregate.overall, m.aggregate.embedding.source_vs_imitation
+        expected = {
+            "sources": "Panda",
+            "episodes": "1",
+            "prediction median (cm)": f"{overall.prediction_cm.median:.3g}",
+            "prediction mean (cm)": f"{overall.prediction_cm.mean:.3g}",
+            "imitation mean (cm)": f"{overall.imitation_cm.mean:.3g}",
+            "floor mean (cm)": f"{overall.floor_cm.mean:.3g}",
+            "imitation / floor": f"{overall.imitation_over_floor:.3g}",
+            "mean-position prediction (cm)": f"{overall.baselines['mean_position'].prediction_cm.mean:.3g}",
+            "alignment error": f"{emb.alignment_error:.3g}",
+            "Kendall's tau": f"{emb.kendall_tau:.3g}",
+        }
+        assert dict(zip(header[1:], rows[name][1:], strict=True)) == expected
+    assert f"`{out / 'early'}/report.md`" in "\n".join(lines)
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--policy", "early"], "--policy 'early': expected X=X"),
+        (["--loo", "Jaco=x"], "--loo 'Jaco=x': expected X=X=X"),
+        (["--loo", "Baxter=x=runs/x"], "unknown robot 'Baxter'; valid: Panda, Sawyer, IIWA, Jaco"),
+        (["--policy", "a=runs/a", "--targets", "R2D2"], "unknown robot 'R2D2'; valid: Panda, Sawyer, IIWA, Jaco"),
+        ([], "nothing to compare: pass --policy NAME=CKPT and/or --loo ROBOT=NAME=CKPT"),
+    ],
+)
+def test_compare_bad_input_is_one_line(argv, message, tmp_path, capsys):
+    assert rtcn_main(["compare", "--root", str(tmp_path), "--out", str(tmp_path / "out"), *argv]) == 2
+    assert capsys.readouterr().err == f"rtcn compare: error: {message}\n"
+    assert not (tmp_path / "out").exists()  # refused before any run
+
+
+# --- rtcn episodes ---------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def three_per_robot(tmp_path_factory) -> Path:
+    """Panda and Jaco, 3 short episodes each (a split needs more than one episode per robot to mean much)."""
+    root = tmp_path_factory.mktemp("episodes") / "dataset"
+    collect_tiny(
+        root, "local/rtcn_eps", robots=["Panda", "Jaco"], episodes=3, frames=3, image_size=32, cameras=["front"]
+    )
+    return root
+
+
+def _episode_table(root: Path) -> dict[int, str]:
+    """Episode index -> robot, read straight from LeRobot's meta/episodes parquet (the task names the robot)."""
+    table = pd.concat(pd.read_parquet(f) for f in sorted((root / "meta" / "episodes").rglob("*.parquet")))
+    return {int(ep): tasks[0].split(":")[0] for ep, tasks in zip(table["episode_index"], table["tasks"], strict=True)}
+
+
+def _printed(capsys, *argv: str) -> list[int]:
+    assert rtcn_main(["episodes", *argv]) == 0
+    return [int(v) for v in capsys.readouterr().out.strip().split(",")]
+
+
+@pytest.mark.parametrize("split", [0.1, 0.5])
+def test_episodes_held_out_follows_lerobot_split(three_per_robot, split, capsys):
+    by_robot: dict[str, list[int]] = {}
+    for ep, robot in sorted(_episode_table(three_per_robot).items()):
+        by_robot.setdefault(robot, []).append(ep)
+    # LeRobot's eval_split: the last ceil(n * split) episodes of each task are held out.
+    expected = sorted(ep for eps in by_robot.values() for ep in eps[len(eps) - math.ceil(len(eps) * split) :])
+    assert len(expected) == 2 * math.ceil(3 * split)
+    assert _printed(capsys, "--root", str(three_per_robot), "--held-out", str(split)) == expected
+
+
+def test_episodes_exclude_robot_and_unknown_robot(three_per_robot, capsys):
+    table = _episode_table(three_per_robot)
+    assert set(table.values()) == {"Panda", "Jaco"}
+    expected = [ep for ep, robot in sorted(table.items()) if robot != "Jaco"]
+    assert _printed(capsys, "--root", str(three_per_robot), "--exclude-robot", "Jaco") == expected
+    assert rtcn_main(["episodes", "--root", str(three_per_robot), "--exclude-robot", "Baxter"]) == 2
+    assert capsys.readouterr().err == "rtcn episodes: error: unknown robot 'Baxter'; valid: Panda, Sawyer, IIWA, Jaco\n"
