@@ -4,7 +4,7 @@ import json
 
 import numpy as np
 import pytest
-from conftest import TINY_FRAMES, collect_tiny
+from conftest import TINY_FRAMES, TINY_REPO_ID, collect_tiny
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
 from rtcn.data.episodes import load_episode
@@ -86,3 +86,47 @@ def test_two_workers_give_one_dataset_with_the_same_episodes(tmp_path, tiny_data
     # Per-episode seeds do not depend on the worker split: same actions as the single-process collection.
     serial = load_episode(tiny_dataset[1], ROBOTS.index("IIWA"))
     np.testing.assert_array_equal(par[1].action, serial.action)
+
+
+@pytest.fixture(scope="module")
+def every_third_frame(tmp_path_factory):
+    """Panda x 10 frames, cameras front + side + diagonal, randomized every 3 frames."""
+    root = tmp_path_factory.mktemp("every3") / "dataset"
+    cameras = ["front", "side", "diagonal"]
+    _, root = collect_tiny(root, robots=["Panda"], frames=10, cameras=cameras, randomize="every:3")
+    return root
+
+
+def test_every_n_randomization_redraws_the_scene_on_every_nth_frame_only(every_third_frame):
+    ep = load_episode(every_third_frame, 0)
+    redrawn = [2, 5, 8]  # transitions into frames 3, 6 and 9: frame % 3 == 0
+    for cam in ep.cameras:
+        change = np.abs(np.diff(ep.images[cam].astype(float), axis=0)).mean(axis=(1, 2, 3)) / 255
+        kept = np.delete(change, redrawn)
+        # A redraw changes every colour, the lights and the camera pose; in between only the arm moves.
+        assert change[redrawn].min() > 0.08 and kept.max() < 0.05, (cam, change.round(3))
+
+
+def test_diagonal_camera_renders_a_view_of_its_own(every_third_frame):
+    ep = load_episode(every_third_frame, 0)
+    diagonal = ep.images["diagonal"].astype(float)
+    assert diagonal.shape == (10, 64, 64, 3)
+    assert diagonal.std() > 20  # a rendered scene, not a blank frame
+    for other in ("front", "side"):  # same scene and moment, another viewpoint
+        assert np.abs(diagonal - ep.images[other]).mean() / 255 > 0.08, other
+
+
+def test_fps_sets_the_dataset_rate_and_the_path_timing(tiny_dataset, tmp_path):
+    """At --fps 10 a frame is 0.1 s: the dataset says so, and the same seed's path (speeds in m/s, durations
+    in s) passes at frame k where tiny_dataset's 20 fps Panda episode is at frame 2k + 1 (the same moment)."""
+    _, root = collect_tiny(tmp_path / "fps10", robots=["Panda"], frames=10, fps=10, cameras=["front"], randomize="none")
+    ds = LeRobotDataset(TINY_REPO_ID, root=root)
+    assert ds.fps == 10 and ds.meta.features["observation.images.front"]["info"]["video.fps"] == 10
+    np.testing.assert_allclose(np.asarray(ds.hf_dataset["timestamp"]), np.arange(10) / 10, atol=1e-6)
+    slow, fast = load_episode(root, 0), load_episode(tiny_dataset[1], ROBOTS.index("Panda"))
+    assert (slow.fps, fast.fps) == (10, 20)
+    # Commanded and achieved (the simulator steps 1 / fps per frame) paths alike; within a segment's rounding
+    # to whole frames, while frame-by-frame the two paths are centimetres apart.
+    for ten, twenty in ((slow.action[:, :3], fast.action[:, :3]), (slow.eef_pos, fast.eef_pos)):
+        assert np.linalg.norm(ten - twenty[1::2], axis=1).max() < 0.01
+        assert np.linalg.norm(ten - twenty[:10], axis=1).max() > 0.03

@@ -27,6 +27,21 @@ def test_replay_cli_prints_json_for_another_arm(tiny_dataset, tmp_path, capsys):
     assert set(summary["tracking_error_cm"]) == {"mean", "median", "p95", "max"}
 
 
+def test_replay_source_action_replays_the_commands_not_the_achieved_path(tiny_dataset, tmp_path, capsys):
+    """`--source action` drives the arm with the recorded action column: on the recording arm (deterministic
+    physics) that reproduces the recorded path; the default (`pos`) commands the achieved path, which the arm
+    follows with its usual lag."""
+    _, root = tiny_dataset
+    argv = ["replay", "--root", str(root), "--episode", "0", "--robot", "Panda", "--out", str(tmp_path / "action")]
+    assert main([*argv, "--source", "action"]) == 0
+    commands = json.loads(capsys.readouterr().out)
+    assert commands["source"] == "action"
+    assert commands["tracking_error_cm"]["max"] < 0.01, commands["tracking_error_cm"]
+    achieved = replay_episode(root, 0, "Panda", tmp_path / "pos", show_progress=False)
+    assert achieved["source"] == "pos"
+    assert achieved["tracking_error_cm"]["mean"] > 0.1, achieved["tracking_error_cm"]
+
+
 def test_replay_trajectory_without_cameras_follows_a_line():
     line = np.linspace([-0.15, -0.1, 1.0], [0.0, 0.1, 1.1], 30)
     result = replay_trajectory("IIWA", line, cameras=[])
