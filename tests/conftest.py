@@ -47,6 +47,13 @@ def tiny_dataset(tmp_path_factory) -> tuple[str, Path]:
     return collect_tiny(tmp_path_factory.mktemp("tiny") / "dataset")
 
 
+@pytest.fixture(scope="session")
+def two_episode_dataset(tmp_path_factory) -> tuple[str, Path]:
+    """Panda x 2 episodes x 20 frames: enough for lerobot-train's per-task eval split to hold one out, and for
+    an env to tell its source episodes apart."""
+    return collect_tiny(tmp_path_factory.mktemp("two") / "dataset", "local/rtcn_two", robots=["Panda"], episodes=2)
+
+
 HUB_URL = "https://huggingface.co"
 
 

@@ -7,7 +7,6 @@ import sys
 
 import numpy as np
 import pytest
-from conftest import collect_tiny
 
 from rtcn.cli.main import main as rtcn_main
 from rtcn.data.episodes import load_episode
@@ -21,12 +20,6 @@ from rtcn.runs.train import run_training, train_command
 
 # A narrower net and fewer frames per triplet keep each step cheap on two cores.
 SMALL = ["--policy.conv_channels=16", "--policy.pos_window=1", "--policy.neg_window=5"]
-
-
-@pytest.fixture(scope="module")
-def two_episode_dataset(tmp_path_factory):
-    """Panda x 2 episodes: enough for lerobot-train's per-task eval split to hold one out."""
-    return collect_tiny(tmp_path_factory.mktemp("two") / "dataset", "local/rtcn_two", robots=["Panda"], episodes=2)
 
 
 def test_trains_on_four_robots_and_checkpoint_predicts(tiny_dataset, tmp_path):

@@ -1,0 +1,66 @@
+"""`lerobot-eval --env.type=rtcn_imitation` with several rollouts in batches of two (LeRobot's vector envs)."""
+
+import json
+import os
+import subprocess
+import sys
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import rtcn.envs  # noqa: F401  (registers the gym id)
+from rtcn.data.episodes import load_episode
+from rtcn.envs.configuration import GYM_NAMESPACE, GYM_TASK
+from rtcn.policies.tcn.inference import load_tcn
+from rtcn.pretrained import DEFAULT_POLICY
+
+
+def single_env_sum_rewards(root, repo_id, source: str, target: str, seeds: list[int]) -> dict[int, float]:
+    """Each seed's rollout, one env at a time, with the policy's per-frame predictions as the actions."""
+    runner = load_tcn(DEFAULT_POLICY)
+    env = gym.make(f"{GYM_NAMESPACE}/{GYM_TASK}", root=root, repo_id=repo_id, source_robot=source, target_robot=target)
+    sums = {}
+    for seed in seeds:
+        _, info = env.reset(seed=seed)
+        predicted = runner.predict_eef(load_episode(root, info["episode_index"], repo_id).images)
+        rewards = [env.step(np.append(target_pos, -1.0))[1] for target_pos in predicted]  # the held gripper
+        sums[seed] = float(np.sum(rewards))
+    env.close()
+    return sums
+
+
+def test_lerobot_eval_runs_several_episodes_in_batches(two_episode_dataset, tmp_path):
+    """3 rollouts in batches of 2 (a full batch, then a partial one): rollout i, seeded i, imitates source
+    episode i % 2, and each gets the reward that rollout gets from a single env. The vector env is LeRobot's
+    SyncVectorEnv: its AsyncVectorEnv runs the same envs in worker processes, at several times the cost here."""
+    repo_id, root = two_episode_dataset
+    out = tmp_path / "lerobot_eval"
+    cmd = [
+        sys.executable,
+        "-m",
+        "lerobot.scripts.lerobot_eval",
+        f"--policy.path={DEFAULT_POLICY}",
+        "--policy.device=cpu",
+        "--env.discover_packages_path=rtcn",
+        "--env.type=rtcn_imitation",
+        "--env.source_robot=Panda",
+        "--env.target_robot=IIWA",
+        f"--env.root={root}",
+        f"--env.repo_id={repo_id}",
+        "--eval.n_episodes=3",
+        "--eval.batch_size=2",
+        "--eval.use_async_envs=false",
+        "--seed=0",
+        f"--output_dir={out}",
+    ]
+    run = subprocess.run(cmd, capture_output=True, text=True, env={**os.environ, "MUJOCO_GL": "egl"})
+    assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
+    metrics = json.loads((out / "eval_info.json").read_text())["per_task"][0]["metrics"]
+    assert len(metrics["sum_rewards"]) == 3 and len(metrics["successes"]) == 3
+
+    expected = single_env_sum_rewards(root, repo_id, "Panda", "IIWA", seeds=[0, 1])
+    assert abs(expected[0] - expected[1]) > 0.5  # the two source episodes are told apart by their reward
+    for seed, sum_reward in enumerate(metrics["sum_rewards"]):
+        assert sum_reward == pytest.approx(expected[seed % 2], abs=1e-3), (seed, metrics["sum_rewards"], expected)
+    assert len(list((out / "videos").rglob("*.mp4"))) >= 3
