@@ -35,6 +35,7 @@ from rtcn.data.locate import COLLECTION_PATH, UNFINISHED_PATH, is_dataset, read_
 from rtcn.data.merge import aggregate_into, differing_setting, quiet_progress, tracking_summary
 from rtcn.errors import RtcnError, check_choice, check_positive
 from rtcn.hub_access import check_repo_id
+from rtcn.metrics import error_stats_cm
 from rtcn.robots import ROBOTS, WORKSPACE, robot_index, robot_task
 from rtcn.sim.cameras import CAMERAS
 from rtcn.sim.env import DEFAULT_KP, ArmSim
@@ -49,6 +50,8 @@ EPISODE_FILE = "rtcn_episode.json"  # in each episode part: its job and tracking
 RUN_ONLY = ("workers",)
 # Testing aid: "ROBOT:EPISODE:N" (comma-separated) makes the first N attempts at that episode raise.
 FAULT_ENV = "RTCN_COLLECT_FAULTS"
+# LeRobot's video encoder (libsvtav1) dies with SIGFPE on frames under 25 px; 32 is the smallest size rtcn takes.
+MIN_IMAGE_SIZE = 32
 
 
 @dataclass
@@ -71,17 +74,27 @@ class CollectConfig:
     shard: int = 0  # this collection is part `shard` of `num_shards` disjoint parts of the plan
     num_shards: int = 1
 
-    def validate(self, resume: bool = False) -> None:
+    def validate(self, resume: bool = False, check_root: bool = True) -> None:
+        """Raise one RtcnError naming the first bad setting; `check_root` False leaves the root unchecked."""
         for robot in self.robots:
             check_choice("robot", robot, ROBOTS)
         if not self.robots:
             raise RtcnError(f"no robots given; valid: {', '.join(ROBOTS)}")
+        if len(set(self.robots)) != len(self.robots):
+            raise RtcnError(f"--robots must be distinct, got {' '.join(self.robots)}")
         for cam in self.cameras:
             check_choice("camera", cam, list(CAMERAS))
         if len(set(self.cameras)) != len(self.cameras) or not self.cameras:
-            raise RtcnError(f"cameras must be distinct and non-empty, got {self.cameras}")
+            raise RtcnError(f"--cameras must be distinct and non-empty, got {' '.join(self.cameras)}")
         for name in ("episodes", "frames", "image_size", "workers", "fps", "kp", "num_shards"):
             check_positive(f"--{name.replace('_', '-')}", getattr(self, name))
+        if self.image_size < MIN_IMAGE_SIZE:
+            raise RtcnError(
+                f"--image-size must be at least {MIN_IMAGE_SIZE} pixels (LeRobot's AV1 video encoder, libsvtav1, "
+                f"cannot encode smaller frames), got {self.image_size}"
+            )
+        if self.seed < 0:
+            raise RtcnError(f"--seed must be >= 0 (it seeds numpy's SeedSequence), got {self.seed}")
         if not 0 <= self.shard < self.num_shards:
             raise RtcnError(f"--shard must be in 0..{self.num_shards - 1} for --num-shards {self.num_shards}")
         if self.num_shards > len(self.robots) * self.episodes:
@@ -91,13 +104,20 @@ class CollectConfig:
             )
         RandomizeSchedule.parse(self.randomize)
         check_repo_id(self.repo_id)
+        if check_root:
+            self._check_root(resume)
+
+    def _check_root(self, resume: bool) -> None:
         root = Path(self.root)
         if resume:
             if not root.is_dir() or not ((root / PARTS_DIR / PLAN_FILE).is_file() or is_dataset(root)):
                 raise RtcnError(f"--resume: {root} holds no rtcn collection to continue; drop --resume to start one")
-        elif root.exists() and (not root.is_dir() or any(root.iterdir())):
+        elif root.exists() and not root.is_dir():
+            raise RtcnError(f"--root {root} is a file; choose a new folder for the dataset")
+        elif root.exists() and any(root.iterdir()):
             hint = "; add --resume to continue it" if (root / PARTS_DIR / PLAN_FILE).is_file() else ""
-            raise RtcnError(f"--root {root} exists and is not empty; choose a new folder{hint}")
+            what = "holds a dataset" if is_dataset(root) else "exists and is not empty"
+            raise RtcnError(f"--root {root} {what}; choose a new folder{hint}")
         parent = next(p for p in [root, *root.parents] if p.exists())
         if not parent.is_dir() or not os.access(parent, os.W_OK):
             raise RtcnError(f"--root {root} is not writable ({parent} denies writing)")
@@ -141,7 +161,8 @@ def plan_jobs(config: CollectConfig) -> list[EpisodeJob]:
 
 
 def record_episode(sim: ArmSim, job: EpisodeJob, config: CollectConfig) -> tuple[list[dict], dict[str, float]]:
-    """Run one episode in `sim`; return its LeRobot frames and the arm's tracking error (cm)."""
+    """Run one episode in `sim`; return its LeRobot frames and the arm's tracking error, commanded vs achieved
+    end-effector position (`rtcn.metrics.error_stats_cm`: mean, median, p95, max in cm)."""
     seed = job.seed(config.seed)
     schedule = RandomizeSchedule.parse(config.randomize)
     frame = sim.reset()
@@ -168,10 +189,9 @@ def record_episode(sim: ArmSim, job: EpisodeJob, config: CollectConfig) -> tuple
         rows.append(row)
     if randomizer is not None:
         randomizer.restore()
-    err = np.linalg.norm(np.asarray(achieved) - targets, axis=1) * 100
-    if not np.all(np.isfinite(err)):
+    if not np.all(np.isfinite(achieved)):
         raise RtcnError(f"{job}: the simulation went unstable (non-finite end-effector position)")
-    return rows, {"mean_cm": float(err.mean()), "p95_cm": float(np.percentile(err, 95))}
+    return rows, error_stats_cm(np.asarray(achieved), targets)
 
 
 def _injected_fault(job: EpisodeJob, attempt: int) -> None:
@@ -182,31 +202,38 @@ def _injected_fault(job: EpisodeJob, attempt: int) -> None:
 
 
 class _Recorder:
-    """Records jobs into finished episode parts under `parts`, keeping one simulator per robot in turn."""
+    """Records jobs into finished episode parts under `parts`, keeping one simulator per robot in turn.
 
-    def __init__(self, config: CollectConfig, parts: Path, verbose: bool = False):
-        self.config, self.parts, self.verbose, self.sim = config, parts, verbose, None
+    With `write` False each episode is recorded exactly the same way and its frames are dropped: nothing
+    is written (the floor `benchmarks/collect_speed.py` measures the writing against)."""
+
+    def __init__(self, config: CollectConfig, parts: Path, verbose: bool = False, write: bool = True):
+        self.config, self.parts, self.verbose, self.write, self.sim = config, parts, verbose, write, None
 
     def record(self, job: EpisodeJob, attempt: int) -> dict[str, Any]:
         """Write `job` as the dataset `parts/<job.name>`; on any failure nothing of it is left behind."""
 
         config = self.config
         tmp = self.parts / f"tmp_{job.name}_{os.getpid()}"
-        shutil.rmtree(tmp, ignore_errors=True)
+        if self.write:
+            shutil.rmtree(tmp, ignore_errors=True)
         try:
+            _injected_fault(job, attempt)
             if self.sim is None or self.sim.robot != job.robot:
                 self.close()
                 self.sim = ArmSim(job.robot, config.cameras, config.image_size, config.fps, kp=config.kp)
-            _injected_fault(job, attempt)
             rows, err = record_episode(self.sim, job, config)
+            tracking = {"robot": job.robot, "episode": job.episode} | err
+            if not self.write:
+                return tracking
             with quiet_progress(self.verbose):
                 self._write(rows, tmp)
-            tracking = {"robot": job.robot, "episode": job.episode} | err
             (tmp / EPISODE_FILE).write_text(json.dumps(tracking))
             os.replace(tmp, self.parts / job.name)  # the episode exists, complete, or not at all
             return tracking
         except BaseException:
-            shutil.rmtree(tmp, ignore_errors=True)
+            if self.write:
+                shutil.rmtree(tmp, ignore_errors=True)
             self.close()  # a failed episode may leave the simulator in any state: start the next one fresh
             raise
 
@@ -251,7 +278,7 @@ def _watch_parent(parent: int) -> None:
     os._exit(3)
 
 
-def _worker(config: CollectConfig, parts: str, conn: Connection, parent: int, verbose: bool) -> None:
+def _worker(config: CollectConfig, parts: str, conn: Connection, parent: int, verbose: bool, write: bool) -> None:
     """Process entry: receive (job, attempt) pairs, record each, answer ("done", tracking) or ("fail", reason)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides; it sends SIGTERM to stop us
 
@@ -260,7 +287,7 @@ def _worker(config: CollectConfig, parts: str, conn: Connection, parent: int, ve
 
     signal.signal(signal.SIGTERM, stop)
     threading.Thread(target=_watch_parent, args=(parent,), daemon=True).start()
-    recorder = _Recorder(config, Path(parts), verbose)
+    recorder = _Recorder(config, Path(parts), verbose, write)
     try:
         while (msg := conn.recv()) is not None:
             job, attempt = msg
@@ -294,8 +321,8 @@ class _Retry:
         return n
 
 
-def _run_serial(config, jobs, parts, on_done, retry, verbose) -> None:
-    recorder = _Recorder(config, parts, verbose)
+def _run_serial(config, jobs, parts, on_done, retry, verbose, write) -> None:
+    recorder = _Recorder(config, parts, verbose, write)
     pending = deque((job, 0) for job in jobs)
     try:
         while pending:
@@ -308,7 +335,7 @@ def _run_serial(config, jobs, parts, on_done, retry, verbose) -> None:
         recorder.close()
 
 
-def _run_parallel(config, jobs, parts, on_done, retry, verbose) -> None:
+def _run_parallel(config, jobs, parts, on_done, retry, verbose, write) -> None:
     """Workers take one episode at a time over a pipe; a worker that dies is replaced and its episode retried."""
     ctx = mp.get_context("spawn")  # EGL contexts do not survive fork
     pending = deque((job, 0) for job in jobs)
@@ -317,7 +344,7 @@ def _run_parallel(config, jobs, parts, on_done, retry, verbose) -> None:
     def start() -> None:
         ours, theirs = ctx.Pipe()
         # Plain (non-daemon) processes: LeRobot's video encoder may start processes of its own.
-        proc = ctx.Process(target=_worker, args=(config, str(parts), theirs, os.getpid(), verbose))
+        proc = ctx.Process(target=_worker, args=(config, str(parts), theirs, os.getpid(), verbose, write))
         proc.start()
         theirs.close()
         running[proc.sentinel] = (proc, ours, None)
@@ -395,7 +422,7 @@ def _sigterm_interrupts() -> Iterator[None]:
 @contextlib.contextmanager
 def _lock(parts: Path) -> Iterator[None]:
     """One collector per root; the kernel drops the lock with the process, even after SIGKILL."""
-    with open(parts / "lock", "w") as handle:
+    with open(parts / "lock", "a") as handle:  # "a": taking the lock changes nothing on disk
         try:
             fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
@@ -437,12 +464,24 @@ def _check_finished(config: CollectConfig, root: Path) -> None:
 
 
 def collect_dataset(
-    config: CollectConfig, show_progress: bool = True, resume: bool = False, verbose: bool = False
+    config: CollectConfig,
+    show_progress: bool = True,
+    resume: bool = False,
+    verbose: bool = False,
+    write: bool = True,
 ) -> Path:
-    """Collect this shard's episodes (all of them by default) into `config.root`; return the dataset root."""
+    """Collect this shard's episodes (all of them by default) into `config.root`; return the dataset root.
+
+    `write=False` does everything but the writing: the same checks, plan, worker processes, simulators,
+    randomization, rendering and frame assembly, each episode's frames dropped once recorded; nothing is
+    created under `config.root` (benchmarks/collect_speed.py times this as the floor of a collection).
+    """
     config.validate(resume)
     root = Path(config.root)
     parts = root / PARTS_DIR
+    if not write:
+        _record_jobs(config, plan_jobs(config), parts, {}, show_progress, verbose, write=False)
+        return root
     if resume and is_dataset(root) and not (parts / PLAN_FILE).is_file():
         _check_finished(config, root)
         print(f"{root} is already complete; nothing to collect", file=sys.stderr)
@@ -453,44 +492,59 @@ def collect_dataset(
         for stale in parts.glob("tmp_*"):  # episodes that were being written when the last run died
             shutil.rmtree(stale, ignore_errors=True)
         jobs = plan_jobs(config)
-        finished = _finished_parts(parts, jobs)
-        todo = [job for job in jobs if job not in finished]
-        bar = tqdm(
-            total=len(jobs) * config.frames,
-            initial=len(finished) * config.frames,
-            desc="collect",
-            unit="frame",
-            disable=not show_progress,
-            dynamic_ncols=True,
-        )
-        bar.set_postfix_str(f"{len(finished)}/{len(jobs)} episodes", refresh=False)
-
-        def on_done(tracking: dict[str, Any]) -> None:
-            finished[EpisodeJob(tracking["robot"], tracking["episode"])] = tracking
-            bar.set_postfix_str(f"{len(finished)}/{len(jobs)} episodes", refresh=False)
-            bar.update(config.frames)
-
-        retry = _Retry(lambda: len(finished), len(jobs))
-        run = _run_serial if config.workers == 1 or len(todo) == 1 else _run_parallel
-        try:
-            with _sigterm_interrupts():
-                if todo:
-                    run(config, todo, parts, on_done, retry, verbose)
-        except KeyboardInterrupt:
-            bar.close()
-            print(
-                f"rtcn collect: stopped; {len(finished)} of {len(jobs)} episodes are kept in {parts}: "
-                "run the same command with --resume to finish",
-                file=sys.stderr,
-            )
-            raise
-        finally:
-            bar.close()
+        finished = _record_jobs(config, jobs, parts, _finished_parts(parts, jobs), show_progress, verbose)
         tracking = [finished[job] for job in jobs]
         meta = _collection_meta(config, tracking)
         aggregate_into([parts / job.name for job in jobs], config.repo_id, root, meta, verbose)  # validated
     shutil.rmtree(parts)
     return root
+
+
+def _record_jobs(
+    config: CollectConfig,
+    jobs: list[EpisodeJob],
+    parts: Path,
+    finished: dict[EpisodeJob, dict[str, Any]],
+    show_progress: bool,
+    verbose: bool,
+    write: bool = True,
+) -> dict[EpisodeJob, dict[str, Any]]:
+    """Record the jobs not in `finished` (serially or in `config.workers` processes) with one progress bar;
+    return `finished` with their tracking records added."""
+    todo = [job for job in jobs if job not in finished]
+    bar = tqdm(
+        total=len(jobs) * config.frames,
+        initial=len(finished) * config.frames,
+        desc="collect",
+        unit="frame",
+        disable=not show_progress,
+        dynamic_ncols=True,
+    )
+    bar.set_postfix_str(f"{len(finished)}/{len(jobs)} episodes", refresh=False)
+
+    def on_done(tracking: dict[str, Any]) -> None:
+        finished[EpisodeJob(tracking["robot"], tracking["episode"])] = tracking
+        bar.set_postfix_str(f"{len(finished)}/{len(jobs)} episodes", refresh=False)
+        bar.update(config.frames)
+
+    retry = _Retry(lambda: len(finished), len(jobs))
+    run = _run_serial if config.workers == 1 or len(todo) == 1 else _run_parallel
+    try:
+        with _sigterm_interrupts():
+            if todo:
+                run(config, todo, parts, on_done, retry, verbose, write)
+    except KeyboardInterrupt:
+        bar.close()
+        if write:
+            print(
+                f"rtcn collect: stopped; {len(finished)} of {len(jobs)} episodes are kept in {parts}: "
+                "run the same command with --resume to finish",
+                file=sys.stderr,
+            )
+        raise
+    finally:
+        bar.close()
+    return finished
 
 
 def _collection_meta(config: CollectConfig, episode_tracking: list[dict[str, Any]]) -> dict[str, Any]:

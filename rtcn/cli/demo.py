@@ -19,6 +19,7 @@ from rtcn.collect import CollectConfig, collect_dataset
 from rtcn.data.episodes import load_episode
 from rtcn.data.index import read_index
 from rtcn.data.locate import read_collection
+from rtcn.errors import RtcnError, check_positive
 from rtcn.eval.cross_robot import CrossRobotEvalConfig, run_eval
 from rtcn.eval.metrics_schema import MEAN_POSITION, EvalMetrics
 from rtcn.eval.report import markdown_table
@@ -60,22 +61,31 @@ def contact_sheet(root: Path, out: Path, frames_per_robot: int = 4) -> Path:
 def run_demo(config: DemoConfig) -> Path:
     """Collect, replay, train with lerobot-train, evaluate cross-robot; report in `config.out`/report.md."""
     out = Path(config.out)
+    root = out / "dataset"
+    collection = CollectConfig(
+        root=root,
+        repo_id="local/rtcn_demo",
+        episodes=config.episodes,
+        frames=config.frames,
+        image_size=config.image_size,
+        workers=config.workers,
+        seed=config.seed,
+    )
+    # Every flag is checked before the old demo folder is replaced.
+    collection.validate(check_root=False)
+    for flag, value in (("--train-steps", config.train_steps), ("--batch-size", config.batch_size)):
+        check_positive(flag, value)
+    if config.episodes < 2:
+        raise RtcnError(
+            f"--episodes must be at least 2 (the demo holds out each arm's last one), got {config.episodes}"
+        )
+    if out.exists() and not out.is_dir():
+        raise RtcnError(f"--out {out} is a file; give a folder (it is replaced)")
     if out.exists():
         shutil.rmtree(out)
     out.mkdir(parents=True)
-    root = out / "dataset"
     print(f"[1/6] collecting {len(ROBOTS)} arms x {config.episodes} episodes x {config.frames} frames")
-    collect_dataset(
-        CollectConfig(
-            root=root,
-            repo_id="local/rtcn_demo",
-            episodes=config.episodes,
-            frames=config.frames,
-            image_size=config.image_size,
-            workers=config.workers,
-            seed=config.seed,
-        )
-    )
+    collect_dataset(collection)
     print("[2/6] replaying Panda episode 0 on Sawyer (the ground-truth-replay floor)")
     replay = replay_episode(root, 0, "Sawyer", out / "replay")
     print(

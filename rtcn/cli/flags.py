@@ -11,6 +11,8 @@ import typing
 from pathlib import Path
 from typing import Any
 
+from rtcn.errors import RtcnError
+
 # Every command that reads a dataset takes either flag, meaning the same thing (rtcn.data.locate_dataset).
 ROOT_HELP = "local dataset folder (from `rtcn collect`); or give --repo-id alone"
 REPO_ID_HELP = (
@@ -20,10 +22,22 @@ REPO_ID_HELP = (
 OUT_HELP = "output folder"
 
 
+class Parser(argparse.ArgumentParser):
+    """argparse with every flag's default in --help and a bad flag reported as one line, like every other
+    rtcn error: `rtcn COMMAND: error: MESSAGE (see rtcn COMMAND --help)`, exit status 2 (no usage block)."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("formatter_class", argparse.ArgumentDefaultsHelpFormatter)
+        super().__init__(*args, **kwargs)
+
+    def error(self, message: str) -> typing.NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def add_command(
     subparsers: argparse._SubParsersAction, name: str, help: str, description: str
 ) -> argparse.ArgumentParser:
-    """A subcommand parser whose --help shows every flag's default."""
+    """A subcommand parser (a `Parser`): --help shows every flag's default, a bad flag is one line."""
     return subparsers.add_parser(
         name, help=help, description=description, formatter_class=argparse.ArgumentDefaultsHelpFormatter
     )
@@ -83,3 +97,49 @@ def config_from_args(config_cls: type, args: argparse.Namespace, **values: Any):
     """`config_cls` from the parsed flags named like its fields; `values` set the others (or override)."""
     names = {f.name for f in dataclasses.fields(config_cls)}
     return config_cls(**{k: v for k, v in vars(args).items() if k in names} | values)
+
+
+def prefixed_overrides(overrides: list[str], prefix: str) -> dict[str, str]:
+    """{field: value} of the `--PREFIX.FIELD=VALUE` (or `--PREFIX.FIELD VALUE`) words of a pass-through list."""
+    found, words = {}, list(overrides)
+    for i, word in enumerate(words):
+        if not word.startswith(f"--{prefix}."):
+            continue
+        key, has_value, value = word[len(prefix) + 3 :].partition("=")
+        if not has_value:
+            following = words[i + 1] if i + 1 < len(words) else ""
+            value = "" if following.startswith("--") else following
+        found[key] = value
+    return found
+
+
+def check_overrides(
+    config_cls: type,
+    prefix: str,
+    overrides: list[str],
+    passed_on: tuple[str, ...] = (),
+    fixed: dict[str, str] | None = None,
+) -> Any:
+    """`config_cls` built (with draccus, as lerobot-train builds it) from the `--PREFIX.FIELD=VALUE` overrides
+    meant for another program, so a bad value fails here, as one line, before that program starts.
+
+    Keys in `passed_on` are left to the other program (it reads them itself); `fixed` are the values the
+    caller sets itself (they win). An unknown key, a value of the wrong type and the config's own checks
+    (`RtcnError` from `__post_init__`) each raise one RtcnError.
+    """
+    import draccus
+
+    values = {k: v for k, v in prefixed_overrides(overrides, prefix).items() if k not in passed_on}
+    values |= fixed or {}
+    names = [f.name for f in dataclasses.fields(config_cls)]
+    for key in values:
+        if key.split(".")[0] not in names:
+            raise RtcnError(f"--{prefix}.{key} is not a field of {config_cls.__name__}; valid: {', '.join(names)}")
+    try:
+        return draccus.parse(config_class=config_cls, args=[f"--{k}={v}" for k, v in values.items()])
+    except (draccus.utils.DecodingError, draccus.utils.ParsingError) as err:
+        cause = err.__cause__ if isinstance(err.__cause__, draccus.utils.DecodingError) else err
+        line = str(cause).splitlines()[0]
+        # A DecodingError reads "`field`: Couldn't parse 'x' into an int".
+        where = f"--{prefix}." if isinstance(cause, draccus.utils.DecodingError) else f"--{prefix} flags: "
+        raise RtcnError(where + line.replace("`", "")) from None

@@ -8,6 +8,7 @@ import sys
 
 from rtcn import __version__
 from rtcn.cli import collect, compare, demo, eval, hub, replay, train, validate
+from rtcn.cli.flags import Parser
 from rtcn.errors import RtcnError
 
 # Command modules, in the order `rtcn --help` lists their commands.
@@ -15,12 +16,12 @@ COMMAND_MODULES = (collect, validate, replay, demo, hub, eval, compare, train)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="rtcn",
         description="Robot-to-robot imitation from video with Time-Contrastive Networks, inside LeRobot.",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
     parser.add_argument("--version", action="version", version=f"rtcn {__version__}")
+    # Subcommand parsers are Parsers too (argparse makes them of the parent's class).
     subparsers = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for module in COMMAND_MODULES:
         module.register(subparsers)

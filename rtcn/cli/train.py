@@ -1,11 +1,13 @@
 """`rtcn train` (lerobot-train with the tcn policy) and `rtcn best-checkpoint` (held-out early stopping)."""
 
 import argparse
+from collections import Counter
 from pathlib import Path
 
-from rtcn.cli.flags import add_command, add_dataset_flags
+from rtcn.cli.flags import add_command, add_dataset_flags, check_overrides
 from rtcn.data.index import check_robots, read_index
-from rtcn.data.locate import locate_dataset
+from rtcn.errors import RtcnError, check_positive
+from rtcn.policies.tcn.configuration_tcn import TCNConfig
 from rtcn.runs.best_checkpoint import select_best_checkpoint, write_scores
 from rtcn.runs.checkpoint import CHECKPOINTS_DIR, LOG_FILE, training_episodes
 from rtcn.runs.train import LOSSES, run_training
@@ -82,8 +84,37 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(func=handle_episodes)
 
 
+# Policy flags lerobot-train reads before (or besides) the tcn config: the class, a saved policy, plugins.
+LEROBOT_POLICY_FLAGS = ("type", "path", "discover_packages_path", "device", "push_to_hub", "repo_id")
+
+
+def check_train_args(args: argparse.Namespace):
+    """Every check that can run before lerobot-train starts (a bad value there is a traceback minutes in,
+    or never an error at all); returns the dataset's index."""
+    for flag, value in (("--steps", args.steps), ("--batch-size", args.batch_size), ("--eval-every", args.eval_every)):
+        check_positive(flag, value)
+    if args.num_workers < 0:
+        raise RtcnError(f"--num-workers must be >= 0 (0: load in the training process), got {args.num_workers}")
+    if not 0 <= args.eval_split < 1:
+        raise RtcnError(
+            f"--eval-split must be in [0, 1) (the held-out share of each arm's episodes), got {args.eval_split}"
+        )
+    check_overrides(TCNConfig, "policy", args.overrides, passed_on=LEROBOT_POLICY_FLAGS, fixed={"device": "cpu"})
+    index = read_index(args.root, args.repo_id)
+    if args.eval_split and not any(o.startswith("--dataset.episodes") for o in args.overrides):
+        if not training_episodes({"episodes": None, "eval_split": args.eval_split}, index):
+            per_robot = max(Counter(index.robots).values())
+            raise RtcnError(
+                f"--eval-split {args.eval_split} holds out every episode (the last ceil(n x {args.eval_split}) "
+                f"of each arm's; the dataset has at most {per_robot} per arm): collect more episodes per arm, "
+                "or pass --eval-split 0"
+            )
+    return index
+
+
 def handle_train(args: argparse.Namespace) -> None:
-    repo_id, root = locate_dataset(args.root, args.repo_id)
+    index = check_train_args(args)
+    repo_id, root = index.repo_id, index.root
     split = [f"--dataset.eval_split={args.eval_split}", f"--eval_steps={args.eval_every}"] if args.eval_split else []
     flags = [*split, f"--save_freq={args.eval_every}", f"--log_freq={max(1, args.eval_every // 5)}"]
     flags.append(f"--num_workers={args.num_workers}")
@@ -103,6 +134,8 @@ def handle_best_checkpoint(args: argparse.Namespace) -> None:
 
 
 def handle_episodes(args: argparse.Namespace) -> None:
+    if args.held_out is not None and not 0 < args.held_out < 1:
+        raise RtcnError(f"--held-out must be in (0, 1) (an eval_split), got {args.held_out}")
     index = read_index(args.root, args.repo_id)
     episodes = list(range(len(index.robots)))
     if args.held_out is not None:

@@ -23,7 +23,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def handle_validate(args: argparse.Namespace) -> None:
-    _, root = locate_dataset(args.root, args.repo_id)
+    _, root = locate_dataset(args.root, args.repo_id, readable=False)  # the report names every problem
     report = validate_dataset(root, decode_videos=not args.no_video)
     print("\n".join(report.lines()))
     if not report.ok:

@@ -6,9 +6,8 @@ from pathlib import Path
 import numpy as np
 
 from rtcn.data.features import ACTION, EEF_POS, IMAGE_KEY_PREFIX, STATE, camera_from_key
-from rtcn.data.index import check_episode, episode_robots
+from rtcn.data.index import check_episode, episode_robots, require_features
 from rtcn.data.locate import locate_dataset
-from rtcn.errors import RtcnError
 
 
 @dataclass
@@ -35,12 +34,8 @@ def load_episode(root: Path | None, episode_index: int, repo_id: str | None = No
 
     repo_id, root = locate_dataset(root, repo_id)
     meta = LeRobotDatasetMetadata(repo_id, root=root)
+    require_features(root, meta.features, (EEF_POS, ACTION, STATE))
     check_episode(episode_index, meta.total_episodes)
-    for key in (EEF_POS, ACTION, STATE):
-        if key not in meta.features:
-            raise RtcnError(
-                f"dataset lacks feature {key!r}; rtcn needs {EEF_POS}, {ACTION}, {STATE} (see rtcn collect)"
-            )
     dataset = LeRobotDataset(repo_id, root=root, episodes=[episode_index])
     items = [dataset[i] for i in range(len(dataset))]
     cams = [k for k in meta.features if k.startswith(IMAGE_KEY_PREFIX)]

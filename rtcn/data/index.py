@@ -51,17 +51,24 @@ def episode_robots(meta: LeRobotDatasetMetadata) -> tuple[str, ...]:
     return tuple(robot_from_task(tasks[0]) for tasks in meta.episodes["tasks"])
 
 
+def require_features(root: Path, features: dict, required: tuple[str, ...] = REQUIRED_FEATURES) -> tuple[str, ...]:
+    """The dataset's cameras, after checking it has `required` and at least one camera; else one RtcnError."""
+    cameras = tuple(camera_from_key(k) for k in features if k.startswith(IMAGE_KEY_PREFIX))
+    missing = [k for k in required if k not in features]
+    missing += [] if cameras else [f"{IMAGE_KEY_PREFIX}*"]
+    if missing:
+        raise RtcnError(
+            f"dataset {root} lacks the features rtcn needs: {', '.join(missing)} (has: {', '.join(features)}); "
+            "rtcn reads datasets `rtcn collect` wrote"
+        )
+    return cameras
+
+
 def read_index(root: Path | None, repo_id: str | None = None) -> DatasetIndex:
     """Index of the rtcn dataset at `root` or `repo_id` (see `locate_dataset`); raises when it lacks rtcn's features."""
     repo_id, root = locate_dataset(root, repo_id)
     meta = LeRobotDatasetMetadata(repo_id, root=root)
-    cameras = tuple(camera_from_key(k) for k in meta.features if k.startswith(IMAGE_KEY_PREFIX))
-    missing = [k for k in REQUIRED_FEATURES if k not in meta.features]
-    missing += [] if cameras else [f"{IMAGE_KEY_PREFIX}*"]
-    if missing:
-        raise RtcnError(
-            f"dataset {root} lacks the features rtcn needs: {', '.join(missing)} (has: {', '.join(meta.features)})"
-        )
+    cameras = require_features(root, meta.features)
     return DatasetIndex(
         root=root,
         repo_id=meta.repo_id,

@@ -39,8 +39,9 @@ def require_dataset(root: Path, flag: str = "--root") -> Path:
             "and the arguments it was started with"
         )
     if not is_dataset(root):
+        why = f"no {INFO_PATH}" if root.is_dir() else "a file, not a folder" if root.exists() else "no such folder"
         raise RtcnError(
-            f"{flag} {root} is not a LeRobot dataset (no {INFO_PATH}); pass the folder `rtcn collect` "
+            f"{flag} {root} is not a LeRobot dataset ({why}); pass the folder `rtcn collect` "
             "wrote, or --repo-id USER/NAME to download one"
         )
     return root
@@ -55,7 +56,15 @@ def finished_episodes(root: Path) -> int:
 def read_collection(root: Path) -> dict[str, Any] | None:
     """meta/rtcn_collection.json as the collector wrote it, or None when `root` has none."""
     path = Path(root) / COLLECTION_PATH
-    return json.loads(path.read_text()) if path.is_file() else None
+    if not path.is_file():
+        return None
+    try:
+        record = json.loads(path.read_text())
+    except json.JSONDecodeError as err:
+        raise RtcnError(f"{path} is not valid JSON ({err}); collect the dataset again with `rtcn collect`") from None
+    if not isinstance(record, dict):
+        raise RtcnError(f"{path} is not a collection record (a JSON object); collect the dataset again")
+    return record
 
 
 def download_dataset(repo_id: str) -> Path:
@@ -76,26 +85,35 @@ def download_dataset(repo_id: str) -> Path:
     return Path(LeRobotDataset(repo_id).root)
 
 
-def locate_dataset(root: Path | None, repo_id: str | None = None) -> tuple[str, Path]:
+def locate_dataset(root: Path | None, repo_id: str | None = None, readable: bool = True) -> tuple[str, Path]:
     """(repo id, local root) of the dataset named by a command's `--root` and/or `--repo-id`.
 
     A root wins: it is read in place, and the repo id (default: the one the collection recorded, else
     `local/<folder name>`) is only a label. A repo id alone downloads the dataset (or uses LeRobot's cache).
+    Unless `readable` is False (`rtcn validate`, which reports every problem itself), the files LeRobot loads
+    are checked first (`rtcn.data.validate.check_readable`): a damaged dataset is one line, not a traceback.
     """
+    from rtcn.data.validate import check_readable  # validate reads this module's markers
+
     if root is not None:
         root = require_dataset(root)
+        if readable:
+            check_readable(root)
         recorded = (read_collection(root) or {}).get("repo_id")
         return repo_id or recorded or f"local/{root.name}", root
     if repo_id is None:
         raise RtcnError("no dataset given: pass --root DIR (a local dataset) or --repo-id USER/NAME (on the Hub)")
     check_repo_id(repo_id)
     try:
-        return repo_id, download_dataset(repo_id)
+        downloaded = download_dataset(repo_id)
     except Exception as err:
         failure = hub_error(err, repo_id)
         if failure is None:
             raise
         raise failure from err
+    if readable:
+        check_readable(require_dataset(downloaded, flag=f"the download of {repo_id}"))
+    return repo_id, downloaded
 
 
 def dataset_repo_id(root: Path) -> str:

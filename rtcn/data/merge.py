@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from rtcn.data.locate import COLLECTION_PATH, read_collection, require_dataset
-from rtcn.data.validate import Report, validate_dataset
+from rtcn.data.validate import Report, check_readable, validate_dataset
 from rtcn.errors import RtcnError
 
 MERGING_DIR = ".merging"
@@ -44,9 +44,13 @@ def quiet_progress(verbose: bool = False) -> Iterator[None]:
                 datasets.enable_progress_bars()
 
 
+# Collection record keys whose flag has another name.
+RECORD_FLAGS = {"episodes_per_robot": "episodes"}
+
+
 def flag(setting: str) -> str:
     """The command-line flag of a collection setting (`image_size` -> `--image-size`)."""
-    return "--" + setting.replace("_", "-")
+    return "--" + RECORD_FLAGS.get(setting, setting).replace("_", "-")
 
 
 def differing_setting(recorded: dict[str, Any], requested: dict[str, Any], ignore: tuple[str, ...] = ()) -> str | None:
@@ -58,12 +62,12 @@ def differing_setting(recorded: dict[str, Any], requested: dict[str, Any], ignor
 
 
 def tracking_summary(episode_tracking: list[dict[str, Any]]) -> dict[str, dict[str, float]]:
-    """Per-robot mean of the per-episode tracking errors (cm), robots in first-seen order."""
+    """Per robot (in first-seen order), the mean over its episodes of each episode's tracking error `mean` and
+    `p95` (cm; the per-episode records carry `rtcn.metrics.error_stats_cm`'s keys)."""
     robots = list(dict.fromkeys(e["robot"] for e in episode_tracking))
     return {
         robot: {
-            "mean": float(np.mean([e["mean_cm"] for e in episode_tracking if e["robot"] == robot])),
-            "p95": float(np.mean([e["p95_cm"] for e in episode_tracking if e["robot"] == robot])),
+            stat: float(np.mean([e[stat] for e in episode_tracking if e["robot"] == robot])) for stat in ("mean", "p95")
         }
         for robot in robots
     }
@@ -123,7 +127,7 @@ def _shard_order(roots: list[Path], records: list[dict[str, Any]]) -> tuple[list
 
 def merge_datasets(roots: list[Path], out: Path, repo_id: str | None = None, verbose: bool = False) -> Report:
     """Join datasets into a new one at `out`: shards of one rtcn collection in shard order, others as given."""
-    roots = [require_dataset(r) for r in roots]
+    roots = [check_readable(require_dataset(r, flag="--roots")) for r in roots]
     if len(roots) < 2:
         raise RtcnError("--roots needs at least two datasets to merge")
     out = Path(out)
@@ -143,8 +147,13 @@ def merge_datasets(roots: list[Path], out: Path, repo_id: str | None = None, ver
         repo_id = repo_id or records[0]["repo_id"]
         collection["repo_id"] = repo_id
     repo_id = repo_id or f"local/{out.name}"
+    created = not out.exists()
     try:
         return aggregate_into(roots, repo_id, out, collection, verbose)
     except (ValueError, KeyError) as err:  # LeRobot's validate_all_metadata: fps, robot type or features differ
-        shutil.rmtree(out / MERGING_DIR, ignore_errors=True)
         raise RtcnError(f"cannot merge {', '.join(map(str, roots))}: {err}") from err
+    finally:
+        if not (out / "meta").is_dir():  # failed: leave no partial join, and no folder it created
+            shutil.rmtree(out / MERGING_DIR, ignore_errors=True)
+            if created:
+                shutil.rmtree(out, ignore_errors=True)

@@ -18,6 +18,7 @@ from rtcn.data.features import EEF_POS, camera_from_key
 from rtcn.data.index import episode_robots
 from rtcn.data.locate import COLLECTION_PATH, require_dataset
 from rtcn.data.locate import read_collection as read_collection_file
+from rtcn.data.validate import check_readable
 from rtcn.errors import RtcnError
 
 COLLECTION_KEYS = (
@@ -78,17 +79,20 @@ def check_complete(root: Path, allow_partial: bool = False) -> None:
     when local metadata is missing, which would turn "not finalized" into a confusing network error.
     """
     require_dataset(root)
-    info = json.loads((root / INFO_PATH).read_text())
+    try:
+        info = json.loads((root / INFO_PATH).read_text())
+    except json.JSONDecodeError as err:
+        raise RtcnError(f"{root} is damaged: {INFO_PATH} is not valid JSON ({err}); {RECOLLECT}") from None
     collection = read_collection(root)
 
     episode_files = sorted((root / EPISODES_DIR).glob("chunk-*/file-*.parquet"))
-    episodes = [row for path in episode_files for row in pq.read_table(path).to_pylist()]
+    episodes = [row for path in episode_files for row in _parquet(root, path).to_pylist()]
     if len(episodes) != info["total_episodes"]:
         raise RtcnError(
             f"{root} is not finalized: {INFO_PATH} counts {info['total_episodes']} episodes but "
             f"{EPISODES_DIR} holds {len(episodes)} (the writer stopped before finalize()); {RECOLLECT}"
         )
-    frames = sum(pq.read_metadata(path).num_rows for path in (root / "data").glob("chunk-*/file-*.parquet"))
+    frames = sum(_parquet(root, path, rows_only=True) for path in (root / "data").glob("chunk-*/file-*.parquet"))
     if frames != info["total_frames"]:
         raise RtcnError(
             f"{root} is incomplete: {INFO_PATH} counts {info['total_frames']} frames but data/ holds "
@@ -111,6 +115,18 @@ def check_complete(root: Path, allow_partial: bool = False) -> None:
             f"{collection['episodes_per_robot']} episodes = {expected}, the dataset holds {len(episodes)}; "
             f"{RECOLLECT}, or pass --allow-partial to publish the episodes it has"
         )
+    check_readable(root)  # every file LeRobot will open is there and opens
+
+
+def _parquet(root: Path, path: Path, rows_only: bool = False):
+    """The table at `path` (or only its row count), or one RtcnError naming the damaged file."""
+    try:
+        return pq.read_metadata(path).num_rows if rows_only else pq.read_table(path)
+    except Exception as err:  # pyarrow raises several types for a truncated or corrupt file
+        rel = path.relative_to(root)
+        raise RtcnError(
+            f"{root} is damaged: {rel} cannot be read (truncated or corrupt: {str(err).splitlines()[0]}); {RECOLLECT}"
+        ) from None
 
 
 def uploaded_size_mb(root: Path) -> float:

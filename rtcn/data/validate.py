@@ -36,6 +36,7 @@ class Report:
     frames: int = 0
     videos: int = 0  # mp4 files decoded
     problems: list[str] = field(default_factory=list)
+    documented: set[str] = field(default_factory=set)  # features present with their documented dtype and shape
 
     @property
     def ok(self) -> bool:
@@ -73,6 +74,8 @@ def _read_info(root: Path, report: Report) -> dict[str, Any]:
 
 
 def _check_features(info: dict[str, Any], report: Report) -> tuple[list[str], int]:
+    """(video keys, image size); a missing or misshapen documented feature is a problem (its values are
+    then not checked: they are not what the checks expect)."""
     features = info["features"]
     video_keys = [k for k, f in features.items() if f.get("dtype") == "video"]
     cameras = [camera_from_key(k) for k in video_keys if k.startswith(IMAGE_KEY_PREFIX)]
@@ -91,6 +94,8 @@ def _check_features(info: dict[str, Any], report: Report) -> tuple[list[str], in
                 f"feature {key!r} is {got.get('dtype')} {list(got.get('shape', []))}, "
                 f"documented {spec['dtype']} {list(spec['shape'])}"
             )
+        else:
+            report.documented.add(key)
     return video_keys, size
 
 
@@ -164,11 +169,12 @@ def _check_data(root: Path, info: dict[str, Any], episodes: pd.DataFrame, report
 
 
 def _check_episode_values(rows: pd.DataFrame, where: str, task_names: dict[int, str], report: Report) -> None:
+    checked = report.documented
     for col in rows.columns:
         values = np.stack(rows[col].to_numpy()) if rows[col].dtype == object else rows[col].to_numpy()
         if np.issubdtype(values.dtype, np.floating) and not np.all(np.isfinite(values)):
             report.problems.append(f"{where}: {col} holds NaN or Inf")
-    if ROBOT_INDEX in rows:
+    if ROBOT_INDEX in rows and ROBOT_INDEX in checked:
         robots = np.unique(np.stack(rows[ROBOT_INDEX].to_numpy()))
         if len(robots) != 1 or not 0 <= robots[0] < len(ROBOTS):
             report.problems.append(f"{where}: {ROBOT_INDEX} takes values {robots.tolist()}, want one robot")
@@ -180,14 +186,14 @@ def _check_episode_values(rows: pd.DataFrame, where: str, task_names: dict[int, 
                 named = {"?"}
             if named != {ROBOTS[robots[0]]}:
                 report.problems.append(f"{where}: robot {ROBOTS[robots[0]]} but its task names {sorted(named)}")
-    if ACTION in rows:
+    if ACTION in rows and ACTION in checked:
         xyz = np.stack(rows[ACTION].to_numpy())[:, :3]
         outside = [t for t, p in enumerate(xyz) if not WORKSPACE.contains(p, tol=ACTION_MARGIN)]
         if outside:
             report.problems.append(
                 f"{where}: {len(outside)} action(s) outside the workspace box, first at frame {outside[0]}"
             )
-    if STATE in rows:
+    if STATE in rows and STATE in checked:
         grip = np.stack(rows[STATE].to_numpy())[:, -1]
         if np.any((grip < 0) | (grip > 1)):
             report.problems.append(f"{where}: gripper state outside [0, 1]")
@@ -250,3 +256,61 @@ def validate_dataset(root: Path, decode_videos: bool = True) -> Report:
     except _Stop as stop:
         report.problems.append(str(stop))
     return report
+
+
+def _readable_problems(root: Path) -> list[str]:
+    """The structural checks only (no values read, no frames decoded): metadata parses and agrees with its
+    totals, and every parquet and mp4 file it references is there and opens. What LeRobot needs to load."""
+    import av
+
+    report = Report(root)
+    try:
+        info = _read_info(root, report)
+        episodes = _read_episodes(root, info, report)
+    except _Stop as stop:
+        return [*report.problems, str(stop)]
+    for (chunk, file), eps in _file_groups(episodes, "data").items():
+        rel = info["data_path"].format(chunk_index=chunk, file_index=file)
+        try:
+            rows = pq.read_metadata(root / rel).num_rows
+        except FileNotFoundError:
+            report.problems.append(f"{rel} is missing")
+            continue
+        except Exception as err:  # pyarrow raises several types for a truncated or corrupt file
+            report.problems.append(f"{rel} cannot be read (truncated or corrupt: {str(err).splitlines()[0]})")
+            continue
+        if rows != int(eps["length"].sum()):
+            report.problems.append(
+                f"{rel} holds {rows} frames, {EPISODES_DIR}/ gives its episodes {eps['length'].sum()}"
+            )
+    video_keys = [key for key, ft in info["features"].items() if ft.get("dtype") == "video"]
+    for key in video_keys:
+        if f"videos/{key}/chunk_index" not in episodes:
+            report.problems.append(f"{EPISODES_DIR}/ gives no video file for {key}, a video feature in {INFO}")
+            continue
+        for chunk, file in _file_groups(episodes, f"videos/{key}"):
+            rel = info["video_path"].format(video_key=key, chunk_index=chunk, file_index=file)
+            if not (root / rel).is_file():
+                report.problems.append(f"{rel} is missing")
+                continue
+            try:
+                with av.open(str(root / rel)) as container:
+                    if not container.streams.video:
+                        report.problems.append(f"{rel} holds no video stream (truncated or not a video)")
+            except Exception as err:  # PyAV raises InvalidDataError and others for a broken file
+                report.problems.append(f"{rel} does not open as a video ({str(err).splitlines()[0]})")
+    return report.problems
+
+
+def check_readable(root: Path) -> Path:
+    """`root` if LeRobot can load it (see `_readable_problems`), else one RtcnError naming the first problem.
+
+    Every reader goes through this before LeRobot opens a dataset: LeRobot turns a missing file into a Hub
+    download and a damaged one into a traceback from deep inside `datasets` or pyarrow.
+    """
+    root = Path(root)
+    problems = _readable_problems(root)
+    if problems:
+        more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
+        raise RtcnError(f"{root} is damaged: {problems[0]}{more}; `rtcn validate --root {root}` lists every problem")
+    return root
