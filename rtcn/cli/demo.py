@@ -7,7 +7,7 @@ works, and a policy the demo trains itself for a few steps, which shows the trai
 
 import argparse
 import shutil
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import imageio.v3 as iio
@@ -31,6 +31,7 @@ from rtcn.runs.train import run_training
 @dataclass
 class DemoConfig:
     out: Path = Path("outputs/demo")
+    robots: list[str] = field(default_factory=lambda: list(ROBOTS))  # the first one's episode 0 is replayed
     episodes: int = 2  # per robot
     frames: int = 40
     image_size: int = 128  # as the shipped policy's training data (it resizes to its own 64 px)
@@ -65,6 +66,7 @@ def run_demo(config: DemoConfig) -> Path:
     collection = CollectConfig(
         root=root,
         repo_id="local/rtcn_demo",
+        robots=config.robots,
         episodes=config.episodes,
         frames=config.frames,
         image_size=config.image_size,
@@ -84,9 +86,9 @@ def run_demo(config: DemoConfig) -> Path:
     if out.exists():
         shutil.rmtree(out)
     out.mkdir(parents=True)
-    print(f"[1/6] collecting {len(ROBOTS)} arms x {config.episodes} episodes x {config.frames} frames")
+    print(f"[1/6] collecting {len(config.robots)} arms x {config.episodes} episodes x {config.frames} frames")
     collect_dataset(collection)
-    print("[2/6] replaying Panda episode 0 on Sawyer (the ground-truth-replay floor)")
+    print(f"[2/6] replaying {config.robots[0]} episode 0 on Sawyer (the ground-truth-replay floor)")
     replay = replay_episode(root, 0, "Sawyer", out / "replay")
     print(
         f"[3/6] training the tcn policy with lerobot-train ({config.train_steps} steps, last episode of each arm held out)"
@@ -156,7 +158,7 @@ A small run ({config.episodes} episodes x {config.frames} frames per arm, {confi
 {config.train_steps}-step training through lerobot-train. Full numbers: docs/learning.md and docs/RESULTS.md.
 
 ## Dataset
-`{root}`: {len(ROBOTS) * config.episodes} episodes, cameras {", ".join(collection["cameras"])},
+`{root}`: {len(config.robots) * config.episodes} episodes, cameras {", ".join(collection["cameras"])},
 randomization `{collection["randomize"]}`, seed {collection["seed"]}.
 
 ![contact sheet]({sheet.name})
@@ -165,8 +167,8 @@ Tracking error of the collecting arm (commanded vs achieved end-effector, cm):
 
 {tracking}
 
-## Ground-truth replay: Panda episode 0 on Sawyer
-Sawyer replaying Panda's recorded end-effector path: mean {err["mean"]:.2f} cm, median {err["median"]:.2f} cm,
+## Ground-truth replay: {config.robots[0]} episode 0 on Sawyer
+Sawyer replaying {config.robots[0]}'s recorded end-effector path: mean {err["mean"]:.2f} cm, median {err["median"]:.2f} cm,
 p95 {err["p95"]:.2f} cm, max {err["max"]:.2f} cm. Video: `{Path(replay["video"]).relative_to(out)}`.
 
 ## The shipped policy watching robot A, robot B imitating
@@ -199,6 +201,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         DemoConfig,
         {
             "out": "output folder (replaced)",
+            "robots": "arms to collect (the first one's episode 0 is replayed on Sawyer)",
             "episodes": "episodes per robot",
             "frames": "frames per episode",
             "image_size": "image side in pixels",
