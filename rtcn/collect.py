@@ -39,7 +39,7 @@ from rtcn.metrics import error_stats_cm
 from rtcn.robots import ROBOTS, WORKSPACE, robot_index, robot_task
 from rtcn.sim.cameras import CAMERAS
 from rtcn.sim.env import DEFAULT_KP, ArmSim
-from rtcn.sim.randomization import DomainRandomizer, RandomizeSchedule
+from rtcn.sim.randomization import PARTS, DomainRandomizer, RandomizeSchedule, check_parts
 from rtcn.sim.trajectory import MotionConfig, random_path
 
 COLLECTION_META = COLLECTION_PATH
@@ -66,6 +66,7 @@ class CollectConfig:
     cameras: list[str] = field(default_factory=lambda: ["front", "side"])
     image_size: int = 128
     randomize: str = "every-frame"
+    randomize_parts: list[str] = field(default_factory=lambda: list(PARTS))  # what each randomization redraws
     seed: int = 0
     workers: int = 1
     fps: int = 20
@@ -103,6 +104,7 @@ class CollectConfig:
                 "of the plan; every shard needs at least one"
             )
         RandomizeSchedule.parse(self.randomize)
+        check_parts(self.randomize_parts)
         check_repo_id(self.repo_id)
         if check_root:
             self._check_root(resume)
@@ -166,7 +168,7 @@ def record_episode(sim: ArmSim, job: EpisodeJob, config: CollectConfig) -> tuple
     seed = job.seed(config.seed)
     schedule = RandomizeSchedule.parse(config.randomize)
     frame = sim.reset()
-    randomizer = DomainRandomizer(sim.sim, sim.cameras, seed) if schedule.every else None
+    randomizer = DomainRandomizer(sim.sim, sim.cameras, seed, config.randomize_parts) if schedule.every else None
     targets, gripper = random_path(
         frame.eef_pos, config.frames, config.fps, WORKSPACE, np.random.default_rng(seed), config.motion
     )

@@ -8,6 +8,7 @@ from rtcn.collect import CollectConfig, collect_dataset
 from rtcn.data.merge import merge_datasets
 from rtcn.robots import ROBOTS
 from rtcn.sim.cameras import CAMERAS
+from rtcn.sim.randomization import PARTS
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -30,6 +31,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "cameras": f"views: {', '.join(CAMERAS)}",
             "image_size": "square image side in pixels",
             "randomize": "domain randomization schedule: every-frame, every:N or none",
+            "randomize_parts": f"what each randomization redraws: {', '.join(PARTS)}",
             "seed": "collection seed (same seed, same dataset)",
             "workers": "parallel collection processes",
             "fps": "control frequency = dataset fps",
@@ -38,6 +40,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         },
         robots={"metavar": "ROBOT"},
         cameras={"metavar": "CAM"},
+        randomize_parts={"metavar": "PART"},
     )
     p.add_argument(
         "--resume",
