@@ -1,0 +1,46 @@
+"""`rtcn demo` end to end (collect, replay, lerobot-train, two cross-robot evals, report), sized down by its
+own flags: one arm, 2 episodes x 10 frames at 64 px, 2 training steps."""
+
+import json
+
+import imageio.v3 as iio
+
+from rtcn.cli.main import main
+from rtcn.data.index import read_index
+from rtcn.eval.metrics_schema import EvalMetrics
+from rtcn.robots import ROBOTS
+
+
+def test_demo_runs_end_to_end_and_reports_what_it_ran(tmp_path, capsys):
+    out = tmp_path / "demo"
+    (out / "stale").mkdir(parents=True)  # the output folder is replaced
+    argv = ["demo", "--out", str(out), "--robots", "Panda", "--episodes", "2", "--frames", "10"]
+    assert main([*argv, "--image-size", "64", "--train-steps", "2", "--batch-size", "4"]) == 0
+    assert f"report: {out / 'report.md'}" in capsys.readouterr().out
+    assert not (out / "stale").exists()
+
+    index = read_index(out / "dataset")
+    assert index.robots == ("Panda", "Panda") and index.lengths == (10, 10) and index.image_size == 64
+    replay = json.loads((out / "replay" / "replay_ep000_Panda_on_Sawyer.json").read_text())
+    assert (replay["source_robot"], replay["target_robot"], replay["frames"]) == ("Panda", "Sawyer", 10)
+    assert (out / "train" / "checkpoints" / "000002" / "pretrained_model" / "model.safetensors").is_file()
+
+    # The shipped policy on the arm's first episode x every target; the smoke-trained one on the episode its
+    # training held out (eval_split 1/2: the last of the two), Sawyer imitating.
+    shipped = EvalMetrics.load(out / "eval_pretrained" / "metrics.json")
+    assert shipped.evaluated_episodes == [0] and [p.target for p in shipped.pairs] == list(ROBOTS)
+    smoke = EvalMetrics.load(out / "eval" / "metrics.json")
+    assert smoke.evaluated_episodes == [1] and smoke.episodes_seen_in_training == []
+    assert [p.target for p in smoke.pairs] == ["Sawyer"] and smoke.policy.step == 2
+
+    report = (out / "report.md").read_text()
+    err = replay["tracking_error_cm"]
+    assert "## Ground-truth replay: Panda episode 0 on Sawyer" in report
+    assert f"mean {err['mean']:.2f} cm, median {err['median']:.2f} cm" in report
+    imitation = shipped.aggregate.overall.imitation_cm  # the shipped policy's numbers, not the smoke run's
+    row = f"| imitation (robot B following the prediction) | {imitation.median:.2f} | {imitation.mean:.2f} |"
+    assert row in report
+    for linked in ("eval_pretrained/report.md", "eval/report.md"):
+        assert f"]({linked})" in report and (out / linked).is_file()
+    # One row per arm collected, 4 moments x both cameras across.
+    assert iio.imread(out / "contact_sheet.png").shape == (64, 4 * 2 * 64, 3)
