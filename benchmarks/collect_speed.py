@@ -1,98 +1,107 @@
-"""Frames/s of `rtcn collect` against the bare floor (same sim stepping + rendering, no dataset writing).
+"""Frames/s of `rtcn collect` against its floor: the same collector with the dataset writer switched off.
 
-    python benchmarks/collect_speed.py [--frames 60] [--episodes 1] [--image-size 128]
+    python benchmarks/collect_speed.py [--robots ...] [--episodes 1] [--frames 60] [--image-size 128] \\
+        [--workers 1 2] [--repeats 3] [--results docs/RESULTS.md]
 
-Both are measured in the same run, with 1 and 2 workers, and the table goes to docs/RESULTS.md.
-Render settings of the floor are rtcn's: no offscreen multisampling, no shadow maps (rtcn/sim/env.py).
+Both are the collector's library call, `rtcn.collect.collect_dataset`, on the same plan, with the same
+worker count, in this process:
+
+- floor = `collect_dataset(config, write=False)`: the plan, the worker processes, one simulator per arm,
+  domain randomization, stepping, rendering every camera and assembling each frame, then dropping it;
+- collect = `collect_dataset(config)`: all of that plus the writing: LeRobot's dataset writer (streaming
+  video encoding, parquet), joining the episode parts with `aggregate_datasets` and validating the result.
+
+For each worker count the two alternate `--repeats` times, after one untimed floor run (this process's
+first simulator pays robosuite's imports); the table gives the median and the min-max range of frames/s. Writing overhead = 1 - collect / floor, from the medians. The section goes to
+`--results` (docs/RESULTS.md by default, between its markers); point it elsewhere for a trial run.
 """
 
 import argparse
-import multiprocessing as mp
 import shutil
+import statistics
 import tempfile
 import time
 from pathlib import Path
 
-from results import markdown_table, write_section
+from results import RESULTS_PATH, markdown_table, write_section
 
-from rtcn.collect import CollectConfig, EpisodeJob, _split, collect_dataset, plan_jobs, record_episode
-from rtcn.sim.env import ArmSim
+from rtcn.collect import CollectConfig, collect_dataset
+from rtcn.robots import ROBOTS
 
-
-def floor_jobs(args: tuple[CollectConfig, list[EpisodeJob]]) -> int:
-    """Step and render the jobs exactly as the collector does, and throw the frames away."""
-    config, jobs = args
-    frames, sim = 0, None
-    for job in jobs:
-        if sim is None or sim.robot != job.robot:
-            if sim is not None:
-                sim.close()
-            sim = ArmSim(job.robot, config.cameras, config.image_size, config.fps, kp=config.kp)
-        frames += len(record_episode(sim, job, config)[0])
-    if sim is not None:
-        sim.close()
-    return frames
+TITLE = "Collection speed"
 
 
-def time_floor(config: CollectConfig) -> float:
-    jobs = plan_jobs(config)
+def timed(config: CollectConfig, write: bool) -> float:
+    """Seconds of one collection of `config`'s plan (the root is removed afterwards)."""
     start = time.perf_counter()
-    if config.workers == 1:
-        floor_jobs((config, jobs))
-    else:
-        with mp.get_context("spawn").Pool(config.workers) as pool:
-            pool.map(floor_jobs, [(config, chunk) for chunk in _split(jobs, config.workers)])
-    return time.perf_counter() - start
+    collect_dataset(config, show_progress=False, write=write)
+    seconds = time.perf_counter() - start
+    shutil.rmtree(config.root, ignore_errors=True)
+    return seconds
 
 
-def time_collect(config: CollectConfig) -> float:
-    start = time.perf_counter()
-    collect_dataset(config, show_progress=False)
-    return time.perf_counter() - start
+def spread(values: list[float]) -> str:
+    """'median (min-max)' of frames/s."""
+    return f"{statistics.median(values):.1f} ({min(values):.1f}-{max(values):.1f})"
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--frames", type=int, default=60)
+    parser.add_argument("--robots", nargs="+", default=list(ROBOTS))
     parser.add_argument("--episodes", type=int, default=1, help="per robot")
+    parser.add_argument("--frames", type=int, default=60)
     parser.add_argument("--image-size", type=int, default=128)
+    parser.add_argument("--workers", type=int, nargs="+", default=[1, 2], help="worker counts to measure")
+    parser.add_argument("--repeats", type=int, default=3, help="runs of each (floor, collect) per worker count")
+    parser.add_argument("--results", type=Path, default=RESULTS_PATH, help="Markdown file the section goes to")
     args = parser.parse_args()
-    rows, results = [], {}
-    with tempfile.TemporaryDirectory() as tmp:
-        for workers in (1, 2):
-            root = Path(tmp) / f"w{workers}"
+    rows, medians = [], {}
+    with tempfile.TemporaryDirectory(prefix="rtcn_collect_speed_") as tmp:
+        for workers in args.workers:
             config = CollectConfig(
-                root=root,
+                root=Path(tmp) / f"w{workers}",
                 repo_id="bench/collect",
+                robots=args.robots,
                 episodes=args.episodes,
                 frames=args.frames,
                 image_size=args.image_size,
                 workers=workers,
             )
-            n = len(plan_jobs(config)) * args.frames
-            floor_fps = n / time_floor(config)
-            collect_fps = n / time_collect(config)
-            shutil.rmtree(root, ignore_errors=True)
-            results[workers] = (floor_fps, collect_fps)
-            overhead = 1 - collect_fps / floor_fps
-            rows.append([workers, n, f"{floor_fps:.1f}", f"{collect_fps:.1f}", f"{overhead:+.0%}"])
+            frames = len(args.robots) * args.episodes * args.frames
+            if not medians:  # untimed: this process's first simulator pays robosuite's imports and compiles
+                collect_dataset(config, show_progress=False, write=False)
+            floor, collect = [], []
+            for _ in range(args.repeats):  # alternating, so a slow spell of the machine hits both
+                floor.append(frames / timed(config, write=False))
+                collect.append(frames / timed(config, write=True))
+            medians[workers] = statistics.median(floor), statistics.median(collect)
+            overhead = 1 - medians[workers][1] / medians[workers][0]
+            rows.append([workers, frames, spread(floor), spread(collect), f"{overhead:+.0%}"])
             print(rows[-1], flush=True)
-    scaling = results[2][1] / results[1][1]
+    cameras = ", ".join(config.cameras)
     body = (
-        f"4 arms x {args.episodes} episode(s) x {args.frames} frames, 2 cameras (front, side) at {args.image_size} px, "
-        "randomization every frame. Floor = the same robosuite stepping, randomization and rendering with no dataset "
-        "writing; collect = `rtcn collect` (PNG frames + video encoding + parquet + finalize, and for 2 workers the "
-        "merge).\n\n"
-        + markdown_table(["workers", "frames", "floor frames/s", "collect frames/s", "writing overhead"], rows)
-        + f"\n\n2 workers / 1 worker (collect): **{scaling:.2f}x**. Goals: overhead <= 10%, scaling >= 1.7x."
+        f"{', '.join(args.robots)} x {args.episodes} episode(s) x {args.frames} frames, cameras {cameras} at "
+        f"{args.image_size} px, randomization every frame; {args.repeats} runs of each, alternating, in one process "
+        "after one untimed floor run. "
+        "Floor = `collect_dataset(config, write=False)`: the collector itself (plan, worker processes, simulators, "
+        "randomization, rendering, frame assembly) with the dataset writer switched off. Collect = "
+        "`collect_dataset(config)`, i.e. `rtcn collect`: the same plus LeRobot's writer (streaming video encoding, "
+        "parquet, finalize), joining the episode parts and validating. frames/s: median (min-max) over the runs; "
+        "writing overhead = 1 - collect / floor (medians).\n\n"
+        + markdown_table(["workers", "frames per run", "floor frames/s", "collect frames/s", "writing overhead"], rows)
     )
-    write_section(
-        "Collection speed",
-        body,
-        command="python benchmarks/collect_speed.py "
-        + " ".join(f"--{k.replace('_', '-')} {v}" for k, v in vars(args).items()),
+    if len(medians) > 1:
+        low, high = min(medians), max(medians)
+        scaling = medians[high][1] / medians[low][1]
+        body += f"\n\n{high} workers / {low} worker{'s' if low > 1 else ''}, collect medians: **{scaling:.2f}x**"
+        body += f" (floor: {medians[high][0] / medians[low][0]:.2f}x). Goals: overhead <= 10%, 2 workers >= 1.7x."
+    command = "python benchmarks/collect_speed.py " + " ".join(
+        f"--{k.replace('_', '-')} {' '.join(map(str, v)) if isinstance(v, list) else v}"
+        for k, v in vars(args).items()
+        if k != "results"
     )
     print(body)
+    print(f"wrote {write_section(TITLE, body, command=command, path=args.results)}")
 
 
 if __name__ == "__main__":

@@ -1,119 +1,230 @@
-"""Samples/s of lerobot-train with the tcn policy against the same model's bare forward+backward.
+"""What the lerobot-train loop costs on top of the bare tcn model: samples/s of both, same process.
 
-    python benchmarks/train_speed.py [--root DATASET] [--steps 40] [--batch-size 8] [--workers 0 1 2]
+    python benchmarks/train_speed.py [--root DATASET] [--steps 40] [--batch-size 8] [--workers 0 1 2] \\
+        [--backends pyav torchcodec] [--threads N] [--results docs/RESULTS.md]
 
-The bare model trains on preprocessed batches already in memory (no decoding, sampling or normalisation);
-the loop's samples/s come from lerobot-train's own log (batch / (update_s + data_s)), leaving out the first
-log window (start-up). Both run here, on the same dataset and config; the table goes to docs/RESULTS.md.
-Without --root a small dataset (4 arms x 2 episodes x 60 frames, 64 px) is collected first.
+Each row is one fresh Python process (this script with --child) that, on `--threads` torch threads:
+
+1. runs lerobot-train's own `train()` in-process with `rtcn train`'s command (`rtcn.runs.train.train_command`:
+   the tcn policy's default config, the row's video backend and DataLoader workers, `--batch-size`);
+   the loop's samples/s = batch / (`updt_s` + `data_s`), lerobot-train's own per-step timings, averaged
+   over its log windows after the first (start-up);
+2. then, in the same process, times the bare model: the same config's policy, preprocessor, optimizer and
+   scheduler (lerobot's factories, as `train()` builds them) stepped with lerobot-train's own
+   `update_policy` (forward, backward, gradient clipping, optimizer and scheduler step) on batches of the
+   same dataset and batch size, drawn and preprocessed beforehand and held in memory.
+
+Loop cost = bare samples/s / loop samples/s - 1: the extra time per sample the loop spends on data
+(decoding, sampling, normalisation not hidden by the workers) and on sharing the CPU with its workers.
+Without --root a small dataset (4 arms x 2 episodes x 60 frames, 64 px) is collected first. The section
+goes to `--results` (docs/RESULTS.md by default, between its markers); point it elsewhere for a trial run.
 """
 
 import argparse
+import itertools
+import json
 import re
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 import torch
-from lerobot.datasets import LeRobotDataset, LeRobotDatasetMetadata
-from lerobot.datasets.factory import resolve_delta_timestamps
-from lerobot.policies.factory import make_policy, make_pre_post_processors
-from results import markdown_table, write_section
 
-from rtcn.collect import CollectConfig, collect_dataset
-from rtcn.data.episodes import locate_dataset
-from rtcn.policies.tcn import TCNConfig
-from rtcn.runs.train import run_training
-
+TITLE = "Training speed: lerobot-train loop vs bare model"
 _WINDOW = re.compile(r"updt_s:([0-9.]+) data_s:([0-9.]+)")
-
-
-def bare_samples_per_s(root: Path, repo_id: str, steps: int, batch_size: int) -> float:
-    """The model alone: forward + backward + AdamW step on a few cached, preprocessed batches."""
-    config = TCNConfig(device="cpu")
-    meta = LeRobotDatasetMetadata(repo_id, root=root)
-    dataset = LeRobotDataset(repo_id, root=root, delta_timestamps=resolve_delta_timestamps(config, meta))
-    policy = make_policy(config, ds_meta=meta)
-    preprocessor, _ = make_pre_post_processors(config, dataset_stats=meta.stats)
-    loader = torch.utils.data.DataLoader(dataset, batch_size=batch_size, shuffle=True, drop_last=True)
-    batches = [preprocessor(batch) for batch, _ in zip(loader, range(4), strict=False)]
-    optimizer = torch.optim.AdamW(policy.get_optim_params(), lr=config.optimizer_lr)
-    policy.train()
-
-    def step(batch: dict) -> None:
-        loss, _ = policy.forward(batch)
-        loss.backward()
-        optimizer.step()
-        optimizer.zero_grad()
-
-    step(batches[0])  # warm-up, like the loop's discarded first window
-    start = time.perf_counter()
-    for i in range(steps):
-        step(batches[i % len(batches)])
-    return steps * batch_size / (time.perf_counter() - start)
+_BARE = "BARE_UPDATE_S "  # the child's line with the bare model's seconds per update
 
 
 def loop_timings(log: str) -> tuple[float, float]:
     """Mean (update_s, data_s) per step over the log windows after the first (start-up)."""
     windows = np.array([[float(u), float(d)] for u, d in _WINDOW.findall(log)][1:])
     if len(windows) == 0:
-        raise RuntimeError("lerobot-train logged fewer than two windows; raise --steps")
+        raise RuntimeError("lerobot-train logged fewer than two windows; raise --steps or lower --log-freq")
     update, data = windows.mean(axis=0)
     return float(update), float(data)
+
+
+def bare_update_s(cfg, steps: int, cached: int = 4, warmup: int = 2) -> float:
+    """Seconds per lerobot-train update of the bare model on `cached` in-memory batches (see the module doc)."""
+    from accelerate import Accelerator
+    from lerobot.datasets.factory import make_dataset
+    from lerobot.optim.factory import make_optimizer_and_scheduler
+    from lerobot.policies.factory import make_policy, make_pre_post_processors
+    from lerobot.scripts.lerobot_train import update_policy
+    from lerobot.utils.logging_utils import AverageMeter, MetricsTracker
+
+    dataset = make_dataset(cfg)
+    accelerator = Accelerator(cpu=True, step_scheduler_with_optimizer=False)
+    policy = make_policy(cfg.policy, ds_meta=dataset.meta)
+    preprocessor, _ = make_pre_post_processors(policy_cfg=cfg.policy, dataset_stats=dataset.meta.stats)
+    optimizer, scheduler = make_optimizer_and_scheduler(cfg, policy)
+    policy, optimizer, scheduler = accelerator.prepare(policy, optimizer, scheduler)
+    loader = torch.utils.data.DataLoader(dataset, batch_size=cfg.batch_size, shuffle=True, drop_last=True)
+    batches = []
+    for batch in itertools.islice(loader, cached):
+        for key in dataset.meta.camera_keys:  # as the loop does before its preprocessor
+            if key in batch and batch[key].dtype == torch.uint8:
+                batch[key] = batch[key].to(dtype=torch.float32) / 255.0
+        batches.append(preprocessor(batch))
+    meters = {name: AverageMeter(name, ":.3f") for name in ("loss", "grad_norm", "lr", "update_s")}
+    tracker = MetricsTracker(cfg.batch_size, dataset.num_frames, dataset.num_episodes, meters)
+    policy.train()
+
+    def update(i: int) -> None:
+        update_policy(
+            tracker,
+            policy,
+            batches[i % len(batches)],
+            optimizer,
+            cfg.optimizer.grad_clip_norm,
+            accelerator=accelerator,
+            lr_scheduler=scheduler,
+        )
+
+    for i in range(warmup):
+        update(i)
+    start = time.perf_counter()
+    for i in range(steps):
+        update(i)
+    return (time.perf_counter() - start) / steps
+
+
+def child(threads: int, bare_steps: int, argv: list[str]) -> None:
+    """One row, in this process: lerobot-train's train() on `argv`, then the bare model on its config."""
+    from lerobot.configs import parser
+    from lerobot.configs.train import TrainPipelineConfig
+    from lerobot.scripts.lerobot_train import train
+    from lerobot.utils.import_utils import register_third_party_plugins
+
+    torch.set_num_threads(threads)
+    register_third_party_plugins()
+
+    @parser.wrap()
+    def run(cfg: TrainPipelineConfig) -> None:
+        train(cfg)
+        print(f"{_BARE}{json.dumps(bare_update_s(cfg, bare_steps))}", flush=True)
+
+    sys.argv = ["lerobot-train", *argv]
+    run()
+
+
+def measure_row(argv: list[str], threads: int, bare_steps: int) -> tuple[str, float]:
+    """(the child's output, bare seconds per update) of one row run in a fresh process."""
+    cmd = [sys.executable, __file__, "--child", "--threads", str(threads), "--bare-steps", str(bare_steps), "--"]
+    proc = subprocess.run([*cmd, *argv], capture_output=True, text=True)
+    out = proc.stdout + proc.stderr
+    if proc.returncode != 0:
+        raise RuntimeError(f"row failed (exit {proc.returncode}): {' '.join(argv)}\n{out[-3000:]}")
+    bare = [json.loads(line[len(_BARE) :]) for line in proc.stdout.splitlines() if line.startswith(_BARE)]
+    return out, bare[-1]
+
+
+def measure(args: argparse.Namespace, work: Path) -> str:
+    """Every (backend, workers) row; return the Markdown section body."""
+    from results import markdown_table
+
+    from rtcn.collect import CollectConfig, collect_dataset
+    from rtcn.data.locate import locate_dataset
+    from rtcn.policies.tcn import TCNConfig
+    from rtcn.robots import ROBOTS
+    from rtcn.runs.train import train_command
+
+    root = args.root
+    if root is None:
+        root = work / "dataset"
+        config = CollectConfig(
+            root=root,
+            repo_id="local/train_speed",
+            robots=args.robots or list(ROBOTS),
+            episodes=args.episodes,
+            frames=args.frames,
+            image_size=64,
+            seed=0,
+        )
+        collect_dataset(config, show_progress=False)
+    repo_id, root = locate_dataset(root)
+    bare_steps = max(1, args.steps - args.log_freq)
+    rows = []
+    for n, (backend, workers) in enumerate(itertools.product(args.backends, args.workers)):
+        out = work / f"run{n}_{backend}_{workers}"
+        overrides = [
+            f"--dataset.video_backend={backend}",
+            f"--num_workers={workers}",
+            f"--log_freq={args.log_freq}",
+        ]
+        argv = train_command(root, repo_id, out, args.steps, args.batch_size, overrides=overrides)[1:]
+        log, bare_s = measure_row(argv, args.threads, bare_steps)
+        used = "pyav (fallback)" if backend != "pyav" and "Falling back to 'pyav'" in log else backend
+        update, data = loop_timings(log)
+        loop_sps, bare_sps = args.batch_size / (update + data), args.batch_size / bare_s
+        rows.append(
+            [
+                used,
+                workers,
+                f"{bare_sps:.1f}",
+                f"{loop_sps:.1f}",
+                f"{bare_sps / loop_sps - 1:+.0%}",
+                f"{bare_s:.3f}",
+                f"{update:.3f}",
+                f"{data:.3f}",
+            ]
+        )
+        print(rows[-1], flush=True)
+    policy = TCNConfig(device="cpu")
+    header = [
+        "video backend",
+        "loader workers",
+        "bare model samples/s",
+        "lerobot-train samples/s",
+        "loop cost",
+        "bare update s/step",
+        "loop update s/step (updt_s)",
+        "loop data wait s/step (data_s)",
+    ]
+    return (
+        f"The tcn policy's default config ({policy.backbone}, tcn_weight {policy.tcn_weight:g}: "
+        f"{len(policy.observation_delta_indices)} frame(s) x every camera per sample), batch {args.batch_size}, "
+        f"{args.steps} steps per row (the first {args.log_freq}, lerobot-train's first log window, left out), "
+        f"{args.threads} torch threads. Each row is one process: lerobot-train's `train()` with `rtcn train`'s "
+        "command, then the bare model in the same process. lerobot-train samples/s = batch / (updt_s + data_s), "
+        "its own per-step timings. Bare model = the same policy, preprocessor, optimizer and scheduler stepped "
+        f"{bare_steps} times by lerobot-train's `update_policy` (forward, backward, clipping, optimizer and "
+        "scheduler) on preprocessed batches of the same dataset and size held in memory. Loop cost = bare "
+        "samples/s / lerobot-train samples/s - 1 (goal: at most +30%). updt_s above the bare update is the CPU "
+        "the loader's workers take from the model; data_s is the loading the workers do not hide.\n\n"
+        + markdown_table(header, rows)
+    )
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--root", type=Path, default=None, help="dataset to train on (default: collect one)")
-    parser.add_argument("--steps", type=int, default=40, help="training steps per configuration")
+    parser.add_argument("--robots", nargs="+", default=None, help="arms of the collected dataset (default: all)")
+    parser.add_argument("--episodes", type=int, default=2, help="episodes per arm of the collected dataset")
+    parser.add_argument("--frames", type=int, default=60, help="frames per episode of the collected dataset")
+    parser.add_argument("--steps", type=int, default=40, help="training steps per row")
+    parser.add_argument("--log-freq", type=int, default=10, help="lerobot-train log window (the first is left out)")
     parser.add_argument("--batch-size", type=int, default=8, help="samples per step")
     parser.add_argument("--workers", type=int, nargs="+", default=[0, 1, 2], help="DataLoader workers to try")
     parser.add_argument("--backends", nargs="+", default=["pyav", "torchcodec"], help="video backends to try")
+    parser.add_argument("--threads", type=int, default=torch.get_num_threads(), help="torch threads of each row")
+    parser.add_argument("--results", type=Path, default=None, help="Markdown file for the section (default: RESULTS)")
+    parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
+    parser.add_argument("--bare-steps", type=int, default=0, help=argparse.SUPPRESS)
+    parser.add_argument("argv", nargs="*", help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.child:
+        child(args.threads, args.bare_steps, args.argv)
+        return
+    from results import RESULTS_PATH, write_section
+
     with tempfile.TemporaryDirectory(prefix="rtcn_train_speed_") as tmp:
         body = measure(args, Path(tmp))
     print(body)
-    print(f"wrote {write_section('Training speed: lerobot-train loop vs bare model', body)}")
-
-
-def measure(args: argparse.Namespace, work: Path) -> str:
-    """Run the bare model and every (backend, workers) loop; return the Markdown section body."""
-    root = args.root
-    if root is None:
-        root = work / "dataset"
-        collect_dataset(
-            CollectConfig(root=root, repo_id="local/train_speed", episodes=2, frames=60, image_size=64, seed=0)
-        )
-    repo_id, root = locate_dataset(root)
-
-    bare = bare_samples_per_s(root, repo_id, args.steps, args.batch_size)
-    rows: list[list[object]] = [["bare model, own loop (tensors in memory)", "-", "-", bare, "-", "-", "-"]]
-    for backend in args.backends:
-        for workers in args.workers:
-            out = work / f"run_{backend}_{workers}"
-            overrides = [f"--dataset.video_backend={backend}", f"--num_workers={workers}", "--log_freq=10"]
-            run_training(root, repo_id, out, args.steps, args.batch_size, overrides=overrides, quiet=True)
-            log = (out / "train.log").read_text()
-            used = "pyav (fallback)" if backend != "pyav" and "Falling back to 'pyav'" in log else backend
-            update, data = loop_timings(log)
-            sps = args.batch_size / (update + data)
-            rows.append(["lerobot-train", used, workers, sps, update, data, f"{data / update:+.0%}"])
-
-    config = TCNConfig(device="cpu")
-    frames = len(config.observation_delta_indices)
-    header = ["path", "video backend", "workers", "samples/s", "model s/step", "data wait s/step", "loop cost"]
-    table = markdown_table(header, rows)
-    return (
-        f"Default tcn config (conv_softargmax, triplet: {frames} frames x 2 cameras per sample), batch "
-        f"{args.batch_size}, {args.steps} steps per row, on {torch.get_num_threads()} torch threads. "
-        "Goal: the loop costs at most +30% on top of the bare model. 'model s/step' is lerobot-train's own "
-        "`updt_s` (forward + backward + optimizer on a batch already in memory: the bare model, timed on the same "
-        "steps), 'data wait' its `data_s` (decoding, sampling, normalisation not hidden by workers); loop cost = "
-        "data wait / model time. The first row trains the same model in a plain loop in this process, as a cross-"
-        "check; on a shared 2-core machine its two intra-op threads contend with other jobs, so it can come out "
-        "slower than the update step inside lerobot-train.\n\n" + table
-    )
+    print(f"wrote {write_section(TITLE, body, path=args.results or RESULTS_PATH)}")
 
 
 if __name__ == "__main__":
