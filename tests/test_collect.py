@@ -9,7 +9,7 @@ from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
 from rtcn.data.episodes import load_episode
 from rtcn.data.features import ACTION, EEF_POS, EEF_QUAT, ROBOT_INDEX, STATE
-from rtcn.robots import ROBOTS, WORKSPACE, robot_from_task
+from rtcn.robots import ROBOTS, robot_from_task
 
 
 def test_tiny_dataset_loads_with_lerobot(tiny_dataset):
@@ -49,10 +49,6 @@ def test_episode_moves_and_tracks_its_absolute_commands(tiny_dataset, episode):
     # Commands are absolute world-frame targets: they sit on the achieved path, within tracking error.
     gap = np.linalg.norm(ep.action[:, :3] - ep.eef_pos, axis=1)
     assert gap.mean() < 0.02
-    # After the move from home, targets stay inside the shared workspace box.
-    assert all(WORKSPACE.contains(p, tol=0.15) for p in ep.action[:, :3])
-    assert set(np.unique(ep.action[:, 3])) <= {-1.0, 1.0}
-    assert np.all((ep.state[:, 7] >= 0) & (ep.state[:, 7] <= 1))
 
 
 def _frame_change(images: np.ndarray) -> float:

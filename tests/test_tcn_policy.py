@@ -10,7 +10,7 @@ from rtcn.errors import RtcnError
 from rtcn.policies.tcn import TCNConfig, TCNPolicy
 from rtcn.policies.tcn.augment import augment_images, random_shift
 from rtcn.policies.tcn.losses import npairs_loss, triplet_loss
-from rtcn.runs.train import train_command
+from rtcn.runs.train import run_training
 
 CAMERAS = ["front", "side"]
 
@@ -136,15 +136,13 @@ def test_multi_view_loss_needs_two_cameras():
     make_policy(cameras=["front"], tcn_loss="npairs")  # no TCN loss (the default weight 0): no second view needed
 
 
-def test_train_command_rejects_unknown_loss():
+def test_training_refuses_bad_values_before_running(tmp_path):
+    """What each loss sets in the trained policy is checked through lerobot-train (tests/test_tcn_train.py)."""
     with pytest.raises(RtcnError, match="unknown loss 'tcn'"):
-        train_command("data", "local/x", "out", loss="tcn")
-    argv = train_command("data", "local/x", "out", loss="supervised", overrides=["--log_freq=1"])
-    assert "--policy.tcn_weight=0" in argv and argv[-1] == "--log_freq=1"
-    # Naming a TCN loss turns the term on (the policy's default weight is 0).
-    argv = train_command("data", "local/x", "out", loss="npairs")
-    assert "--policy.tcn_loss=npairs" in argv and "--policy.tcn_weight=0.4" in argv
-    assert not any(flag.startswith("--policy.tcn") for flag in train_command("data", "local/x", "out"))
+        run_training("data", "local/x", tmp_path / "out", loss="tcn")
+    with pytest.raises(RtcnError, match="steps must be positive, got 0"):
+        run_training("data", "local/x", tmp_path / "out", steps=0)
+    assert not (tmp_path / "out").exists()
 
 
 def test_random_shift_is_a_whole_pixel_translation():
@@ -159,8 +157,12 @@ def test_random_shift_is_a_whole_pixel_translation():
         ]
         assert matches, "the centre of each shifted image is the input moved by whole pixels"
     assert torch.equal(random_shift(images, 0), images)
-    jittered = augment_images(images, 2, 0.5)
-    assert jittered.shape == images.shape and 0.0 <= jittered.min() and jittered.max() <= 1.0
+    # Colour jitter alone rescales each image's intensities: every image changes, its content does not.
+    jittered = augment_images(images, 0, 0.5)
+    assert jittered.shape == images.shape
+    for image, out in zip(images, jittered, strict=True):
+        assert not torch.allclose(out, image)
+        assert torch.corrcoef(torch.stack([image.flatten(), out.flatten()]))[0, 1] > 0.9
 
 
 @pytest.mark.parametrize("fusion", ["concat", "mean"])

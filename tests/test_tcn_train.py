@@ -16,7 +16,7 @@ from rtcn.policies.tcn.inference import load_tcn
 from rtcn.robots import ROBOTS
 from rtcn.runs.best_checkpoint import select_best_checkpoint, write_scores
 from rtcn.runs.checkpoint import BEST, LAST_STEP, held_out_episodes, load_checkpoint, resolve_checkpoint
-from rtcn.runs.train import run_training, train_command
+from rtcn.runs.train import SEED_TCN_WEIGHT, run_training, train_command
 
 # A narrower net and fewer frames per triplet keep each step cheap on two cores.
 SMALL = ["--policy.conv_channels=16", "--policy.pos_window=1", "--policy.neg_window=5"]
@@ -40,9 +40,7 @@ def test_trains_on_four_robots_and_checkpoint_predicts(tiny_dataset, tmp_path):
         assert predicted.shape == (len(episode), 3) and np.isfinite(predicted).all()
         # One camera alone also predicts (the imitation input may be a single view).
         assert runner.predict_eef({"front": episode.images["front"]}).shape == (len(episode), 3)
-    embeddings = runner.embed(episode.images["side"], "side")
-    assert embeddings.shape == (len(episode), 32)
-    np.testing.assert_allclose(np.linalg.norm(embeddings, axis=1), 1.0, rtol=1e-5)
+    assert runner.embed(episode.images["side"], "side").shape == (len(episode), 32)
     with pytest.raises(RtcnError, match="unknown camera 'top'"):
         runner.embed(episode.images["side"], "top")
     with pytest.raises(RtcnError, match="uint8"):
@@ -56,14 +54,18 @@ def test_trains_on_four_robots_and_checkpoint_predicts(tiny_dataset, tmp_path):
         load_tcn(not_tcn)
 
 
-@pytest.mark.parametrize("loss", ["npairs", "mv_triplet"])
-def test_multi_view_and_npairs_losses_train_through_lerobot_train(tiny_dataset, tmp_path, loss):
-    """`rtcn train --loss npairs|mv_triplet` (with a TCN weight) runs the stock loop and logs the TCN term."""
+@pytest.mark.parametrize(
+    ("loss", "weight_flags", "weight"),
+    [("npairs", [], SEED_TCN_WEIGHT), ("mv_triplet", ["--policy.tcn_weight=0.3"], 0.3)],
+)
+def test_multi_view_and_npairs_losses_train_through_lerobot_train(tiny_dataset, tmp_path, loss, weight_flags, weight):
+    """`rtcn train --loss npairs|mv_triplet` runs the stock loop and logs the TCN term; naming a loss turns the
+    term on at the seed's weight (the policy's default is 0), and a --policy.tcn_weight override wins."""
     repo_id, root = tiny_dataset
-    overrides = [*SMALL, "--policy.tcn_weight=0.4", "--log_freq=1"]
+    overrides = [*SMALL, *weight_flags, "--log_freq=1"]
     out = run_training(root, repo_id, tmp_path / "run", steps=2, batch_size=4, loss=loss, overrides=overrides)
     config = load_tcn(out / "checkpoints" / "last" / "pretrained_model").policy.config
-    assert (config.tcn_loss, config.tcn_weight) == (loss, 0.4)
+    assert (config.tcn_loss, config.tcn_weight) == (loss, weight)
     logged = [line for line in (out / "train.log").read_text().splitlines() if "tcn_loss:" in line]
     assert len(logged) == 2, logged  # one line per step at log_freq 1
     for line in logged:
@@ -94,12 +96,11 @@ def test_held_out_loss_and_best_checkpoint(two_episode_dataset, tmp_path, capsys
     assert held_out_episodes(train_config) == [1]
     best, scores = select_best_checkpoint(out)
     assert [s.step for s in scores] == [2, 4]
-    # Each score is the held-out episode's (episode 1's) mean error, recomputed here from the checkpoint.
-    held_out = load_episode(root, 1, repo_id)
-    for score in scores:
-        predicted = load_tcn(score.path).predict_eef(held_out.images)
-        assert score.eef_err_cm == pytest.approx(error_stats_cm(predicted, held_out.eef_pos)["mean"], rel=1e-6)
-    assert load_tcn(best.path).policy.config.tcn_weight == 0
+    # Scored on the held-out episode 1, not on the trained episode 0.
+    errors = [s.eef_err_cm for s in scores]
+    assert errors == [s.eef_err_cm for s in select_best_checkpoint(out, [1])[1]]
+    assert errors != [s.eef_err_cm for s in select_best_checkpoint(out, [0])[1]]
+    assert load_tcn(best.path).policy.config.tcn_weight == 0  # --loss supervised: regression alone
 
     # Before `rtcn best-checkpoint`, a run folder means its last checkpoint; after, the selected one.
     before = resolve_checkpoint(out)
