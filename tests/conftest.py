@@ -15,7 +15,10 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
 
+import json  # noqa: E402
 import shutil  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
 from dataclasses import dataclass, field  # noqa: E402
 from pathlib import Path  # noqa: E402
 from typing import Any  # noqa: E402
@@ -52,6 +55,32 @@ def two_episode_dataset(tmp_path_factory) -> tuple[str, Path]:
     """Panda x 2 episodes x 20 frames: enough for lerobot-train's per-task eval split to hold one out, and for
     an env to tell its source episodes apart."""
     return collect_tiny(tmp_path_factory.mktemp("two") / "dataset", "local/rtcn_two", robots=["Panda"], episodes=2)
+
+
+def run_lerobot_eval(
+    policy: Path | str, root: Path, repo_id: str, out: Path, source: str, target: str, *flags: str
+) -> dict:
+    """`lerobot-eval --env.type=rtcn_imitation` as a user runs it (a subprocess, seed 0) with extra `flags`
+    (--eval.n_episodes=..., ...); the run must succeed; returns its eval_info.json."""
+    cmd = [
+        sys.executable,
+        "-m",
+        "lerobot.scripts.lerobot_eval",
+        f"--policy.path={policy}",
+        "--policy.device=cpu",
+        "--env.discover_packages_path=rtcn",
+        "--env.type=rtcn_imitation",
+        f"--env.source_robot={source}",
+        f"--env.target_robot={target}",
+        f"--env.root={root}",
+        f"--env.repo_id={repo_id}",
+        "--seed=0",
+        f"--output_dir={out}",
+        *flags,
+    ]
+    run = subprocess.run(cmd, capture_output=True, text=True, env={**os.environ, "MUJOCO_GL": "egl"})
+    assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
+    return json.loads((Path(out) / "eval_info.json").read_text())
 
 
 HUB_URL = "https://huggingface.co"

@@ -1,13 +1,9 @@
 """`lerobot-eval --env.type=rtcn_imitation` with several rollouts in batches of two (LeRobot's vector envs)."""
 
-import json
-import os
-import subprocess
-import sys
-
 import gymnasium as gym
 import numpy as np
 import pytest
+from conftest import run_lerobot_eval
 
 import rtcn.envs  # noqa: F401  (registers the gym id)
 from rtcn.data.episodes import load_episode
@@ -36,27 +32,9 @@ def test_lerobot_eval_runs_several_episodes_in_batches(two_episode_dataset, tmp_
     SyncVectorEnv: its AsyncVectorEnv runs the same envs in worker processes, at several times the cost here."""
     repo_id, root = two_episode_dataset
     out = tmp_path / "lerobot_eval"
-    cmd = [
-        sys.executable,
-        "-m",
-        "lerobot.scripts.lerobot_eval",
-        f"--policy.path={DEFAULT_POLICY}",
-        "--policy.device=cpu",
-        "--env.discover_packages_path=rtcn",
-        "--env.type=rtcn_imitation",
-        "--env.source_robot=Panda",
-        "--env.target_robot=IIWA",
-        f"--env.root={root}",
-        f"--env.repo_id={repo_id}",
-        "--eval.n_episodes=3",
-        "--eval.batch_size=2",
-        "--eval.use_async_envs=false",
-        "--seed=0",
-        f"--output_dir={out}",
-    ]
-    run = subprocess.run(cmd, capture_output=True, text=True, env={**os.environ, "MUJOCO_GL": "egl"})
-    assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
-    metrics = json.loads((out / "eval_info.json").read_text())["per_task"][0]["metrics"]
+    batches = ["--eval.n_episodes=3", "--eval.batch_size=2", "--eval.use_async_envs=false"]
+    info = run_lerobot_eval(DEFAULT_POLICY, root, repo_id, out, "Panda", "IIWA", *batches)
+    metrics = info["per_task"][0]["metrics"]
     assert len(metrics["sum_rewards"]) == 3 and len(metrics["successes"]) == 3
 
     expected = single_env_sum_rewards(root, repo_id, "Panda", "IIWA", seeds=[0, 1])
