@@ -8,6 +8,7 @@ decoded video frames included.
 import json
 import os
 import random
+import re
 import shutil
 import signal
 import subprocess
@@ -110,7 +111,8 @@ def reference(tmp_path_factory) -> Path:
     # One progress bar and nothing else: no `Map:` bars from `datasets`, no aggregate bar, no traceback.
     for noise in ("Map", "Copy data", "Traceback", "torchcodec", "WARNING"):
         assert noise not in run.stderr, run.stderr
-    assert "collect: 100%" in run.stderr and "frame/s, 4/4 episodes]" in run.stderr
+    # tqdm writes the rate as frame/s, or s/frame when a loaded machine runs below one frame a second.
+    assert "collect: 100%" in run.stderr and re.search(r"(frame/s|s/frame), 4/4 episodes\]", run.stderr)
     return root
 
 

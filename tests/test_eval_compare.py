@@ -130,8 +130,8 @@ def test_comparison_md_has_one_row_per_run_from_its_metrics(compared):
 @pytest.mark.parametrize(
     "argv, message",
     [
-        (["--policy", "early"], "--policy 'early': expected X=X"),
-        (["--loo", "Jaco=x"], "--loo 'Jaco=x': expected X=X=X"),
+        (["--policy", "early"], "--policy 'early': expected NAME=CKPT"),
+        (["--loo", "Jaco=x"], "--loo 'Jaco=x': expected ROBOT=NAME=CKPT"),
         (["--loo", "Baxter=x=runs/x"], "unknown robot 'Baxter'; valid: Panda, Sawyer, IIWA, Jaco"),
         (["--policy", "a=runs/a", "--targets", "R2D2"], "unknown robot 'R2D2'; valid: Panda, Sawyer, IIWA, Jaco"),
         ([], "nothing to compare: pass --policy NAME=CKPT and/or --loo ROBOT=NAME=CKPT"),

@@ -27,10 +27,12 @@ from rtcn.robots import ROBOTS
 COMPARISON_FILE = "comparison.md"
 
 
-def _fields(spec: str, parts: int, flag: str) -> list[str]:
+def _fields(spec: str, form: str, flag: str) -> list[str]:
+    """`spec` split like `form` (e.g. NAME=CKPT); a missing or empty field names the form expected."""
+    parts = form.count("=") + 1
     fields = spec.split("=", parts - 1)
     if len(fields) != parts or not all(fields):
-        raise RtcnError(f"{flag} {spec!r}: expected {'='.join(['X'] * parts)}")
+        raise RtcnError(f"{flag} {spec!r}: expected {form}")
     return fields
 
 
@@ -62,8 +64,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def handle_compare(args: argparse.Namespace) -> None:
-    plans = [(name, ckpt, None) for name, ckpt in (_fields(s, 2, "--policy") for s in args.policy)]
-    plans += [(name, ckpt, robot) for robot, name, ckpt in (_fields(s, 3, "--loo") for s in args.loo)]
+    plans = [(name, ckpt, None) for name, ckpt in (_fields(s, "NAME=CKPT", "--policy") for s in args.policy)]
+    plans += [(name, ckpt, robot) for robot, name, ckpt in (_fields(s, "ROBOT=NAME=CKPT", "--loo") for s in args.loo)]
     if not plans:
         raise RtcnError("nothing to compare: pass --policy NAME=CKPT and/or --loo ROBOT=NAME=CKPT")
     check_robots([*args.targets, *(robot for _, _, robot in plans if robot is not None)])  # before any slow run

@@ -44,7 +44,7 @@ from rtcn.eval.metrics_schema import (
     PolicyRecord,
     pair_key,
 )
-from rtcn.eval.smoothing import smooth_path
+from rtcn.eval.smoothing import check_cutoff, smooth_path
 from rtcn.metrics import error_stats_cm
 from rtcn.policies.tcn.inference import TCNRunner
 from rtcn.robots import ROBOTS
@@ -249,7 +249,8 @@ def _prepare(
 ) -> tuple[_EvalContext, list[int], Checkpoint, Checkpoint | None]:
     """Load the dataset index and the checkpoints; choose the episodes and the cameras."""
     index = read_index(cfg.root, cfg.repo_id)
-    source_robots(cfg)  # bad robot names fail before the slow checkpoint load
+    source_robots(cfg)  # bad robot names and cutoffs fail before the slow checkpoint load
+    check_cutoff(index.fps, cfg.smoothing_hz)
     main, runner = load_checkpoint(cfg.policy, cfg.device)
     baseline, baseline_runner = (
         load_checkpoint(cfg.baseline_policy, cfg.device) if cfg.baseline_policy else (None, None)

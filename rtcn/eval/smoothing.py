@@ -13,12 +13,17 @@ from rtcn.errors import RtcnError
 ORDER = 2
 
 
+def check_cutoff(fps: float, cutoff_hz: float) -> None:
+    """A cutoff is 0 (off) or below the Nyquist frequency of `fps`; checked before any slow work starts."""
+    if cutoff_hz != 0 and not 0 < cutoff_hz < fps / 2:
+        raise RtcnError(f"smoothing cutoff must be 0 (off) or in (0, {fps / 2:g}) Hz at {fps:g} fps, got {cutoff_hz:g}")
+
+
 def smooth_path(path: np.ndarray, fps: float, cutoff_hz: float) -> np.ndarray:
     """(T, 3) path sampled at `fps` -> the same path low-passed at `cutoff_hz` (0: returned unchanged)."""
+    check_cutoff(fps, cutoff_hz)
     if cutoff_hz == 0:
         return path
-    if not 0 < cutoff_hz < fps / 2:
-        raise RtcnError(f"smoothing cutoff must be 0 (off) or in (0, {fps / 2:g}) Hz at {fps:g} fps, got {cutoff_hz:g}")
     b, a = butter(ORDER, cutoff_hz / (fps / 2))
     pad = min(3 * max(len(a), len(b)), len(path) - 1)
     if pad < 1:
