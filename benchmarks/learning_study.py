@@ -145,6 +145,11 @@ RANDOMIZATION = [
     Variant("all", "randomization", "colours, lighting and camera jitter (the default)", SUPERVISED),
 ]
 STAGES = {"screen": SCREEN, "tcn": TCN, "randomization": RANDOMIZATION}
+STAGE_NOTES = {  # what a stage's data sentence does not say
+    "randomization": "The data above is the `all` variant's; each other variant trains and is held out on its own "
+    "dataset (`--variant-roots`), collected with the same plan and seed, so the same motions and the same "
+    "baseline, and only the randomization of its row.",
+}
 
 
 @dataclass
@@ -392,7 +397,8 @@ def stage_section(stage: str, results: list[dict], data: StudyData, command: str
         f"randomization {col.get('randomize', '?')}, seed {col.get('seed', '?')}); held out: the last "
         f"{EVAL_SPLIT:.0%} of each arm's episodes ({len(data.held_out)} episodes, as lerobot-train's eval split). "
         f"Each variant trains for {budget_s:.0f} s of optimisation (evaluations excluded) with batches drawn like "
-        f"lerobot-train's. Mean-position baseline on the held-out frames: median {_fmt(baseline)} cm.",
+        f"lerobot-train's. Mean-position baseline on the held-out frames: median {_fmt(baseline)} cm."
+        + (f" {STAGE_NOTES[stage]}" if stage in STAGE_NOTES else ""),
         "",
         f"![learning curves](figures/learning_{stage}.png)",
         "",
