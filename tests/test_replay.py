@@ -7,6 +7,7 @@ import pytest
 
 from rtcn.cli.main import main
 from rtcn.cli.replay import replay_episode
+from rtcn.sim.env import ArmSim
 from rtcn.sim.replay import replay_trajectory
 
 
@@ -66,3 +67,23 @@ def test_replay_bad_input_gives_one_line_error(tiny_dataset, tmp_path, capsys, a
 def test_replay_of_a_folder_that_is_no_dataset(tmp_path, capsys):
     assert main(["replay", "--root", str(tmp_path), "--episode", "0", "--robot", "Panda"]) == 2
     assert "is not a LeRobot dataset" in capsys.readouterr().err
+
+
+def test_settle_renders_nothing_and_changes_nothing_after():
+    """The settle before a replay runs with the cameras off: the same physics, and the frames after it are the
+    images a sim that rendered all along shows."""
+    target = np.array([-0.05, 0.05, 1.0])
+    runs = []
+    for cameras_off in (False, True):
+        with ArmSim("Panda", ["front"], 48) as sim:
+            if cameras_off:
+                with sim.cameras_off():
+                    inside = sim.step(target, -1.0)
+                assert inside.images == {}
+            else:
+                sim.step(target, -1.0)
+            frames = [sim.step(target, -1.0) for _ in range(2)]
+            runs.append(frames)
+    for plain, off in zip(*runs, strict=True):
+        np.testing.assert_array_equal(plain.eef_pos, off.eef_pos)
+        np.testing.assert_array_equal(plain.images["front"], off.images["front"])

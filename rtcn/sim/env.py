@@ -5,6 +5,8 @@ command is an absolute world-frame end-effector position, the gripper held point
 """
 
 import os
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -17,6 +19,7 @@ from robosuite.controllers import load_composite_controller_config  # noqa: E402
 from robosuite.environments.manipulation.manipulation_env import ManipulationEnv  # noqa: E402
 from robosuite.models.arenas import TableArena  # noqa: E402
 from robosuite.models.tasks import ManipulationTask  # noqa: E402
+from robosuite.utils.observables import sensor  # noqa: E402
 from scipy.spatial.transform import Rotation  # noqa: E402
 
 from rtcn.data.features import N_ARM_JOINTS  # noqa: E402
@@ -147,6 +150,30 @@ class ArmSim:
         action = np.concatenate([np.asarray(target_pos, dtype=np.float64), self.hold_rotvec, [gripper]])
         self._obs, _, _, _ = self.env.step(action)
         return self.frame()
+
+    @contextmanager
+    def cameras_off(self) -> Iterator[None]:
+        """Steps inside render nothing, for unrecorded moves such as the settle before a replay; physics, and
+        the images after, are the same as with the cameras on.
+
+        Each camera observable's sensor is swapped for a blank image and back: robosuite's own switch
+        (`enabled`) resets the observable's sampling clock, and the first frame after it comes back empty.
+        """
+        if not self.render:
+            yield
+            return
+        names = [f"{cam}_image" for cam in self.cameras]
+        originals = [self.env._observables[name]._sensor for name in names]
+        blank = np.zeros((self.image_size, self.image_size, 3), dtype=np.uint8)
+        for name, original in zip(names, originals, strict=True):
+            self.env.modify_observable(name, "sensor", sensor(modality=original.__modality__)(lambda _cache: blank))
+        self.render = False
+        try:
+            yield
+        finally:
+            for name, original in zip(names, originals, strict=True):
+                self.env.modify_observable(name, "sensor", original)
+            self.render = True
 
     def frame(self) -> Frame:
         data = self.sim.data

@@ -24,11 +24,13 @@ class ReplayResult:
 
 
 def settle(sim: ArmSim, target: np.ndarray, gripper: float, fps: int) -> None:
-    """Unrecorded min-jerk move from where the arm is to `target`, so a replay starts on the path."""
+    """Unrecorded min-jerk move from where the arm is to `target`, so a replay starts on the path (rendering
+    nothing on the way: a quarter of a 60-frame replay's renders were of this move)."""
     start = sim.frame().eef_pos.astype(np.float64)
     n = max(1, round(SETTLE_S * fps))
-    for s in min_jerk(np.arange(1, n + 1) / n):
-        sim.step(start + s * (np.asarray(target, dtype=np.float64) - start), gripper)
+    with sim.cameras_off():
+        for s in min_jerk(np.arange(1, n + 1) / n):
+            sim.step(start + s * (np.asarray(target, dtype=np.float64) - start), gripper)
 
 
 def replay_trajectory(
