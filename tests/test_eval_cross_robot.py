@@ -15,12 +15,15 @@ from lerobot.configs import PreTrainedConfig
 from lerobot.datasets import LeRobotDataset
 
 from rtcn.cli.main import main as rtcn_main
+from rtcn.data.episodes import load_episode
 from rtcn.data.index import read_index
 from rtcn.envs.configuration import GYM_NAMESPACE, GYM_TASK
 from rtcn.errors import RtcnError
 from rtcn.eval.cross_robot import METRICS_FILE, CrossRobotEvalConfig, choose_episodes, run_eval
 from rtcn.eval.metrics_schema import ErrorStats, EvalMetrics, Holdout
-from rtcn.runs.checkpoint import training_episodes
+from rtcn.eval.smoothing import smooth_path
+from rtcn.metrics import error_stats_cm
+from rtcn.runs.checkpoint import load_checkpoint, training_episodes
 from rtcn.runs.train import run_training
 from rtcn.sim.replay import replay_trajectory
 
@@ -32,23 +35,30 @@ FIGURES = ["imitation_heatmap", "floor_heatmap", "paths", "pca", "similarity", "
 
 @pytest.fixture(scope="module")
 def checkpoint(tiny_dataset, tmp_path_factory) -> Path:
-    """A 2-step tcn run through the real lerobot-train, logging every step (for the loss curves)."""
+    """A 2-step tcn run through the real lerobot-train, logging every step (for the loss curves) and keeping
+    both steps' checkpoints (step 1 is the supervised baseline of the eval below)."""
     repo_id, root = tiny_dataset
     out = tmp_path_factory.mktemp("eval_train") / "run"
-    overrides = ["--log_freq=1", "--save_freq=2", "--num_workers=0"]
+    overrides = ["--log_freq=1", "--save_freq=1", "--num_workers=0"]
     run_training(root, repo_id, out, steps=2, batch_size=4, overrides=overrides, quiet=True)
     return out / "checkpoints" / "last" / "pretrained_model"
 
 
 @pytest.fixture(scope="module")
 def eval_out(tiny_dataset, checkpoint, tmp_path_factory) -> Path:
-    """`rtcn eval` through the CLI; the same checkpoint doubles as the supervised baseline."""
+    """`rtcn eval` through the CLI, with the run's step-1 checkpoint as the supervised baseline: a different
+    policy than the one evaluated, so a mix-up of the two shows."""
     _, root = tiny_dataset
     out = tmp_path_factory.mktemp("eval") / "out"
     argv = ["eval", "--policy", str(checkpoint), "--root", str(root), "--out", str(out)]
-    argv += ["--sources", *SOURCES, "--targets", *TARGETS, "--baseline-policy", str(checkpoint)]
+    argv += ["--sources", *SOURCES, "--targets", *TARGETS, "--baseline-policy", str(_step_one(checkpoint))]
     assert rtcn_main(argv) == 0
     return out
+
+
+def _step_one(checkpoint: Path) -> Path:
+    """The first checkpoint of the run whose last one is `checkpoint` (.../checkpoints/last/pretrained_model)."""
+    return checkpoint.parents[1] / "000001" / "pretrained_model"
 
 
 def _finite_stats(stats: ErrorStats | None) -> bool:
@@ -69,10 +79,9 @@ def test_metrics_json_has_every_number(eval_out, tiny_dataset):
         emb = pair.embedding.source_vs_imitation
         assert set(emb.cameras) == {"front", "side"}
         assert 0 <= emb.mean.alignment_error <= 1 and -1 <= emb.mean.kendall_tau <= 1
+    assert m.baseline_policy == str(_step_one(Path(m.policy.path)))
     for ep in m.episodes:
         assert _finite_stats(ep.prediction_cm) and "front_vs_side" in ep.embedding
-        # The baseline is the same checkpoint, so it must predict exactly what the policy predicts.
-        assert ep.baselines["supervised"].prediction_cm == ep.prediction_cm
     overall = m.aggregate.overall
     for stats in (overall.prediction_cm, overall.imitation_cm, overall.floor_cm):
         assert _finite_stats(stats)
@@ -83,6 +92,21 @@ def test_metrics_json_has_every_number(eval_out, tiny_dataset):
     assert np.array(matrix.floor_mean_cm, dtype=float).shape == (len(SOURCES), len(TARGETS))
     # The aggregation's arithmetic (pooling over unequal episodes, imitation / floor, the matrix's
     # orientation) is checked against a hand computation in tests/test_eval_numbers.py.
+
+
+def test_baseline_policy_is_scored_on_its_own_predictions(eval_out, checkpoint, tiny_dataset):
+    """The supervised baseline's numbers are the step-1 checkpoint's, recomputed here from its own predictions
+    (smoothed like the policy's), and not the evaluated policy's."""
+    _, root = tiny_dataset
+    m = EvalMetrics.load(eval_out / METRICS_FILE)
+    _, baseline = load_checkpoint(_step_one(checkpoint))
+    for ep_record in m.episodes:
+        ep = load_episode(root, ep_record.episode)
+        path = smooth_path(baseline.predict_eef({cam: ep.images[cam] for cam in m.policy.cameras}), ep.fps, 2.0)
+        expected = error_stats_cm(path, np.asarray(ep.eef_pos, dtype=np.float64))
+        got = ep_record.baselines["supervised"].prediction_cm
+        np.testing.assert_allclose([got.mean, got.median, got.p95], [expected[k] for k in ("mean", "median", "p95")])
+        assert (got.mean, got.p95) != (ep_record.prediction_cm.mean, ep_record.prediction_cm.p95)
 
 
 def test_figures_video_and_report_are_written(eval_out):
