@@ -72,7 +72,10 @@ if [ -n "$RESULTS_TITLE" ]; then
   SETTINGS="$SETTINGS EVAL_SPLIT=$EVAL_SPLIT HOLDOUT=$HOLDOUT OUT=$OUT"
   printf '%s\n' "Held-out episodes: LeRobot's split, the last $(echo "$EVAL_SPLIT * 100" | bc)% of each arm." \
     "Leave-one-robot-out rows: policies trained without that arm, evaluated with it as the only source on" \
-    "the same held-out episodes." > "$OUT/settings.md"
+    "the same held-out episodes." \
+    "Policies: supervised = recipes/train_supervised.sh (regression only); tcn = recipes/train_tcn.sh (single-view" \
+    "triplet at weight 0.4, 7-frame stacks); mv_tcn = recipes/train_mvtcn.sh (multi-view n-pairs at weight 0.4," \
+    "colour channels shuffled per image)." > "$OUT/settings.md"
   printf 'Wall times:\n' > "$OUT/wall_times_title.md"
   "$PY" benchmarks/results.py --title "$RESULTS_TITLE" --command "$SETTINGS bash recipes/benchmark.sh" \
     "$OUT/settings.md" "$OUT/eval/comparison.md" "$OUT/wall_times_title.md" "$TIMES"
