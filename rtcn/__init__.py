@@ -30,10 +30,10 @@ def _torchcodec_once(record: logging.LogRecord) -> bool:
     if getattr(_torchcodec_once, "shown", False):
         return False
     _torchcodec_once.shown = True
-    record.msg, record.args = (
-        "torchcodec cannot load here (no FFmpeg libraries it supports); video decodes with PyAV",
-        (),
-    )
+    # LeRobot says either "is installed but cannot be loaded" (its FFmpeg libraries are missing) or "is not
+    # available in your platform" (not installed).
+    reason = "no FFmpeg libraries it supports" if "cannot be loaded" in msg else "not installed"
+    record.msg, record.args = f"torchcodec cannot load here ({reason}); video decodes with PyAV", ()
     return True
 
 

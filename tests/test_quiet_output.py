@@ -1,6 +1,7 @@
 """What a new user's first screen shows: LeRobot's torchcodec fallback warning is one line, once."""
 
 import importlib
+import importlib.util
 import logging
 
 from lerobot.utils.import_utils import get_safe_default_video_backend
@@ -37,4 +38,20 @@ def test_torchcodec_fallback_is_one_line_once(caplog, monkeypatch):
     assert messages == [
         "torchcodec cannot load here (no FFmpeg libraries it supports); video decodes with PyAV",
         "another warning",
+    ]
+
+
+def test_torchcodec_not_installed_says_so(caplog, monkeypatch):
+    """Where torchcodec is not installed at all, LeRobot's check says so and the one line gives that reason."""
+    real_find_spec = importlib.util.find_spec
+    monkeypatch.setattr(
+        importlib.util,
+        "find_spec",
+        lambda name, *a, **k: None if name == "torchcodec" else real_find_spec(name, *a, **k),
+    )
+    monkeypatch.setattr(rtcn._torchcodec_once, "shown", False, raising=False)
+    with caplog.at_level(logging.WARNING, logger="lerobot.utils.import_utils"):
+        assert get_safe_default_video_backend() == "pyav"
+    assert [r.getMessage() for r in caplog.records] == [
+        "torchcodec cannot load here (not installed); video decodes with PyAV"
     ]

@@ -182,7 +182,7 @@ Report with the source x target heatmap, predicted vs true paths and the video o
 
 ## Smoke training and its cross-robot eval
 lerobot-train run: `train/` (log: `train/train.log`), {config.train_steps} steps: it shows the training path
-runs, not how well a trained policy does. The eval report, with the 4x4 imitation-error heatmap,
+runs, not how well a trained policy does. The eval report, with the source x target imitation-error heatmap,
 loss curves, predicted vs true paths, embedding plots and the side-by-side video: [eval/report.md](eval/report.md)
 (metrics: `eval/metrics.json`, {len(metrics.pairs)} source-target pairs).
 """
