@@ -46,7 +46,10 @@ def replay_episode(
         "target_robot": robot,
         "source": source,
         "frames": len(ep),
+        # Against the source arm's recorded end-effector path whatever --source replayed: how close the
+        # replay comes to what the source robot actually did.
         "tracking_error_cm": error_stats_cm(result.achieved, ep.eef_pos),
+        "tracking_reference": "recorded observation.eef_pos",
         "video": str(video),
     }
     (out / f"{stem}.json").write_text(json.dumps(summary, indent=2))
