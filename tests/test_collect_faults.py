@@ -145,13 +145,15 @@ def test_kill_then_resume_equals_an_uninterrupted_run(tmp_path, reference, sig, 
     rng = random.Random(seed)
     root = tmp_path / "ds"
     proc = rtcn("collect", "--root", str(root), *PLAN, "--workers", str(workers))
-    wait_for_parts(root, proc, rng.randint(1, N_EPISODES - 1))
-    time.sleep(rng.uniform(0, 0.5))  # somewhere inside the next episode(s)
+    # At least two episodes still to record when the signal comes, so a fast machine cannot finish them
+    # inside the pause (a Ctrl-C after the last episode rightly completes the dataset and exits 0).
+    wait_for_parts(root, proc, rng.randint(1, N_EPISODES - 2))
+    time.sleep(rng.uniform(0, 0.2))  # somewhere inside the next episode(s)
     children = psutil.Process(proc.pid).children(recursive=True)
     assert proc.poll() is None, "the run finished before it could be interrupted"
     proc.send_signal(sig)
     err = finish(proc).stderr
-    assert proc.returncode != 0
+    assert proc.returncode != 0, f"the signal came after every episode had finished: {err[-300:]}"
     if sig != signal.SIGKILL:
         assert "--resume" in err  # the way on is printed
     psutil.wait_procs(children, timeout=20)  # no worker outlives the run, even after SIGKILL
