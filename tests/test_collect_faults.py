@@ -36,6 +36,12 @@ N_EPISODES = 4
 TIMEOUT_S = 1800
 
 
+def _sigint_as_in_a_terminal() -> None:
+    """A shell starts background jobs (`nohup make test &`) with SIGINT ignored, and the child would inherit
+    that; a user's Ctrl-C reaches a foreground run, so the run under test gets the default handler."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def rtcn(*args: str, env: dict[str, str] | None = None, **popen) -> subprocess.Popen:
     return subprocess.Popen(
         [sys.executable, "-m", "rtcn.cli.main", *args],
@@ -43,6 +49,7 @@ def rtcn(*args: str, env: dict[str, str] | None = None, **popen) -> subprocess.P
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        preexec_fn=_sigint_as_in_a_terminal,
         **popen,
     )
 
