@@ -11,8 +11,8 @@ worker count, in this process:
 - collect = `collect_dataset(config)`: all of that plus the writing: LeRobot's dataset writer (streaming
   video encoding, parquet), joining the episode parts with `aggregate_datasets` and validating the result.
 
-For each worker count the two alternate `--repeats` times, after one untimed floor run (this process's
-first simulator pays robosuite's imports); the table gives the median and the min-max range of frames/s. Writing overhead = 1 - collect / floor, from the medians. The section goes to
+For each worker count the two alternate `--repeats` times, after one untimed two-frame floor run (this
+process's first simulator pays robosuite's imports); the table gives the median and the min-max range of frames/s. Writing overhead = 1 - collect / floor, from the medians. The section goes to
 `--results` (docs/RESULTS.md by default, between its markers); point it elsewhere for a trial run.
 """
 
@@ -21,6 +21,7 @@ import shutil
 import statistics
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 from results import RESULTS_PATH, markdown_table, write_section
@@ -69,7 +70,7 @@ def main() -> None:
             )
             frames = len(args.robots) * args.episodes * args.frames
             if not medians:  # untimed: this process's first simulator pays robosuite's imports and compiles
-                collect_dataset(config, show_progress=False, write=False)
+                collect_dataset(replace(config, robots=args.robots[:1], episodes=1, frames=2), False, write=False)
             floor, collect = [], []
             for _ in range(args.repeats):  # alternating, so a slow spell of the machine hits both
                 floor.append(frames / timed(config, write=False))

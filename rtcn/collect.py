@@ -21,6 +21,7 @@ import threading
 import time
 from collections import deque
 from collections.abc import Callable, Iterator
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import asdict, dataclass, field
 from multiprocessing.connection import Connection, wait
 from pathlib import Path
@@ -213,31 +214,40 @@ class _Recorder:
         self.config, self.parts, self.verbose, self.write, self.sim = config, parts, verbose, write, None
 
     def record(self, job: EpisodeJob, attempt: int) -> dict[str, Any]:
-        """Write `job` as the dataset `parts/<job.name>`; on any failure nothing of it is left behind."""
+        """Render and write `job` (see `render` and `save`); return its tracking record."""
+        return self.save(job, *self.render(job, attempt))
 
+    def render(self, job: EpisodeJob, attempt: int) -> tuple[list[dict], dict[str, Any]]:
+        """Run `job` in this recorder's simulator; return its frames and tracking record, nothing written."""
         config = self.config
-        tmp = self.parts / f"tmp_{job.name}_{os.getpid()}"
-        if self.write:
-            shutil.rmtree(tmp, ignore_errors=True)
         try:
             _injected_fault(job, attempt)
             if self.sim is None or self.sim.robot != job.robot:
                 self.close()
                 self.sim = ArmSim(job.robot, config.cameras, config.image_size, config.fps, kp=config.kp)
             rows, err = record_episode(self.sim, job, config)
-            tracking = {"robot": job.robot, "episode": job.episode} | err
-            if not self.write:
-                return tracking
+        except BaseException:
+            self.close()  # a failed episode may leave the simulator in any state: start the next one fresh
+            raise
+        return rows, {"robot": job.robot, "episode": job.episode} | err
+
+    def save(self, job: EpisodeJob, rows: list[dict], tracking: dict[str, Any]) -> dict[str, Any]:
+        """Write `rows` as the dataset `parts/<job.name>`; on any failure nothing of it is left behind.
+
+        Touches no simulator, so it may run on a thread while the next episode renders."""
+        if not self.write:
+            return tracking
+        tmp = self.parts / f"tmp_{job.name}_{os.getpid()}"
+        shutil.rmtree(tmp, ignore_errors=True)
+        try:
             with quiet_progress(self.verbose):
                 self._write(rows, tmp)
             (tmp / EPISODE_FILE).write_text(json.dumps(tracking))
             os.replace(tmp, self.parts / job.name)  # the episode exists, complete, or not at all
-            return tracking
         except BaseException:
-            if self.write:
-                shutil.rmtree(tmp, ignore_errors=True)
-            self.close()  # a failed episode may leave the simulator in any state: start the next one fresh
+            shutil.rmtree(tmp, ignore_errors=True)
             raise
+        return tracking
 
     def _write(self, rows: list[dict], tmp: Path) -> None:
         from lerobot.datasets.lerobot_dataset import LeRobotDataset
@@ -310,6 +320,7 @@ class _Retry:
     def __init__(self, done: Callable[[], int], total: int):
         self.failures: dict[EpisodeJob, int] = {}
         self.done, self.total = done, total
+        self.stream = sys.stderr  # as it is now: the writer thread hides sys.stderr while it writes
 
     def failed(self, job: EpisodeJob, reason: str) -> int:
         """Next attempt number for `job`, or raise when it has failed twice."""
@@ -319,22 +330,46 @@ class _Retry:
                 f"{job} failed twice ({reason}); the {self.done()} of {self.total} finished episodes are kept: "
                 "fix the cause and run the same command with --resume"
             )
-        tqdm.write(f"rtcn collect: {job} failed ({reason}); retrying it once", file=sys.stderr)
+        tqdm.write(f"rtcn collect: {job} failed ({reason}); retrying it once", file=self.stream)
         return n
 
 
 def _run_serial(config, jobs, parts, on_done, retry, verbose, write) -> None:
+    """Record in this process, writing each episode on a thread while the next one renders: the video
+    encoding and parquet writing run beside the simulator instead of after it."""
     recorder = _Recorder(config, parts, verbose, write)
     pending = deque((job, 0) for job in jobs)
-    try:
-        while pending:
-            job, attempt = pending.popleft()
-            try:
-                on_done(recorder.record(job, attempt))
-            except Exception as err:
-                pending.appendleft((job, retry.failed(job, _reason(err))))
-    finally:
-        recorder.close()
+    saving: tuple[EpisodeJob, Future] | None = None
+
+    def settle() -> None:
+        """Wait for the episode being written; report it, or queue it again (rendered anew) if it failed."""
+        nonlocal saving
+        (job, future), saving = saving, None
+        try:
+            on_done(future.result())
+        except Exception as err:
+            pending.appendleft((job, retry.failed(job, _reason(err))))
+
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="rtcn-writer") as writer:
+        try:
+            while pending or saving:
+                if not pending:
+                    settle()
+                    continue
+                job, attempt = pending.popleft()
+                try:
+                    episode = recorder.render(job, attempt)
+                except Exception as err:
+                    pending.appendleft((job, retry.failed(job, _reason(err))))
+                    continue
+                if saving:
+                    settle()
+                saving = job, writer.submit(recorder.save, job, *episode)
+        finally:
+            if saving:  # interrupted while an episode was being written: let it finish, so it is kept
+                with contextlib.suppress(Exception):
+                    on_done(saving[1].result())
+            recorder.close()
 
 
 def _run_parallel(config, jobs, parts, on_done, retry, verbose, write) -> None:
@@ -371,7 +406,7 @@ def _run_parallel(config, jobs, parts, on_done, retry, verbose, write) -> None:
                 proc, conn, task = running[key]
                 try:
                     kind, payload = conn.recv() if ready is conn else ("exit", None)
-                except EOFError:
+                except (EOFError, ConnectionResetError):  # the worker died mid-message
                     kind = "exit"
                 if kind == "exit":
                     del running[key]

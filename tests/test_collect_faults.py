@@ -13,6 +13,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -23,7 +24,8 @@ import psutil
 import pyarrow.parquet as pq
 import pytest
 
-from rtcn.collect import FAULT_ENV, PARTS_DIR
+from rtcn import collect as collect_module
+from rtcn.collect import FAULT_ENV, PARTS_DIR, CollectConfig, collect_dataset
 from rtcn.data.locate import COLLECTION_PATH, is_dataset, locate_dataset
 from rtcn.data.validate import validate_dataset
 from rtcn.errors import RtcnError
@@ -203,6 +205,41 @@ def test_failing_episode_is_retried_once_then_the_run_stops_resumably(tmp_path, 
     assert_same_dataset(root, reference)
     again = collect(root, "--resume")
     assert again.returncode == 0 and "already complete" in again.stderr
+
+
+def test_failed_write_is_retried_and_the_next_episode_renders_meanwhile(tmp_path, reference, monkeypatch, capsys):
+    """One worker writes each episode on a thread while the next renders; a write that fails is redone."""
+    write, calls = collect_module._Recorder._write, []
+
+    def flaky_write(self, rows, tmp):
+        calls.append((tmp.name, threading.current_thread().name))
+        if len(calls) == 2:
+            raise OSError("disk full (injected)")
+        write(self, rows, tmp)
+
+    monkeypatch.setattr(collect_module._Recorder, "_write", flaky_write)
+    config = CollectConfig(
+        root=tmp_path / "ds",
+        repo_id="local/faults",
+        robots=ROBOTS,
+        episodes=2,
+        frames=4,
+        image_size=32,
+        cameras=["front"],
+        seed=3,
+        workers=1,
+    )
+    collect_dataset(config, show_progress=False)
+    assert "Panda episode 1 failed (OSError: disk full (injected)); retrying it once" in capsys.readouterr().err
+    assert [name.split("_" + str(os.getpid()))[0] for name, _ in calls] == [
+        "tmp_ep_Panda_00000",
+        "tmp_ep_Panda_00001",
+        "tmp_ep_IIWA_00000",  # rendered while Panda's episode 1 was being written (and failing)
+        "tmp_ep_Panda_00001",
+        "tmp_ep_IIWA_00001",
+    ]
+    assert all(thread.startswith("rtcn-writer") for _, thread in calls)
+    assert_same_dataset(config.root, reference)
 
 
 def test_worker_killed_mid_episode_is_replaced_and_its_episode_retried(tmp_path, reference):
