@@ -12,8 +12,8 @@ worker count, in this process:
   video encoding, parquet), joining the episode parts with `aggregate_datasets` and validating the result.
 
 For each worker count the two alternate `--repeats` times, after one untimed two-frame floor run (this
-process's first simulator pays robosuite's imports); the table gives the median and the min-max range of frames/s. Writing overhead = 1 - collect / floor, from the medians. The section goes to
-`--results` (docs/RESULTS.md by default, between its markers); point it elsewhere for a trial run.
+process's first simulator pays robosuite's imports); the table gives the median and the min-max range of
+frames/s. Writing overhead = 1 - collect / floor, from the medians. The section goes to `--results` (docs/RESULTS.md by default, between its markers); point it elsewhere for a trial run.
 """
 
 import argparse
@@ -83,11 +83,12 @@ def main() -> None:
     body = (
         f"{', '.join(args.robots)} x {args.episodes} episode(s) x {args.frames} frames, cameras {cameras} at "
         f"{args.image_size} px, randomization every frame; {args.repeats} runs of each, alternating, in one process "
-        "after one untimed floor run. "
+        "after one untimed two-frame floor run. "
         "Floor = `collect_dataset(config, write=False)`: the collector itself (plan, worker processes, simulators, "
         "randomization, rendering, frame assembly) with the dataset writer switched off. Collect = "
         "`collect_dataset(config)`, i.e. `rtcn collect`: the same plus LeRobot's writer (streaming video encoding, "
-        "parquet, finalize), joining the episode parts and validating. frames/s: median (min-max) over the runs; "
+        "parquet, finalize; with 1 worker on a thread beside the renderer), joining the episode parts and validating. "
+        "frames/s: median (min-max) over the runs; "
         "writing overhead = 1 - collect / floor (medians).\n\n"
         + markdown_table(["workers", "frames per run", "floor frames/s", "collect frames/s", "writing overhead"], rows)
     )
