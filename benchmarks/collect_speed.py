@@ -13,7 +13,8 @@ worker count, in this process:
 
 For each worker count the two alternate `--repeats` times, after one untimed two-frame floor run (this
 process's first simulator pays robosuite's imports); the table gives the median and the min-max range of
-frames/s. Writing overhead = 1 - collect / floor, from the medians. The section goes to `--results` (docs/RESULTS.md by default, between its markers); point it elsewhere for a trial run.
+frames/s. Writing overhead = 1 - collect / floor, from the medians. The section goes to `--results`
+(docs/RESULTS.md by default, between its markers); point it elsewhere for a trial run.
 """
 
 import argparse
