@@ -108,7 +108,7 @@ class PathErrors:
         self, kind: str, source: str, target: str | None, achieved: np.ndarray, reference: np.ndarray
     ) -> ErrorStats:
         self._entries.append((kind, source, target, achieved, reference))
-        return ErrorStats.of(error_stats_cm(achieved, reference))
+        return ErrorStats(**error_stats_cm(achieved, reference))
 
     def pooled(self, kind: str, source: str | None = None, target: str | None = None) -> ErrorStats | None:
         """Stats over every entry of `kind` matching `source` and `target` (None matches any)."""
@@ -117,8 +117,8 @@ class PathErrors:
         ]
         if not picked:
             return None
-        return ErrorStats.of(
-            error_stats_cm(np.concatenate([a for a, _ in picked]), np.concatenate([r for _, r in picked]))
+        return ErrorStats(
+            **error_stats_cm(np.concatenate([a for a, _ in picked]), np.concatenate([r for _, r in picked]))
         )
 
 
@@ -206,7 +206,7 @@ def _evaluate_episode(ctx: _EvalContext, ep_index: int) -> tuple[EpisodeRecord, 
     )
     if len(ctx.cameras) >= 2:
         first, second = ctx.cameras[:2]
-        cross = Alignment.of(alignment_stats(embeddings[first], embeddings[second]))
+        cross = Alignment(**alignment_stats(embeddings[first], embeddings[second]))
         record.embedding[f"{first}_vs_{second}"] = cross
         ctx.align.setdefault(("cross_view",), []).append(cross)
     result = EpisodeResult(episode=ep, predicted=predicted, embeddings=embeddings)
@@ -221,7 +221,7 @@ def _evaluate_pair(ctx: _EvalContext, episode: _Episode, target: str) -> tuple[P
     floor = ctx.floor(ep.index, target, true)
     embeddings = episode.result.embeddings
     alignment = {
-        cam: Alignment.of(alignment_stats(embeddings[cam], ctx.runner.embed(imitation.images[cam], cam)))
+        cam: Alignment(**alignment_stats(embeddings[cam], ctx.runner.embed(imitation.images[cam], cam)))
         for cam in ctx.cameras
     }
     mean_align = _mean_alignment(list(alignment.values()))

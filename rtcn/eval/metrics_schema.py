@@ -113,10 +113,6 @@ class ErrorStats(Record):
     p95: float
     max: float
 
-    @classmethod
-    def of(cls, stats: dict[str, float]) -> "ErrorStats":
-        return cls(**stats)
-
 
 @dataclass(frozen=True)
 class Alignment(Record):
@@ -124,10 +120,6 @@ class Alignment(Record):
 
     alignment_error: float
     kendall_tau: float
-
-    @classmethod
-    def of(cls, stats: dict[str, float]) -> "Alignment":
-        return cls(**stats)
 
 
 @dataclass(frozen=True)
