@@ -3,9 +3,10 @@
 Reads what the run and the rtcn commands after it left on disk: the run's train.log (wall time at every
 step, from lerobot-train's progress bar), its train_config.json, best_checkpoint.json (`rtcn best-checkpoint`:
 held-out end-effector error of every checkpoint) and an `rtcn eval` metrics.json of the selected checkpoint
-(cross-robot imitation). Writes the `confirm` section of docs/learning.md and its figure.
+(cross-robot imitation). Writes a section of docs/learning.md (`confirm` unless `--section` names another
+run, e.g. a longer one) and its figure, figures/learning_<section>.png.
 
-    python benchmarks/learning_confirm.py --run-dir RUN --metrics EVAL/metrics.json
+    python benchmarks/learning_confirm.py --run-dir RUN --metrics EVAL/metrics.json [--section confirm]
 """
 
 import argparse
@@ -62,6 +63,7 @@ def main() -> None:
         "--metrics", type=Path, required=True, help="`rtcn eval` metrics.json of the selected checkpoint"
     )
     parser.add_argument("--doc", type=Path, default=DOC)
+    parser.add_argument("--section", default="confirm", help="the section (between its markers) and figure name")
     args = parser.parse_args()
     log = (args.run_dir / LOG_FILE).read_text()
     times = wall_times(log)
@@ -72,7 +74,7 @@ def main() -> None:
     rows = [(s["step"], nearest(times, s["step"]), s["eef_err_cm"], s["eef_median_cm"]) for s in scores["scores"]]
     best = scores["best"]
     baseline = overall.baselines[MEAN_POSITION].prediction_cm.median
-    figure = args.doc.parent / "figures" / "learning_confirm.png"
+    figure = args.doc.parent / "figures" / f"learning_{args.section}.png"
     plot(rows, baseline, figure)
 
     command = log.splitlines()[0].removeprefix("$ ") if log.startswith("$ ") else None
@@ -88,7 +90,7 @@ def main() -> None:
         f"{policy['conv_channels']}, fusion {policy['fusion']}, image_size {policy['image_size']}, in "
         f"{max(times.values()) / 60:.1f} min of training wall time on 2 CPU cores.",
         "",
-        f"![confirmation run](figures/{figure.name})",
+        f"![{args.section} run](figures/{figure.name})",
         "",
         "| step | wall time (min) | held-out mean (cm) | held-out median (cm) |",
         "|---|---|---|---|",
@@ -116,7 +118,7 @@ def main() -> None:
         if stats:
             lines.append(f"| {name} | {stats.median:.2f} | {stats.mean:.2f} | {stats.p95:.2f} |")
     lines += ["", f"Imitation / floor (means): {overall.imitation_over_floor:.2f}."]
-    write_section(args.doc, "confirm", "\n".join(lines))
+    write_section(args.doc, args.section, "\n".join(lines))
 
 
 if __name__ == "__main__":
