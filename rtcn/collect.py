@@ -40,7 +40,7 @@ from rtcn.metrics import error_stats_cm
 from rtcn.robots import ROBOTS, WORKSPACE, robot_index, robot_task
 from rtcn.sim.cameras import CAMERAS
 from rtcn.sim.env import DEFAULT_KP, ArmSim
-from rtcn.sim.randomization import PARTS, DomainRandomizer, RandomizeSchedule, check_parts
+from rtcn.sim.randomization import DEFAULT_PARTS, DomainRandomizer, RandomizeSchedule, check_parts
 from rtcn.sim.trajectory import MotionConfig, random_path
 
 COLLECTION_META = COLLECTION_PATH
@@ -67,7 +67,7 @@ class CollectConfig:
     cameras: list[str] = field(default_factory=lambda: ["front", "side"])
     image_size: int = 128
     randomize: str = "every-frame"
-    randomize_parts: list[str] = field(default_factory=lambda: list(PARTS))  # what each randomization redraws
+    randomize_parts: list[str] = field(default_factory=lambda: list(DEFAULT_PARTS))  # what each randomization redraws
     seed: int = 0
     workers: int = 1
     fps: int = 20
@@ -175,21 +175,23 @@ def record_episode(sim: ArmSim, job: EpisodeJob, config: CollectConfig) -> tuple
     )
     rows, achieved = [], []
     index, task = np.array([robot_index(job.robot)], dtype=np.int64), robot_task(job.robot)
-    for t in range(config.frames):
-        if randomizer is not None and schedule.due(t):
-            randomizer.randomize()
-        frame = sim.step(targets[t], gripper[t])
-        achieved.append(frame.eef_pos)
-        row = {image_key(cam): frame.images[cam] for cam in sim.cameras}
-        row |= {
-            STATE: frame.state,
-            EEF_POS: frame.eef_pos,
-            EEF_QUAT: frame.eef_quat,
-            ROBOT_INDEX: index,
-            ACTION: np.concatenate([targets[t], [gripper[t]]]).astype(np.float32),
-            "task": task,
-        }
-        rows.append(row)
+    per_camera = randomizer is not None and randomizer.per_camera
+    with sim.before_render(randomizer.show) if per_camera else contextlib.nullcontext():
+        for t in range(config.frames):
+            if randomizer is not None and schedule.due(t):
+                randomizer.randomize()
+            frame = sim.step(targets[t], gripper[t])
+            achieved.append(frame.eef_pos)
+            row = {image_key(cam): frame.images[cam] for cam in sim.cameras}
+            row |= {
+                STATE: frame.state,
+                EEF_POS: frame.eef_pos,
+                EEF_QUAT: frame.eef_quat,
+                ROBOT_INDEX: index,
+                ACTION: np.concatenate([targets[t], [gripper[t]]]).astype(np.float32),
+                "task": task,
+            }
+            rows.append(row)
     if randomizer is not None:
         randomizer.restore()
     if not np.all(np.isfinite(achieved)):

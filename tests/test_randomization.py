@@ -1,11 +1,15 @@
 """Domain randomization parts: each part perturbs its own part of the scene and nothing else."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
+from rtcn.collect import CollectConfig, EpisodeJob, record_episode
+from rtcn.data.features import image_key
 from rtcn.errors import RtcnError
 from rtcn.sim.env import ArmSim
-from rtcn.sim.randomization import PARTS, DomainRandomizer
+from rtcn.sim.randomization import DEFAULT_PARTS, DomainRandomizer
 
 
 def _scene_state(sim) -> dict[str, np.ndarray]:
@@ -25,21 +29,81 @@ def arm():
         yield sim
 
 
-@pytest.mark.parametrize("parts", [["colours"], ["lighting"], ["camera"], ["colours", "lighting"], list(PARTS)])
+@pytest.mark.parametrize("parts", [["colours"], ["lighting"], ["camera"], ["colours", "lighting"], list(DEFAULT_PARTS)])
 def test_each_part_changes_only_its_own_state(arm, parts):
     before = _scene_state(arm.sim)
     randomizer = DomainRandomizer(arm.sim, ["front"], seed=3, parts=parts)
     randomizer.randomize()
     after = _scene_state(arm.sim)
-    changed = {name for name in PARTS if not np.array_equal(before[name], after[name])}
+    changed = {name for name in DEFAULT_PARTS if not np.array_equal(before[name], after[name])}
     assert changed == set(parts)
     randomizer.restore()
     restored = _scene_state(arm.sim)
-    for name in PARTS:
+    for name in DEFAULT_PARTS:
         np.testing.assert_allclose(restored[name], before[name])
 
 
 def test_unknown_part_names_the_valid_ones(arm):
     with pytest.raises(RtcnError) as err:
         DomainRandomizer(arm.sim, ["front"], seed=0, parts=["colors"])
-    assert "'colors'" in str(err.value) and "colours, lighting, camera" in str(err.value)
+    assert "'colors'" in str(err.value) and "colours, lighting, camera, colours-per-camera" in str(err.value)
+    with pytest.raises(RtcnError, match="colours and colours-per-camera exclude each other"):
+        DomainRandomizer(arm.sim, ["front"], seed=0, parts=["colours", "colours-per-camera"])
+
+
+def test_colours_per_camera_gives_each_camera_its_own_draw_until_the_next(arm):
+    before = _scene_state(arm.sim)["colours"]
+    randomizer = DomainRandomizer(arm.sim, ["front", "side"], seed=3, parts=["colours-per-camera"])
+    randomizer.randomize()
+    assert np.array_equal(_scene_state(arm.sim)["colours"], before)  # painted only as a camera renders
+    seen = {}
+    for cam in ("front", "side", "front"):
+        randomizer.show(cam)
+        seen.setdefault(cam, []).append(_scene_state(arm.sim)["colours"])
+    np.testing.assert_array_equal(seen["front"][0], seen["front"][1])
+    assert not np.array_equal(seen["front"][0], seen["side"][0])
+    randomizer.randomize()
+    randomizer.show("front")
+    assert not np.array_equal(_scene_state(arm.sim)["colours"], seen["front"][0])
+    randomizer.restore()
+    np.testing.assert_allclose(_scene_state(arm.sim)["colours"], before)
+
+
+def test_before_render_runs_the_hook_before_each_camera_renders():
+    """Rendered for real: a hook that paints the scene red for one camera and blue for the other."""
+    with ArmSim("Panda", ["front", "side"], 32) as sim:
+        sim.reset()
+        model, calls = sim.sim.model._model, []
+        original = model.geom_rgba.copy(), model.mat_rgba.copy()
+
+        def paint(cam):
+            calls.append(cam)
+            colour = [1.0, 0.0, 0.0] if cam == "front" else [0.0, 0.0, 1.0]
+            model.geom_rgba[:, :3], model.mat_rgba[:, :3] = colour, colour
+
+        with sim.before_render(paint):
+            frame = sim.step(sim.frame().eef_pos, -1.0)
+        assert set(calls) == {"front", "side"}  # (robosuite renders twice in the first step after a reset)
+        n_calls = len(calls)
+        red, blue = (frame.images[cam].reshape(-1, 3).astype(float).mean(axis=0) for cam in ("front", "side"))
+        assert red[0] > red[2] and blue[2] > blue[0]
+        model.geom_rgba[:], model.mat_rgba[:] = original
+        after = sim.step(sim.frame().eef_pos, -1.0)  # the hook is gone: one scene for both cameras again
+        assert len(calls) == n_calls
+        assert not np.allclose(after.images["front"], frame.images["front"])
+
+
+def test_collector_paints_per_camera_colours_reproducibly(tmp_path):
+    """`rtcn collect --randomize-parts colours-per-camera`'s episode loop: the hook is installed (colours
+    show), the draws follow the seed, and the hook is gone after the episode."""
+    config = CollectConfig(root=tmp_path, repo_id="local/x", robots=["Panda"], frames=2, image_size=32)
+    with ArmSim("Panda", ["front", "side"], 32) as sim:
+
+        def images(parts):
+            rows, _ = record_episode(sim, EpisodeJob("Panda", 0), replace(config, randomize_parts=parts))
+            return np.stack([row[image_key(cam)] for row in rows for cam in ("front", "side")])
+
+        plain, per_camera = images([]), images(["colours-per-camera"])
+        assert not np.array_equal(plain, per_camera)
+        np.testing.assert_array_equal(images(["colours-per-camera"]), per_camera)
+        np.testing.assert_array_equal(images([]), plain)

@@ -31,7 +31,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "cameras": f"views: {', '.join(CAMERAS)}",
             "image_size": "square image side in pixels",
             "randomize": "domain randomization schedule: every-frame, every:N or none",
-            "randomize_parts": f"what each randomization redraws: {', '.join(PARTS)}",
+            "randomize_parts": f"what each randomization redraws: {', '.join(PARTS)} (colours-per-camera: "
+            "every camera its own colour draw, instead of colours)",
             "seed": "collection seed (same seed, same dataset)",
             "workers": "parallel collection processes",
             "fps": "control frequency = dataset fps",

@@ -5,8 +5,8 @@ command is an absolute world-frame end-effector position, the gripper held point
 """
 
 import os
-from collections.abc import Iterator
-from contextlib import contextmanager
+from collections.abc import Callable, Iterator
+from contextlib import AbstractContextManager, contextmanager
 from dataclasses import dataclass
 
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -162,18 +162,43 @@ class ArmSim:
         if not self.render:
             yield
             return
-        names = [f"{cam}_image" for cam in self.cameras]
-        originals = [self.env._observables[name]._sensor for name in names]
         blank = np.zeros((self.image_size, self.image_size, 3), dtype=np.uint8)
-        for name, original in zip(names, originals, strict=True):
-            self.env.modify_observable(name, "sensor", sensor(modality=original.__modality__)(lambda _cache: blank))
-        self.render = False
+        with self._camera_sensors(lambda _cam, _render: lambda _cache: blank):
+            self.render = False
+            try:
+                yield
+            finally:
+                self.render = True
+
+    def before_render(self, hook: Callable[[str], None]) -> AbstractContextManager[None]:
+        """Inside, `hook(camera)` runs right before each camera renders (a per-camera colour draw)."""
+
+        def wrap(cam: str, render: Callable) -> Callable:
+            def sense(cache):
+                hook(cam)
+                return render(cache)
+
+            return sense
+
+        return self._camera_sensors(wrap)
+
+    @contextmanager
+    def _camera_sensors(self, make: Callable[[str, Callable], Callable]) -> Iterator[None]:
+        """Swap each camera observable's sensor for `make(camera, sensor)` and back (robosuite's
+        `modify_observable`; the sensor keeps its modality)."""
+        if not self.render:
+            yield
+            return
+        names = {cam: f"{cam}_image" for cam in self.cameras}
+        originals = {cam: self.env._observables[name]._sensor for cam, name in names.items()}
+        for cam, name in names.items():
+            swapped = sensor(modality=originals[cam].__modality__)(make(cam, originals[cam]))
+            self.env.modify_observable(name, "sensor", swapped)
         try:
             yield
         finally:
-            for name, original in zip(names, originals, strict=True):
-                self.env.modify_observable(name, "sensor", original)
-            self.render = True
+            for cam, name in names.items():
+                self.env.modify_observable(name, "sensor", originals[cam])
 
     def frame(self) -> Frame:
         data = self.sim.data

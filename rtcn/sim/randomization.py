@@ -1,5 +1,9 @@
 """Domain randomization applied between control steps: colours, lighting, small camera-pose jitter.
 
+Colours are drawn once per frame for the whole scene (`colours`), or once per camera (`colours-per-camera`):
+then each camera sees its own draw, so two views of one instant share the pose but not the colours, and a
+multi-view loss cannot match them by colour alone.
+
 robosuite 1.5.1's TextureModder (behind `DomainRandomizationWrapper(randomize_color=True)`) refuses to run
 unless mujoco is exactly 3.1.1, and the project pins mujoco >=3.2.3,<3.3, so colours are drawn straight into the
 model's `geom_rgba` and `mat_rgba`; the next render shows them. Lighting and camera use robosuite's modders,
@@ -40,7 +44,8 @@ class RandomizeSchedule:
         return self.every > 0 and frame % self.every == 0
 
 
-PARTS = ("colours", "lighting", "camera")  # what `DomainRandomizer` can perturb, all on by default
+DEFAULT_PARTS = ("colours", "lighting", "camera")
+PARTS = (*DEFAULT_PARTS, "colours-per-camera")  # what `DomainRandomizer` can perturb
 
 
 def check_parts(parts: list[str]) -> list[str]:
@@ -48,6 +53,8 @@ def check_parts(parts: list[str]) -> list[str]:
     for part in parts:
         if part not in PARTS:
             raise RtcnError(f"unknown randomization part {part!r}; valid: {', '.join(PARTS)}")
+    if {"colours", "colours-per-camera"} <= set(parts):
+        raise RtcnError("randomization parts colours and colours-per-camera exclude each other; choose one")
     return list(parts)
 
 
@@ -55,10 +62,13 @@ class DomainRandomizer:
     """Randomizes one sim in place, reproducibly from `seed`; `parts` picks which of `PARTS` it perturbs
     (the learning study measures what each one costs)."""
 
-    def __init__(self, sim, cameras: list[str], seed: int, parts: tuple[str, ...] | list[str] = PARTS):
+    def __init__(self, sim, cameras: list[str], seed: int, parts: tuple[str, ...] | list[str] = DEFAULT_PARTS):
         self.sim = sim
         self.parts = frozenset(check_parts(list(parts)))
+        self.per_camera = "colours-per-camera" in self.parts  # then `show(camera)` before each render
         self.rng = np.random.RandomState(seed)
+        self.cameras = list(cameras)
+        self._view_colours: dict[str, tuple[np.ndarray, np.ndarray]] = {}
         model = sim.model._model
         self._geom_rgba = model.geom_rgba.copy()
         self._mat_rgba = model.mat_rgba.copy()
@@ -72,16 +82,29 @@ class DomainRandomizer:
             fovy_perturbation_size=3.0,
         )
 
-    def randomize(self) -> None:
+    def _draw_colours(self) -> tuple[np.ndarray, np.ndarray]:
         model = self.sim.model._model
+        return self.rng.uniform(0.05, 1.0, size=(model.ngeom, 3)), self.rng.uniform(0.05, 1.0, size=(model.nmat, 3))
+
+    def _paint(self, colours: tuple[np.ndarray, np.ndarray]) -> None:
+        model = self.sim.model._model
+        # Keep alpha: invisible and transparent geoms stay so.
+        model.geom_rgba[:, :3], model.mat_rgba[:, :3] = colours
+
+    def randomize(self) -> None:
         if "colours" in self.parts:
-            # Keep alpha: invisible and transparent geoms stay so.
-            model.geom_rgba[:, :3] = self.rng.uniform(0.05, 1.0, size=(model.ngeom, 3))
-            model.mat_rgba[:, :3] = self.rng.uniform(0.05, 1.0, size=(model.nmat, 3))
+            self._paint(self._draw_colours())
+        if self.per_camera:  # drawn now, in camera order; painted by `show` as each camera renders
+            self._view_colours = {cam: self._draw_colours() for cam in self.cameras}
         if "lighting" in self.parts:
             self.lighting.randomize()
         if "camera" in self.parts:
             self.camera.randomize()
+
+    def show(self, camera: str) -> None:
+        """Paint `camera`'s own colour draw into the scene; call it right before that camera renders."""
+        if camera in self._view_colours:
+            self._paint(self._view_colours[camera])
 
     def restore(self) -> None:
         model = self.sim.model._model
