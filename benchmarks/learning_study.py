@@ -2,7 +2,7 @@
 
 Screens variants of the real `TCNPolicy` (the same config, encoder, losses, augmentation and `forward` that
 lerobot-train runs) on frames decoded once and held in memory, each for the same wall-clock budget on this
-machine, and measures the held-out end-effector error as it trains. Two stages:
+machine, and measures the held-out end-effector error as it trains. Stages:
 
 - `screen`: regression only (tcn_weight 0) around the package defaults, one axis changed per variant:
   view fusion, encoder width and normalisation, batch size, learning rate and schedule, augmentation,
@@ -11,6 +11,9 @@ machine, and measures the held-out end-effector error as it trains. Two stages:
   collected with the same plan and seed (so the same motions) and more parts randomized each time: none,
   colours, colours + lighting, and all three with camera jitter (`--root`, the default collection). The
   other three datasets are named with `--variant-roots NAME=DIR`.
+- `colours-per-camera`: regression vs multi-view n-pairs on the default collection (one colour draw per
+  frame, shared by the cameras) and on one where every camera draws its own colours, which removes the
+  colour match between views that n-pairs can exploit.
 - `tcn`: the TCN question at the defaults: supervised-only vs single-view triplet vs multi-view triplet vs
   n-pairs on held-out episodes, leave-one-robot-out (strict, and with the left-out arm's videos unlabelled
   for the TCN loss), and 10% of the episodes labelled.
@@ -98,7 +101,8 @@ LEFT_OUT = "Jaco"
 # moment and camera, mv_triplet 3, n-pairs and regression 1).
 SEED_WEIGHT = {"tcn_weight": 0.4}  # the seed's weight of the TCN term
 TRIPLET = SEED_WEIGHT | {"tcn_loss": "triplet"}
-NPAIRS_SHUFFLED = SEED_WEIGHT | {"tcn_loss": "npairs", "shuffle_channels": True}
+NPAIRS_SEED = SEED_WEIGHT | {"tcn_loss": "npairs"}
+NPAIRS_SHUFFLED = NPAIRS_SEED | {"shuffle_channels": True}
 TCN = [
     Variant("supervised", "loss", "regression only, 32 moments", SUPERVISED),
     Variant("triplet", "loss", "single-view triplet, 8 moments x 7 frames", TRIPLET, batch=8),
@@ -109,7 +113,7 @@ TCN = [
         SEED_WEIGHT | {"tcn_loss": "mv_triplet"},
         batch=16,
     ),
-    Variant("npairs", "loss", "multi-view n-pairs, 32 moments", SEED_WEIGHT | {"tcn_loss": "npairs"}),
+    Variant("npairs", "loss", "multi-view n-pairs, 32 moments", NPAIRS_SEED),
     Variant("npairs-shuffled", "loss", "n-pairs with colour channels shuffled per image", NPAIRS_SHUFFLED),
     Variant("loro-supervised", "leave Jaco out", "regression only, Jaco unseen", SUPERVISED, exclude_robot=LEFT_OUT),
     Variant(
@@ -144,11 +148,32 @@ RANDOMIZATION = [
     ),
     Variant("all", "randomization", "colours, lighting and camera jitter (the default)", SUPERVISED),
 ]
-STAGES = {"screen": SCREEN, "tcn": TCN, "randomization": RANDOMIZATION}
+VIEW_COLOURS = [
+    Variant("supervised", "colour draw", "regression only, one colour draw per frame (the default)", SUPERVISED),
+    Variant("npairs", "colour draw", "multi-view n-pairs, one colour draw per frame", NPAIRS_SEED),
+    Variant(
+        "supervised-per-camera",
+        "colour draw",
+        "regression only, each camera its own draw (--randomize-parts colours-per-camera lighting camera)",
+        SUPERVISED,
+        own_dataset=True,
+    ),
+    Variant(
+        "npairs-per-camera",
+        "colour draw",
+        "multi-view n-pairs, each camera its own draw",
+        NPAIRS_SEED,
+        own_dataset=True,
+    ),
+]
+STAGES = {"screen": SCREEN, "tcn": TCN, "randomization": RANDOMIZATION, "colours-per-camera": VIEW_COLOURS}
 STAGE_NOTES = {  # what a stage's data sentence does not say
     "randomization": "The data above is the `all` variant's; each other variant trains and is held out on its own "
     "dataset (`--variant-roots`), collected with the same plan and seed, so the same motions and the same "
     "baseline, and only the randomization of its row.",
+    "colours-per-camera": "The data above is the default collection's (one colour draw per frame, seen by both "
+    "cameras); the `-per-camera` variants train and are held out on a dataset collected with the same plan and "
+    "seed and `--randomize-parts colours-per-camera lighting camera` (`--variant-roots`), so the same motions.",
 }
 
 
@@ -451,7 +476,8 @@ def main() -> None:
         nargs="+",
         default=[],
         metavar="NAME=DIR",
-        help="the datasets of the variants that bring their own (stage randomization: none, colours, colours+lighting)",
+        help="the datasets of the variants that bring their own (stage randomization: none, colours, colours+lighting; "
+        "stage colours-per-camera: supervised-per-camera, npairs-per-camera)",
     )
     parser.add_argument("--stage", choices=list(STAGES), required=True)
     parser.add_argument("--budget-s", type=float, default=150.0, help="optimisation seconds per variant")
