@@ -95,7 +95,8 @@ def test_push_uploads_a_loadable_copy_with_its_card(hub, tiny_dataset, tmp_path:
     assert f"| Frames | {info['total_frames']} in all" in card.text
     assert f"| Frame rate | {info['fps']} fps" in card.text
     assert f"{', '.join(collection['cameras'])}: {height}x{width} RGB" in card.text
-    assert f"| Domain randomization | {collection['randomize']} |" in card.text
+    parts = ", ".join(collection["randomize_parts"])
+    assert f"| Domain randomization | {collection['randomize']} ({parts}) |" in card.text
     assert f"| Collection seed | {collection['seed']} |" in card.text
     assert f"x [{collection['workspace']['low'][0]:.3f}, {collection['workspace']['high'][0]:.3f}]" in card.text
     assert f'LeRobotDataset("{REPO_ID}")' in card.text

@@ -53,6 +53,13 @@ class CardConfig:
     tags: list[str] = field(default_factory=list)
 
 
+def randomization(collection: dict) -> str:
+    """The schedule and, where the collection records them, its parts: `every-frame (colours, lighting, camera)`."""
+    if collection["randomize"] == "none" or not collection.get("randomize_parts"):
+        return collection["randomize"]
+    return f"{collection['randomize']} ({', '.join(collection['randomize_parts'])})"
+
+
 def feature_rows(summary: DatasetSummary) -> list[dict[str, str]]:
     rows = []
     for key, feature in summary.features.items():
@@ -99,7 +106,7 @@ def describe(summary: DatasetSummary, config: CardConfig) -> str:
         image_height=summary.image_shape[0],
         image_width=summary.image_shape[1],
         video_codec=summary.video_codec,
-        randomize=collection["randomize"],
+        randomize=randomization(collection),
         workspace_low=collection["workspace"]["low"],
         workspace_high=collection["workspace"]["high"],
         eef_low=summary.eef_pos_range[0],
