@@ -71,7 +71,8 @@ def main() -> None:
             )
             frames = len(args.robots) * args.episodes * args.frames
             if not medians:  # untimed: this process's first simulator pays robosuite's imports and compiles
-                collect_dataset(replace(config, robots=args.robots[:1], episodes=1, frames=2), False, write=False)
+                warm_up = replace(config, robots=args.robots[:1], episodes=1, frames=2)
+                collect_dataset(warm_up, show_progress=False, write=False)
             floor, collect = [], []
             for _ in range(args.repeats):  # alternating, so a slow spell of the machine hits both
                 floor.append(frames / timed(config, write=False))
