@@ -5,6 +5,8 @@ check is always the same: the result equals one uninterrupted run of the same ar
 decoded video frames included.
 """
 
+import contextlib
+import io
 import json
 import os
 import random
@@ -25,6 +27,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from rtcn import collect as collect_module
+from rtcn.cli.main import main
 from rtcn.collect import FAULT_ENV, PARTS_DIR, CollectConfig, collect_dataset
 from rtcn.data.locate import COLLECTION_PATH, is_dataset, locate_dataset
 from rtcn.data.validate import validate_dataset
@@ -57,8 +60,15 @@ def rtcn(*args: str, env: dict[str, str] | None = None, **popen) -> subprocess.P
 
 
 def collect(root: Path, *extra: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
-    proc = rtcn("collect", "--root", str(root), *PLAN, *extra, env=env)
-    return finish(proc)
+    """`rtcn collect` through the CLI's own entry point, in this process: the runs that are not killed need no
+    process of their own, and each saves a fresh interpreter's imports (seconds apiece)."""
+    argv = ["collect", "--root", str(root), *PLAN, *extra]
+    stderr = io.StringIO()
+    with pytest.MonkeyPatch.context() as patch, contextlib.redirect_stderr(stderr):
+        for name, value in (env or {}).items():
+            patch.setenv(name, value)
+        returncode = main(argv)
+    return subprocess.CompletedProcess(argv, returncode, "", stderr.getvalue())
 
 
 def finish(proc: subprocess.Popen, timeout: float = TIMEOUT_S) -> subprocess.CompletedProcess:
@@ -115,7 +125,7 @@ def assert_same_dataset(root: Path, reference: Path) -> None:
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory) -> Path:
     root = tmp_path_factory.mktemp("faults") / "reference"
-    run = collect(root)
+    run = finish(rtcn("collect", "--root", str(root), *PLAN))  # a process of its own: what a user's screen shows
     assert run.returncode == 0, run.stderr
     # One progress bar and nothing else: no `Map:` bars from `datasets`, no aggregate bar, no traceback.
     for noise in ("Map", "Copy data", "Traceback", "torchcodec", "WARNING"):
