@@ -34,9 +34,7 @@ def test_two_cpu_processes_write_a_checkpoint(tiny_dataset, tmp_path):
     log_path = tmp_path / "launch.log"
     with log_path.open("w") as log_file:  # a file, not a pipe: a hung run still leaves its log to read
         try:
-            run = subprocess.run(
-                [*launch, *argv[1:]], stdout=log_file, stderr=subprocess.STDOUT, env=env, timeout=300
-            )
+            run = subprocess.run([*launch, *argv[1:]], stdout=log_file, stderr=subprocess.STDOUT, env=env, timeout=300)
         except subprocess.TimeoutExpired:
             pytest.fail(f"accelerate launch ran past 300 s; its log ends:\n{log_path.read_text()[-3000:]}")
     log = log_path.read_text()
