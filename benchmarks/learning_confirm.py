@@ -97,7 +97,7 @@ def main() -> None:
         *[f"| {step} | {wall / 60:.1f} | {mean:.2f} | {median:.2f} |" for step, wall, mean, median in rows],
         "",
         f"Selected checkpoint (lowest held-out mean): step {best['step']}, median {best['eef_median_cm']:.2f} cm, "
-        f"mean {best['eef_err_cm']:.2f} cm. Cross-robot eval of it (`rtcn eval`, "
+        f"mean {best['eef_err_cm']:.2f} cm. Cross-robot eval of it (`rtcn eval` on `{metrics.dataset.repo_id}`, "
         f"{len(metrics.evaluated_episodes)} held-out source episodes x {len(metrics.aggregate.matrix.targets)}"
         " target arms, errors pooled over every frame, cm):",
         "",
