@@ -13,6 +13,7 @@ from rtcn.policies.tcn.inference import load_tcn
 from rtcn.runs.train import train_command
 
 BIN = Path(sys.executable).parent  # the venv's accelerate and lerobot-train scripts
+TIMEOUT_S = 300  # the run takes ~10 s on 2 idle cores
 
 
 def _free_port() -> int:
@@ -34,9 +35,11 @@ def test_two_cpu_processes_write_a_checkpoint(tiny_dataset, tmp_path):
     log_path = tmp_path / "launch.log"
     with log_path.open("w") as log_file:  # a file, not a pipe: a hung run still leaves its log to read
         try:
-            run = subprocess.run([*launch, *argv[1:]], stdout=log_file, stderr=subprocess.STDOUT, env=env, timeout=300)
+            run = subprocess.run(
+                [*launch, *argv[1:]], stdout=log_file, stderr=subprocess.STDOUT, env=env, timeout=TIMEOUT_S
+            )
         except subprocess.TimeoutExpired:
-            pytest.fail(f"accelerate launch ran past 300 s; its log ends:\n{log_path.read_text()[-3000:]}")
+            pytest.fail(f"accelerate launch ran past {TIMEOUT_S} s; its log ends:\n{log_path.read_text()[-3000:]}")
     log = log_path.read_text()
     assert run.returncode == 0, log[-3000:]
     # Two ranks, each with its own batch of 2: lerobot-train reports the global batch.
