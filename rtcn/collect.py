@@ -1,4 +1,4 @@
-"""Collect domain-randomized, multi-camera episodes of the four arms into one LeRobotDataset v3.
+"""Collect domain-randomized, multi-camera episodes of the six arms into one LeRobotDataset v3.
 
 Each (robot, episode) pair draws its own path and randomization from a seed derived from the collection
 seed, so results are identical whatever the number of workers, shards or interruptions. Every episode is
@@ -37,7 +37,7 @@ from rtcn.data.merge import aggregate_into, differing_setting, quiet_progress, t
 from rtcn.errors import RtcnError, check_choice, check_positive
 from rtcn.hub_access import check_repo_id
 from rtcn.metrics import error_stats_cm
-from rtcn.robots import ROBOTS, WORKSPACE, robot_index, robot_task
+from rtcn.robots import ARM_JOINTS, ROBOTS, WORKSPACE, robot_index, robot_task
 from rtcn.sim.cameras import CAMERAS
 from rtcn.sim.env import DEFAULT_KP, ArmSim
 from rtcn.sim.randomization import DEFAULT_PARTS, DomainRandomizer, RandomizeSchedule, check_parts
@@ -599,6 +599,8 @@ def _collection_meta(config: CollectConfig, episode_tracking: list[dict[str, Any
         "kp": config.kp,
         "orientation": "held at the home pose (gripper down)",
     }
+    # observation.state has 7 joint slots for every arm; the first `arm_joints[robot]` are real, the rest 0.
+    meta["arm_joints"] = {robot: ARM_JOINTS[robot] for robot in config.robots}
     meta["tracking_error_cm"] = tracking_summary(episode_tracking)
     meta["episode_tracking_cm"] = episode_tracking
     return meta

@@ -1,4 +1,4 @@
-"""The four robosuite arms rtcn works with, and the world-frame workspace box they all reach."""
+"""The six robosuite single-arm manipulators rtcn works with, and the world-frame workspace box they all reach."""
 
 from dataclasses import dataclass
 
@@ -6,7 +6,13 @@ import numpy as np
 
 from rtcn.errors import RtcnError, check_choice
 
-ROBOTS: tuple[str, ...] = ("Panda", "Sawyer", "IIWA", "Jaco")
+# Appended, never reordered: a robot's position is its `observation.robot_index` in every dataset written.
+ROBOTS: tuple[str, ...] = ("Panda", "Sawyer", "IIWA", "Jaco", "Kinova3", "UR5e")
+
+# Arm joints of each robot. `observation.state` keeps one shape for every arm (7 joint slots + gripper): an arm
+# with fewer joints (UR5e: 6) fills the slots it has and leaves the rest at 0. The dataset's
+# meta/rtcn_collection.json records these counts, so a reader knows which slots are real.
+ARM_JOINTS: dict[str, int] = {"Panda": 7, "Sawyer": 7, "IIWA": 7, "Jaco": 7, "Kinova3": 7, "UR5e": 6}
 
 
 def robot_index(name: str) -> int:
@@ -38,6 +44,6 @@ class Workspace:
         return bool(np.all(p >= np.asarray(self.low) - tol) and np.all(p <= np.asarray(self.high) + tol))
 
 
-# Measured with benchmarks/workspace_reach.py (docs/RESULTS.md): all four arms reach every corner of this
+# Measured with benchmarks/workspace_reach.py (docs/RESULTS.md): all six arms reach every corner of this
 # box with the gripper held down to within the static tracking error.
 WORKSPACE = Workspace(low=(-0.20, -0.18, 0.90), high=(0.05, 0.20, 1.20))

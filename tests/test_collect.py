@@ -37,6 +37,20 @@ def test_collection_meta_records_config_and_tracking(tiny_dataset):
     assert meta["robots"] == list(ROBOTS)
     assert meta["controller"]["input_type"] == "absolute" and meta["controller"]["input_ref_frame"] == "world"
     assert set(meta["tracking_error_cm"]) == set(ROBOTS)
+    assert meta["arm_joints"] == {"Panda": 7, "Sawyer": 7, "IIWA": 7, "Jaco": 7, "Kinova3": 7, "UR5e": 6}
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_state_fills_the_arm_joint_slots_and_pads_the_rest(tiny_dataset, robot):
+    """One state shape for every arm: UR5e's 6 joints fill slots 0-5 and slot 6 stays 0; 7-joint arms fill all."""
+    _, root = tiny_dataset
+    ep = load_episode(root, ROBOTS.index(robot))
+    meta = json.loads((root / "meta" / "rtcn_collection.json").read_text())
+    joints, n = ep.state[:, :7], meta["arm_joints"][robot]
+    assert ep.state.shape == (TINY_FRAMES, 8)
+    assert np.ptp(joints[:, :n], axis=0).max() > 1e-3, f"{robot}'s joints did not move"
+    assert np.all(joints[:, n:] == 0.0)
+    assert np.all((ep.state[:, 7] >= 0) & (ep.state[:, 7] <= 1))
 
 
 @pytest.mark.parametrize("episode", range(len(ROBOTS)))

@@ -3,13 +3,13 @@
 from typing import Any
 
 IMAGE_KEY_PREFIX = "observation.images."
-STATE = "observation.state"  # 7 arm joint positions (rad) + gripper opening normalised to [0, 1]
+STATE = "observation.state"  # 7 arm joint slots (rad; 0 past the arm's joints) + gripper opening in [0, 1]
 EEF_POS = "observation.eef_pos"  # achieved end-effector position, world frame, metres
 EEF_QUAT = "observation.eef_quat"  # achieved end-effector orientation, world frame, (x, y, z, w)
 ROBOT_INDEX = "observation.robot_index"  # index into rtcn.robots.ROBOTS
 ACTION = "action"  # commanded absolute world-frame end-effector position (m) + gripper command in [-1, 1]
 
-N_ARM_JOINTS = 7
+N_ARM_JOINTS = 7  # joint slots of observation.state: the most any arm has (rtcn.robots.ARM_JOINTS)
 STATE_NAMES = [f"joint_{i}" for i in range(N_ARM_JOINTS)] + ["gripper"]
 ACTION_NAMES = ["x", "y", "z", "gripper"]
 

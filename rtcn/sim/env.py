@@ -23,8 +23,8 @@ from robosuite.utils.observables import sensor  # noqa: E402
 from scipy.spatial.transform import Rotation  # noqa: E402
 
 from rtcn.data.features import N_ARM_JOINTS  # noqa: E402
-from rtcn.errors import check_choice, check_positive  # noqa: E402
-from rtcn.robots import ROBOTS  # noqa: E402
+from rtcn.errors import RtcnError, check_choice, check_positive  # noqa: E402
+from rtcn.robots import ARM_JOINTS, ROBOTS  # noqa: E402
 from rtcn.sim.cameras import CAMERAS, camera_pose  # noqa: E402
 
 # Images upright (OpenCV convention) instead of OpenGL's bottom-up rows.
@@ -79,7 +79,7 @@ class Frame:
     """What one control step yields: the rendered views and the arm's achieved state."""
 
     images: dict[str, np.ndarray]  # camera -> (H, W, 3) uint8, upright
-    state: np.ndarray  # (8,) 7 arm joints + gripper opening in [0, 1]
+    state: np.ndarray  # (8,) 7 arm joint slots (0 past the arm's joints) + gripper opening in [0, 1]
     eef_pos: np.ndarray  # (3,) world frame, metres
     eef_quat: np.ndarray  # (4,) world frame, (x, y, z, w)
 
@@ -127,7 +127,11 @@ class ArmSim:
         self._obs = self.env.reset()
         self._arm = self.env.robots[0]
         self._eef_site = self.env.sim.model.site_name2id(self._arm.gripper["right"].important_sites["grip_site"])
-        self._arm_qpos_idx = np.asarray(self._arm._ref_joint_pos_indexes[:N_ARM_JOINTS])
+        self._arm_qpos_idx = np.asarray(self._arm._ref_joint_pos_indexes)
+        if len(self._arm_qpos_idx) != ARM_JOINTS[robot]:
+            raise RtcnError(
+                f"{robot} has {len(self._arm_qpos_idx)} arm joints; rtcn.robots.ARM_JOINTS says {ARM_JOINTS[robot]}"
+            )
         grip_joints = self._arm.gripper["right"].joints
         model = self.env.sim.model
         ids = [model.joint_name2id(j) for j in grip_joints]
@@ -205,10 +209,12 @@ class ArmSim:
         qpos = data.qpos
         grip = (qpos[self._grip_qpos_idx] - self._grip_range[:, 0]) / np.maximum(np.ptp(self._grip_range, axis=1), 1e-9)
         images = {cam: np.ascontiguousarray(self._obs[f"{cam}_image"]) for cam in self.cameras} if self.render else {}
+        joints = np.zeros(N_ARM_JOINTS)
+        joints[: len(self._arm_qpos_idx)] = qpos[self._arm_qpos_idx]
         quat = Rotation.from_matrix(data.site_xmat[self._eef_site].reshape(3, 3)).as_quat()
         return Frame(
             images=images,
-            state=np.concatenate([qpos[self._arm_qpos_idx], [np.clip(grip.mean(), 0.0, 1.0)]]).astype(np.float32),
+            state=np.concatenate([joints, [np.clip(grip.mean(), 0.0, 1.0)]]).astype(np.float32),
             eef_pos=np.array(data.site_xpos[self._eef_site], dtype=np.float32),
             eef_quat=quat.astype(np.float32),
         )
