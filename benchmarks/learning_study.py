@@ -17,6 +17,9 @@ machine, and measures the held-out end-effector error as it trains. Stages:
 - `tcn`: the TCN question at the defaults: supervised-only vs single-view triplet vs multi-view triplet vs
   n-pairs on held-out episodes, leave-one-robot-out (strict, and with the left-out arm's videos unlabelled
   for the TCN loss), and 10% of the episodes labelled.
+- `unseen-arm`: the levers for reading an arm never labelled (UR5e, on a six-arm collection): training on five
+  arms vs three, and the time-contrastive term on all six arms' video with UR5e's unlabelled (regression on
+  the labelled arms only), at the seed's weight and a lower one, single-view triplet and multi-view n-pairs.
 
 Each stage owns a section of docs/learning.md (between its BEGIN/END markers) and a figure; every number
 there is written by this script, with the command line that ran it. Per-variant results are saved as JSON
@@ -68,6 +71,7 @@ class Variant:
     batch: int = 32  # moments per step (each with its delta frames, every camera)
     offsets: list[int] | None = None  # frame offsets per moment; None: the config's observation_delta_indices
     exclude_robot: str | None = None  # leave-one-robot-out: never trained on (TCN nor regression)
+    only_robots: tuple[str, ...] | None = None  # train on these arms' episodes alone (with exclude_robot: held out)
     unlabelled_robot: str | None = None  # in the TCN loss, but never regressed
     label_fraction: float | None = None  # regress only this share of each arm's training episodes
     labelled_only: bool = False  # with label_fraction: sample only the labelled episodes (supervised baseline)
@@ -166,7 +170,50 @@ VIEW_COLOURS = [
         own_dataset=True,
     ),
 ]
-STAGES = {"screen": SCREEN, "tcn": TCN, "randomization": RANDOMIZATION, "colours-per-camera": VIEW_COLOURS}
+UNSEEN = "UR5e"  # the arm left out in stage unseen-arm: the one least like the others (6 joints)
+THREE_ARMS = ("Panda", "IIWA", "Jaco")
+TUNED_WEIGHT = {"tcn_weight": 0.1}
+UNSEEN_ARM = [
+    Variant("five-arms", "arms", "regression only on the five other arms", SUPERVISED, exclude_robot=UNSEEN),
+    Variant(
+        "three-arms",
+        "arms",
+        f"regression only on {', '.join(THREE_ARMS)}",
+        SUPERVISED,
+        exclude_robot=UNSEEN,
+        only_robots=THREE_ARMS,
+    ),
+    Variant(
+        "triplet-unlabelled",
+        "tcn on unlabelled video",
+        f"single-view triplet at the seed's weight 0.4 on all six arms, {UNSEEN}'s videos unlabelled",
+        TRIPLET,
+        batch=8,
+        unlabelled_robot=UNSEEN,
+    ),
+    Variant(
+        "triplet-unlabelled-w0.1",
+        "tcn on unlabelled video",
+        f"the same at weight 0.1, {UNSEEN}'s videos unlabelled",
+        TUNED_WEIGHT | {"tcn_loss": "triplet"},
+        batch=8,
+        unlabelled_robot=UNSEEN,
+    ),
+    Variant(
+        "npairs-shuffled-unlabelled",
+        "tcn on unlabelled video",
+        f"multi-view n-pairs at 0.4, colour channels shuffled per image, {UNSEEN}'s videos unlabelled",
+        NPAIRS_SHUFFLED,
+        unlabelled_robot=UNSEEN,
+    ),
+]
+STAGES = {
+    "screen": SCREEN,
+    "tcn": TCN,
+    "randomization": RANDOMIZATION,
+    "colours-per-camera": VIEW_COLOURS,
+    "unseen-arm": UNSEEN_ARM,
+}
 STAGE_NOTES = {  # what a stage's data sentence does not say
     "randomization": "The data above is the `all` variant's; each other variant trains and is held out on its own "
     "dataset (`--variant-roots`), collected with the same plan and seed, so the same motions and the same "
@@ -315,6 +362,8 @@ def run_variant(data: StudyData, variant: Variant, budget_s: float, n_evals: int
     """Train one variant for `budget_s` seconds of optimisation (evaluation time excluded)."""
     torch.manual_seed(seed)
     train = [ep for ep in data.train if data.robots[ep] != variant.exclude_robot]
+    if variant.only_robots is not None:
+        train = [ep for ep in train if data.robots[ep] in variant.only_robots]
     label_episodes = None
     if variant.unlabelled_robot is not None:
         label_episodes = [ep for ep in train if data.robots[ep] != variant.unlabelled_robot]

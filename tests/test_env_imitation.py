@@ -42,3 +42,20 @@ def test_lerobot_eval_runs_several_episodes_in_batches(two_episode_dataset, tmp_
     for seed, sum_reward in enumerate(metrics["sum_rewards"]):
         assert sum_reward == pytest.approx(expected[seed % 2], abs=1e-3), (seed, metrics["sum_rewards"], expected)
     assert len(list((out / "videos").rglob("*.mp4"))) >= 3
+
+
+def test_env_watches_and_acts_with_the_new_arms(tiny_dataset):
+    """UR5e (6 joints) watched, Kinova3 acting: the env's state keeps the one 8-slot layout, and the target
+    follows the source's true path to within a few cm."""
+    repo_id, root = tiny_dataset
+    env = gym.make(
+        f"{GYM_NAMESPACE}/{GYM_TASK}", root=root, repo_id=repo_id, source_robot="UR5e", target_robot="Kinova3"
+    )
+    obs, info = env.reset(seed=0)
+    true = load_episode(root, info["episode_index"], repo_id).eef_pos
+    assert obs["agent_pos"].shape == (8,)
+    for target_pos in true:
+        obs, _, terminated, _, info = env.step(np.append(target_pos, -1.0))
+    assert terminated and obs["agent_pos"].shape == (8,)
+    assert info["mean_distance_cm"] < 2.0, info
+    env.close()

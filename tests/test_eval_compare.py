@@ -133,7 +133,10 @@ def test_comparison_md_has_one_row_per_run_from_its_metrics(compared):
         (["--policy", "early"], "--policy 'early': expected NAME=CKPT"),
         (["--loo", "Jaco=x"], "--loo 'Jaco=x': expected ROBOT=NAME=CKPT"),
         (["--loo", "Baxter=x=runs/x"], "unknown robot 'Baxter'; valid: Panda, Sawyer, IIWA, Jaco, Kinova3, UR5e"),
-        (["--policy", "a=runs/a", "--targets", "R2D2"], "unknown robot 'R2D2'; valid: Panda, Sawyer, IIWA, Jaco, Kinova3, UR5e"),
+        (
+            ["--policy", "a=runs/a", "--targets", "R2D2"],
+            "unknown robot 'R2D2'; valid: Panda, Sawyer, IIWA, Jaco, Kinova3, UR5e",
+        ),
         ([], "nothing to compare: pass --policy NAME=CKPT and/or --loo ROBOT=NAME=CKPT"),
     ],
 )
@@ -184,4 +187,7 @@ def test_episodes_exclude_robot_and_unknown_robot(three_per_robot, capsys):
     expected = [ep for ep, robot in sorted(table.items()) if robot != "Jaco"]
     assert _printed(capsys, "--root", str(three_per_robot), "--exclude-robot", "Jaco") == expected
     assert rtcn_main(["episodes", "--root", str(three_per_robot), "--exclude-robot", "Baxter"]) == 2
-    assert capsys.readouterr().err == "rtcn episodes: error: unknown robot 'Baxter'; valid: Panda, Sawyer, IIWA, Jaco, Kinova3, UR5e\n"
+    assert (
+        capsys.readouterr().err
+        == "rtcn episodes: error: unknown robot 'Baxter'; valid: Panda, Sawyer, IIWA, Jaco, Kinova3, UR5e\n"
+    )

@@ -8,7 +8,7 @@ import pytest
 from rtcn.cli.main import main
 from rtcn.cli.replay import replay_episode
 from rtcn.sim.env import ArmSim
-from rtcn.sim.replay import replay_trajectory
+from rtcn.sim.replay import SimPool, replay_trajectory
 
 
 def test_replay_on_own_robot_tracks_within_a_few_cm(tiny_dataset, tmp_path):
@@ -87,3 +87,18 @@ def test_settle_renders_nothing_and_changes_nothing_after():
     for plain, off in zip(*runs, strict=True):
         np.testing.assert_array_equal(plain.eef_pos, off.eef_pos)
         np.testing.assert_array_equal(plain.images["front"], off.images["front"])
+
+
+def test_pooled_simulator_replays_bit_for_bit_like_a_new_one():
+    """The eval's SimPool resets one simulator per target instead of building one per replay: after another
+    path (and with cameras, rendered frames too), a replay on the reset simulator equals a new simulator's."""
+    line = np.linspace([-0.15, -0.1, 1.0], [0.0, 0.1, 1.1], 12)
+    other = np.linspace([0.0, 0.15, 0.95], [-0.2, -0.15, 1.15], 12)
+    robot = "UR5e"
+    fresh = replay_trajectory(robot, line, cameras=["front"], image_size=32)
+    with SimPool() as pool:
+        replay_trajectory(robot, other, cameras=["front"], image_size=32, pool=pool)
+        pooled = replay_trajectory(robot, line, cameras=["front"], image_size=32, pool=pool)
+        assert len(pool) == 1  # the second replay reused the first one's simulator
+    assert np.array_equal(pooled.achieved, fresh.achieved)
+    assert np.array_equal(pooled.images["front"], fresh.images["front"])

@@ -49,7 +49,7 @@ from rtcn.metrics import error_stats_cm
 from rtcn.policies.tcn.inference import TCNRunner
 from rtcn.robots import ROBOTS
 from rtcn.runs.checkpoint import Checkpoint, load_checkpoint, training_episodes
-from rtcn.sim.replay import ReplayResult, replay_trajectory
+from rtcn.sim.replay import ReplayResult, SimPool, replay_trajectory
 
 METRICS_FILE = "metrics.json"
 
@@ -154,6 +154,7 @@ class _EvalContext:
     mean_position: np.ndarray
     trained: set[int]
     floors: FloorCache
+    sims: SimPool = field(default_factory=SimPool)  # one simulator per target and camera set, reset per replay
     errors: PathErrors = field(default_factory=PathErrors)
     align: dict[tuple, list[Alignment]] = field(default_factory=dict)
 
@@ -161,12 +162,14 @@ class _EvalContext:
         """Robot B follows `path` as `rtcn replay` does, with the policy's held gripper command."""
         gripper = np.full(len(path), self.gripper_cmd)
         cameras = self.cameras if render else []
-        return replay_trajectory(robot, path, gripper, cameras, self.index.image_size, fps=self.index.fps)
+        return replay_trajectory(
+            robot, path, gripper, cameras, self.index.image_size, fps=self.index.fps, pool=self.sims
+        )
 
     def floor(self, episode: int, target: str, true: np.ndarray) -> np.ndarray:
         """Robot B replaying the true path: the same for every policy, so from the (maybe shared) cache."""
         key = FloorKey.of(self.index.repo_id, episode, target, self.index.fps, self.gripper_cmd, true)
-        return self.floors.achieved(key, true, self.index.image_size)
+        return self.floors.achieved(key, true, self.index.image_size, pool=self.sims)
 
 
 @dataclass
@@ -287,18 +290,19 @@ def evaluate(cfg: CrossRobotEvalConfig, floors: FloorCache | None = None) -> tup
     sample: EpisodeResult | None = None
     episode_records, pair_records, predictions = [], [], []
     progress = tqdm(total=len(episodes) * len(cfg.targets), desc="eval (episode x target)", unit="pair")
-    for ep_index in episodes:
-        record, episode = _evaluate_episode(ctx, ep_index)
-        episode_records.append(record)
-        predictions = list(episode.predictions)
-        if sample is None:
-            sample = episode.result
-        for target in cfg.targets:
-            pair, imitation = _evaluate_pair(ctx, episode, target)
-            pair_records.append(pair)
-            if sample is episode.result:
-                sample.imitations[target] = imitation
-            progress.update()
+    with ctx.sims:  # the simulators close when the last pair is done, or on an error
+        for ep_index in episodes:
+            record, episode = _evaluate_episode(ctx, ep_index)
+            episode_records.append(record)
+            predictions = list(episode.predictions)
+            if sample is None:
+                sample = episode.result
+            for target in cfg.targets:
+                pair, imitation = _evaluate_pair(ctx, episode, target)
+                pair_records.append(pair)
+                if sample is episode.result:
+                    sample.imitations[target] = imitation
+                progress.update()
     progress.close()
 
     index, trained = ctx.index, ctx.trained

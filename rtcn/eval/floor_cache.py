@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from rtcn.errors import RtcnError
-from rtcn.sim.replay import replay_trajectory
+from rtcn.sim.replay import SimPool, replay_trajectory
 
 FLOOR_CACHE_FILE = "floor_cache.json"
 CACHE_VERSION = 1  # bump when the replay's physics or control changes, so old files are not reused
@@ -55,12 +55,13 @@ class FloorCache:
     def __len__(self) -> int:
         return len(self._achieved)
 
-    def achieved(self, key: FloorKey, true: np.ndarray, image_size: int) -> np.ndarray:
-        """Robot `key.target`'s achieved path replaying `true`, replayed only the first time `key` is asked."""
+    def achieved(self, key: FloorKey, true: np.ndarray, image_size: int, pool: SimPool | None = None) -> np.ndarray:
+        """Robot `key.target`'s achieved path replaying `true`, replayed only the first time `key` is asked
+        (on `pool`'s simulator when given)."""
         name = key.name()
         if name not in self._achieved:
             gripper = np.full(len(true), key.held_gripper)
-            replay = replay_trajectory(key.target, true, gripper, [], image_size, fps=key.fps)
+            replay = replay_trajectory(key.target, true, gripper, [], image_size, fps=key.fps, pool=pool)
             self._achieved[name] = replay.achieved
             self.replays += 1
         return self._achieved[name]

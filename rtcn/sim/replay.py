@@ -1,9 +1,11 @@
-"""Replay a world-frame end-effector trajectory on any of the four arms and measure how closely it tracks.
+"""Replay a world-frame end-effector trajectory on any of the six arms and measure how closely it tracks.
 
 This is the seed paper's action replay; replaying robot A's *true* path on robot B is the floor that
 learned imitation is measured against.
 """
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
@@ -33,6 +35,47 @@ def settle(sim: ArmSim, target: np.ndarray, gripper: float, fps: int) -> None:
             sim.step(start + s * (np.asarray(target, dtype=np.float64) - start), gripper)
 
 
+class SimPool:
+    """One simulator per (robot, cameras, image size, fps, kp), reset between replays instead of rebuilt.
+
+    Building a robosuite environment costs 1-4 s, as long as an unrendered 60-frame replay; an eval replays
+    every target several times. A reset arm replays a path bit for bit as a new one does
+    (tests/test_replay.py checks it), so the pool changes no number, only the time.
+    """
+
+    def __init__(self) -> None:
+        self._sims: dict[tuple, ArmSim] = {}
+
+    def __len__(self) -> int:
+        return len(self._sims)
+
+    @contextmanager
+    def sim(self, robot: str, cameras: list[str], image_size: int, fps: int, kp: float) -> Iterator[ArmSim]:
+        key = (robot, tuple(cameras), image_size, fps, kp)
+        if key in self._sims:
+            self._sims[key].reset()
+        else:
+            self._sims[key] = ArmSim(robot, list(cameras), image_size, fps, kp=kp)
+        yield self._sims[key]
+
+    def close(self) -> None:
+        for sim in self._sims.values():
+            sim.close()
+        self._sims.clear()
+
+    def __enter__(self) -> "SimPool":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+@contextmanager
+def _fresh_sim(robot: str, cameras: list[str], image_size: int, fps: int, kp: float) -> Iterator[ArmSim]:
+    with ArmSim(robot, list(cameras), image_size, fps, kp=kp) as sim:
+        yield sim
+
+
 def replay_trajectory(
     robot: str,
     targets: np.ndarray,
@@ -44,12 +87,16 @@ def replay_trajectory(
     fps: int = 20,
     kp: float = DEFAULT_KP,
     show_progress: bool = False,
+    pool: SimPool | None = None,
 ) -> ReplayResult:
-    """Drive `robot` through `targets` (T, 3) with absolute world-frame OSC, rendering `cameras`."""
+    """Drive `robot` through `targets` (T, 3) with absolute world-frame OSC, rendering `cameras`; with `pool`,
+    on its (reset) simulator for these settings rather than a new one. A randomized replay changes the model's
+    colours, lights and cameras, so it always gets a new simulator."""
     targets = np.asarray(targets, dtype=np.float64)
     gripper = np.full(len(targets), -1.0) if gripper is None else np.asarray(gripper, dtype=np.float64)
     schedule = RandomizeSchedule.parse(randomize)
-    with ArmSim(robot, list(cameras), image_size, fps, kp=kp) as sim:
+    make = pool.sim if pool is not None and not schedule.every else _fresh_sim
+    with make(robot, list(cameras), image_size, fps, kp) as sim:
         settle(sim, targets[0], gripper[0], fps)
         randomizer = DomainRandomizer(sim.sim, sim.cameras, seed) if schedule.every else None
         achieved, frames = [], {cam: [] for cam in cameras}

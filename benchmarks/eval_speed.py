@@ -1,0 +1,89 @@
+"""Cross-robot eval speed: a git ref's `rtcn eval` against the working tree's, same data, same machine, one run.
+
+    python benchmarks/eval_speed.py --root DATASET --policy CKPT --episodes 0 1 [--ref REF] [--targets ROBOT ...]
+
+The ref is checked out with `git worktree` into a temporary folder and its `rtcn eval` runs with PYTHONPATH
+pointing there (the same venv); then the working tree's, with the same arguments. Each is timed from process
+start to exit. The table gives pairs (episode x target) per minute of both, the speed-up, and whether every
+number the two metrics.json share is identical (paths and the config aside).
+"""
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from results import markdown_table, write_section
+
+REPO = Path(__file__).resolve().parents[1]
+TITLE = "Eval speed: previous code vs this tree"
+IGNORED = {"config", "outputs", "dataset", "policy", "baseline_policy"}  # paths and settings, not measurements
+
+
+def run_eval(code: Path, args: argparse.Namespace, out: Path) -> float:
+    """Wall seconds of one `rtcn eval` from the code at `code` (process start to exit)."""
+    cmd = [sys.executable, "-m", "rtcn.cli.main", "eval", "--policy", str(args.policy), "--root", str(args.root)]
+    cmd += ["--out", str(out), "--episodes", *map(str, args.episodes), "--targets", *args.targets]
+    env = os.environ | {"PYTHONPATH": str(code), "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    start = time.perf_counter()
+    subprocess.run(cmd, cwd=code, env=env, check=True, stdout=subprocess.DEVNULL)
+    return time.perf_counter() - start
+
+
+def differences(old: object, new: object, where: str = "") -> list[str]:
+    """Paths of the numbers that differ between two metrics.json trees (keys only one side has are skipped)."""
+    if isinstance(old, dict) and isinstance(new, dict):
+        keys = [k for k in old if k in new and not (where == "" and k in IGNORED)]
+        return [d for k in keys for d in differences(old[k], new[k], f"{where}/{k}")]
+    if isinstance(old, list) and isinstance(new, list):
+        if len(old) != len(new):
+            return [f"{where} (length {len(old)} vs {len(new)})"]
+        return [d for i, (a, b) in enumerate(zip(old, new, strict=True)) for d in differences(a, b, f"{where}[{i}]")]
+    return [] if old == new else [f"{where}: {old} vs {new}"]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--root", type=Path, required=True, help="an rtcn dataset")
+    parser.add_argument("--policy", type=Path, required=True, help="a tcn checkpoint (run folder or pretrained_model)")
+    parser.add_argument("--episodes", type=int, nargs="+", required=True)
+    parser.add_argument("--targets", nargs="+", default=["Panda", "Sawyer", "IIWA", "Jaco"])
+    parser.add_argument("--ref", default="HEAD", help="the git ref of the previous code")
+    args = parser.parse_args()
+    args.root, args.policy = args.root.resolve(), args.policy.resolve()
+    pairs = len(args.episodes) * len(args.targets)
+    with tempfile.TemporaryDirectory(prefix="rtcn_eval_speed_") as tmp:
+        old_code = Path(tmp) / "ref"
+        subprocess.run(["git", "worktree", "add", "--detach", str(old_code), args.ref], cwd=REPO, check=True)
+        try:
+            commit = subprocess.run(
+                ["git", "rev-parse", "--short", args.ref], cwd=REPO, check=True, capture_output=True, text=True
+            ).stdout.strip()
+            old_s = run_eval(old_code, args, Path(tmp) / "old")
+            new_s = run_eval(REPO, args, Path(tmp) / "new")
+            old, new = (json.loads((Path(tmp) / n / "metrics.json").read_text()) for n in ("old", "new"))
+        finally:
+            subprocess.run(["git", "worktree", "remove", "--force", str(old_code)], cwd=REPO, check=True)
+    diffs = differences(old, new)
+    rows = [
+        [f"`{args.ref}` ({commit})", f"{old_s:.0f}", f"{pairs / old_s * 60:.2f}", "1.00x"],
+        ["this tree", f"{new_s:.0f}", f"{pairs / new_s * 60:.2f}", f"{old_s / new_s:.2f}x"],
+    ]
+    same = "every shared number identical" if not diffs else f"{len(diffs)} numbers differ: " + "; ".join(diffs[:5])
+    body = (
+        f"`rtcn eval` of `{args.policy.name}` on {len(args.episodes)} episodes x {len(args.targets)} targets "
+        f"({pairs} pairs), default settings, one process each, timed from start to exit on this machine "
+        f"({os.cpu_count()} cores). metrics.json: {same}.\n\n"
+        + markdown_table(["code", "wall time (s)", "pairs per minute", "speed-up"], rows)
+    )
+    command = " ".join(["python benchmarks/eval_speed.py", *sys.argv[1:]])
+    write_section(TITLE, body, command=command)
+    print(body)
+
+
+if __name__ == "__main__":
+    main()

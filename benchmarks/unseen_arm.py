@@ -1,0 +1,169 @@
+"""The unseen-arm table: each leave-one-arm-out fold of recipes/unseen_arm.sh, unseen arm against seen arms.
+
+    python benchmarks/unseen_arm.py --out outputs/unseen_arm --folds UR5e Kinova3 Jaco Panda [--title T]
+
+Reads OUT/eval/no_<ARM>/unseen/metrics.json (the left-out arm watched, every target imitating) and
+OUT/eval/no_<ARM>/seen/metrics.json (the same policy watching its training arms' held-out episodes), writes the
+table and a figure (docs/figures/unseen_arm.png) into docs/RESULTS.md and checks them against issue 16's goals.
+"""
+
+import argparse
+from pathlib import Path
+
+from results import RESULTS_PATH, markdown_table, write_section
+
+from rtcn.eval.metrics_schema import MEAN_POSITION, UNSMOOTHED, ErrorStats, EvalMetrics, OverallErrors
+
+FIGURE = RESULTS_PATH.parent / "figures" / "unseen_arm.png"
+GOAL_MEDIAN_CM, GOAL_RATIO, GOAL_IMITATION_OVER_FLOOR = 2.0, 1.5, 2.0
+
+
+def _cm(stats: ErrorStats) -> str:
+    return f"{stats.median:.2f} / {stats.mean:.2f}"
+
+
+def fold_row(arm: str, unseen: EvalMetrics, seen: EvalMetrics) -> dict:
+    """The numbers of one fold: prediction smoothed and raw (median, mean), imitation / floor, unseen / seen."""
+    u, s = unseen.aggregate.overall, seen.aggregate.overall
+    return {
+        "arm": arm,
+        "unseen": u,
+        "seen": s,
+        "ratio": u.prediction_cm.median / s.prediction_cm.median,
+        "step": unseen.policy.step,
+        "episodes": (len(unseen.evaluated_episodes), len(seen.evaluated_episodes)),
+    }
+
+
+def _raw(table: OverallErrors) -> ErrorStats:
+    return table.baselines[UNSMOOTHED].prediction_cm
+
+
+def table(rows: list[dict]) -> str:
+    header = [
+        "left-out arm",
+        "unseen: prediction smoothed, median / mean (cm)",
+        "unseen: raw, median / mean (cm)",
+        "unseen: mean-position baseline, median (cm)",
+        "unseen as source: imitation / floor (cm, means)",
+        "imitation / floor",
+        "seen arms: prediction smoothed, median / mean (cm)",
+        "seen arms: raw, median / mean (cm)",
+        "unseen / seen (smoothed medians)",
+        "episodes (unseen, seen)",
+        "checkpoint step",
+    ]
+    body = []
+    for r in rows:
+        u, s = r["unseen"], r["seen"]
+        body.append(
+            [
+                r["arm"],
+                _cm(u.prediction_cm),
+                _cm(_raw(u)),
+                f"{u.baselines[MEAN_POSITION].prediction_cm.median:.2f}",
+                f"{u.imitation_cm.mean:.2f} / {u.floor_cm.mean:.2f}",
+                f"{u.imitation_over_floor:.2f}",
+                _cm(s.prediction_cm),
+                _cm(_raw(s)),
+                f"{r['ratio']:.2f}",
+                f"{r['episodes'][0]}, {r['episodes'][1]}",
+                str(r["step"]),
+            ]
+        )
+    return markdown_table(header, body)
+
+
+def goals(rows: list[dict]) -> str:
+    """One line per goal of issue 16: met or missed, by how much, per fold."""
+
+    def verdict(name: str, values: dict[str, float], limit: float) -> str:
+        worst = max(values, key=values.get)
+        met = all(v <= limit for v in values.values())
+        per_arm = ", ".join(f"{arm} {v:.2f}" for arm, v in values.items())
+        state = "met" if met else f"missed (worst: {worst}, {values[worst] / limit:.1f}x the goal)"
+        return f"- {name} at most {limit:g}: {per_arm}: **{state}**"
+
+    return "\n".join(
+        [
+            "Goals (issue 16):",
+            verdict(
+                "unseen smoothed prediction median (cm)",
+                {r["arm"]: r["unseen"].prediction_cm.median for r in rows},
+                GOAL_MEDIAN_CM,
+            ),
+            verdict("unseen / seen (smoothed medians)", {r["arm"]: r["ratio"] for r in rows}, GOAL_RATIO),
+            verdict(
+                "imitation / floor, unseen arm as the source",
+                {r["arm"]: r["unseen"].imitation_over_floor for r in rows},
+                GOAL_IMITATION_OVER_FLOOR,
+            ),
+        ]
+    )
+
+
+def plot(rows: list[dict], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    x = np.arange(len(rows))
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    bars = {
+        "unseen arm, smoothed": [r["unseen"].prediction_cm.median for r in rows],
+        "seen arms, smoothed": [r["seen"].prediction_cm.median for r in rows],
+        "unseen arm, mean position": [r["unseen"].baselines[MEAN_POSITION].prediction_cm.median for r in rows],
+    }
+    for i, (label, values) in enumerate(bars.items()):
+        ax.bar(x + (i - 1) * 0.27, values, 0.27, label=label)
+    ax.axhline(GOAL_MEDIAN_CM, color="k", linestyle="--", linewidth=1, label=f"goal {GOAL_MEDIAN_CM:g} cm")
+    ax.set_xticks(x, [f"{r['arm']} left out" for r in rows])
+    ax.set_ylabel("prediction error, median over frames (cm)")
+    ax.set_title("leave one arm out: reading an arm never trained on")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--out", type=Path, required=True, help="the recipe's OUT folder")
+    parser.add_argument("--folds", nargs="+", required=True, metavar="ARM", help="left-out arms, in table order")
+    parser.add_argument("--title", default="Unseen-arm benchmark (leave one arm out)")
+    parser.add_argument("--command", default=None, help="the command line the section names")
+    args = parser.parse_args()
+    rows = []
+    for arm in args.folds:
+        evals = args.out / "eval" / f"no_{arm}"
+        rows.append(
+            fold_row(
+                arm,
+                EvalMetrics.load(evals / "unseen" / "metrics.json"),
+                EvalMetrics.load(evals / "seen" / "metrics.json"),
+            )
+        )
+    plot(rows, FIGURE)
+    times = args.out / "wall_times.md"
+    body = "\n\n".join(
+        [
+            "Each fold: the default recipe (regression only, `recipes/train_supervised.sh`) trained on the other arms' "
+            "training episodes (LeRobot's split: the last 10% of each arm held out), the checkpoint with the lowest "
+            "held-out error on those arms (`rtcn best-checkpoint`); then `rtcn eval --holdout-robot ARM` on the left-out "
+            "arm's held-out episodes onto every target, and `rtcn eval` on the seen arms' held-out episodes. Smoothed: "
+            "the 2 Hz zero-phase low-pass path robot B follows (`--smoothing-hz`); raw: the per-frame prediction.",
+            f"![unseen vs seen](figures/{FIGURE.name})",
+            table(rows),
+            goals(rows),
+            *(["Wall times:\n\n" + times.read_text().strip()] if times.exists() else []),
+        ]
+    )
+    write_section(args.title, body, command=args.command)
+    print(body)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,72 @@
+#!/usr/bin/env bash
+# Unseen-arm benchmark: leave-one-arm-out over the six arms. For each left-out arm X in FOLDS, the default
+# recipe (regression only, recipes/train_supervised.sh) trains on the other five arms' training episodes; then
+# `rtcn eval` watches X's held-out episodes (X is the only source) and replays them on every target, and a second
+# eval scores the same policy on its seen arms' held-out episodes (replayed on X). benchmarks/unseen_arm.py writes
+# the table (unseen vs seen, raw and smoothed, imitation / floor) into docs/RESULTS.md. Sized for one session
+# on 2 CPU cores: STEPS steps per fold (the table says so).
+#
+#   bash recipes/unseen_arm.sh
+#   EPISODES=3 FRAMES=12 STEPS=2 FOLDS="UR5e Panda" RESULTS_TITLE= OUT=/tmp/unseen bash recipes/unseen_arm.sh  # smoke
+#
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+OUT=${OUT:-outputs/unseen_arm}
+EPISODES=${EPISODES:-16}        # per arm
+FRAMES=${FRAMES:-60}
+IMAGE_SIZE=${IMAGE_SIZE:-128}
+WORKERS=${WORKERS:-2}
+STEPS=${STEPS:-1200}
+FOLDS=${FOLDS:-"UR5e Kinova3 Jaco Panda"}
+EVAL_SPLIT=0.1                  # rtcn train's split: the last ceil(EPISODES / 10) episodes of each arm are held out
+RESULTS_TITLE=${RESULTS_TITLE-"Unseen-arm benchmark (leave one arm out; ${EPISODES} episodes x ${FRAMES} frames per arm, ${STEPS} steps per fold)"}
+REPO_ID=local/rtcn_unseen
+PY=${PY:-.venv/bin/python}
+RTCN=${RTCN:-.venv/bin/rtcn}
+export MUJOCO_GL=${MUJOCO_GL:-egl}
+
+DATA=${DATA:-$OUT/dataset}
+TIMES="$OUT/wall_times.md"
+mkdir -p "$OUT"
+[ -f "$TIMES" ] || printf '| stage | wall time (min) |\n|---|---|\n' > "$TIMES"  # a resumed run appends
+stage() {  # stage NAME CMD...: run CMD, log its wall time
+  local name=$1 start=$SECONDS
+  shift
+  echo "=== $name"
+  "$@"
+  printf '| %s | %.1f |\n' "$name" "$(echo "($SECONDS - $start) / 60" | bc -l)" >> "$TIMES"
+}
+
+if [ ! -f "$DATA/meta/rtcn_collection.json" ]; then
+  rm -rf "$DATA"  # an unfinished collection: start over
+  stage "collect" "$RTCN" collect --root "$DATA" --repo-id "$REPO_ID" --episodes "$EPISODES" --frames "$FRAMES" \
+    --robots Panda Sawyer IIWA Jaco Kinova3 UR5e --image-size "$IMAGE_SIZE" --cameras front side \
+    --randomize every-frame --workers "$WORKERS"
+fi
+
+for ARM in $FOLDS; do
+  RUN="$OUT/train/no_$ARM"
+  if [ ! -e "$RUN/best_checkpoint.json" ]; then
+    rm -rf "$RUN"  # an unfinished run: start over
+    TRAIN=$("$RTCN" episodes --root "$DATA" --exclude-robot "$ARM")
+    STEPS=$STEPS RTCN=$RTCN stage "train no_$ARM" bash recipes/train_supervised.sh "$DATA" "$RUN" \
+      "--dataset.episodes=[$TRAIN]"
+  fi
+  UNSEEN=$("$RTCN" episodes --root "$DATA" --robots "$ARM" --held-out "$EVAL_SPLIT")
+  SEEN=$("$RTCN" episodes --root "$DATA" --exclude-robot "$ARM" --held-out "$EVAL_SPLIT")
+  [ -f "$OUT/eval/no_$ARM/unseen/metrics.json" ] || stage "eval no_$ARM, $ARM watched" \
+    "$RTCN" eval --policy "$RUN" --root "$DATA" --out "$OUT/eval/no_$ARM/unseen" --holdout-robot "$ARM" \
+    --episodes ${UNSEEN//,/ }
+  [ -f "$OUT/eval/no_$ARM/seen/metrics.json" ] || stage "eval no_$ARM, seen arms watched" \
+    "$RTCN" eval --policy "$RUN" --root "$DATA" --out "$OUT/eval/no_$ARM/seen" --targets "$ARM" \
+    --episodes ${SEEN//,/ }
+done
+
+cat "$TIMES"
+if [ -n "$RESULTS_TITLE" ]; then
+  SETTINGS="EPISODES=$EPISODES FRAMES=$FRAMES IMAGE_SIZE=$IMAGE_SIZE WORKERS=$WORKERS STEPS=$STEPS FOLDS=\"$FOLDS\" OUT=$OUT"
+  # shellcheck disable=SC2086
+  "$PY" benchmarks/unseen_arm.py --out "$OUT" --folds $FOLDS --title "$RESULTS_TITLE" \
+    --command "$SETTINGS bash recipes/unseen_arm.sh"
+fi
