@@ -3,6 +3,7 @@ table sits in a section that the script which measured it wrote, with its comman
 
 import argparse
 import dataclasses
+import json
 import re
 import shlex
 from pathlib import Path
@@ -11,6 +12,7 @@ import pytest
 
 from rtcn.cli.main import build_parser
 from rtcn.policies.tcn.configuration_tcn import TCNConfig
+from rtcn.pretrained import DEFAULT_POLICY
 
 REPO = Path(__file__).resolve().parent.parent
 README = REPO / "README.md"
@@ -78,6 +80,18 @@ def test_every_readme_rtcn_flag_exists_in_its_parser():
 
 # Flags lerobot's own parser reads before the policy config (the choice of class, a saved policy, plugins).
 LEROBOT_POLICY_FLAGS = {"type", "path", "discover_packages_path"}
+
+
+def test_readme_opening_says_what_the_shipped_policy_is():
+    """The opening paragraph names the model by what the shipped config trains: a regressor, with the
+    time-contrastive term's weight as config.json records it."""
+    opening = README.read_text().split("\n## ", 1)[0]
+    config = json.loads((DEFAULT_POLICY / "config.json").read_text())
+    words = " ".join(opening.split())
+    assert "image-to-position regressor" in words
+    assert f"its time-contrastive term has weight {config['tcn_weight']:g}" in words
+    if config["tcn_weight"] == 0:
+        assert "The shipped policy is the regressor alone" in words
 
 
 def test_every_readme_policy_flag_is_a_tcn_config_field():

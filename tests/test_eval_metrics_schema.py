@@ -8,10 +8,11 @@ import numpy as np
 import pytest
 
 from rtcn.errors import RtcnError
-from rtcn.eval.cross_robot import MEAN_POSITION, PathErrors, _aggregate
+from rtcn.eval.cross_robot import MEAN_POSITION, UNSMOOTHED, PathErrors, _aggregate
 from rtcn.eval.metrics_schema import (
     SCHEMA_VERSION,
     Alignment,
+    BaselineErrors,
     BaselineImitation,
     BaselinePrediction,
     DatasetRecord,
@@ -22,7 +23,7 @@ from rtcn.eval.metrics_schema import (
     PairRecord,
     PolicyRecord,
 )
-from rtcn.hub.policy_card import evaluation_summary
+from rtcn.hub.policy_card import ErrorRow, evaluation_summary
 
 
 def _metrics() -> EvalMetrics:
@@ -169,15 +170,24 @@ def test_load_names_what_does_not_fit(tmp_path: Path):
         EvalMetrics.load(path)
 
 
-def test_policy_card_errors_are_the_overall_table(tmp_path: Path):
+def test_policy_card_errors_are_the_overall_table_smoothed_rows_beside_raw(tmp_path: Path):
+    """The card's rows: prediction and imitation marked smoothed with the `unsmoothed` baseline's numbers as
+    their raw columns (not a row of their own); floor and mean position are never smoothed."""
     metrics = _metrics()
-    summary = evaluation_summary(metrics.save(tmp_path / "metrics.json"))
     overall = metrics.aggregate.overall
-    assert summary["episodes"] == 1 and summary["held_out"] == 1
-    assert summary["errors"] == {
-        "prediction": overall.prediction_cm,
-        "imitation": overall.imitation_cm,
-        "floor": overall.floor_cm,
-        "mean_position_prediction": overall.baselines[MEAN_POSITION].prediction_cm,
-        "mean_position_imitation": overall.baselines[MEAN_POSITION].imitation_cm,
-    }
+    frame_by_frame = BaselineErrors(overall.floor_cm, overall.imitation_cm)  # any two distinct tables
+    overall.baselines[UNSMOOTHED] = frame_by_frame
+    summary = evaluation_summary(metrics.save(tmp_path / "metrics.json"))
+    assert summary["episodes"] == 1 and summary["held_out"] == 1 and summary["smoothing_hz"] == 2.0
+    mean_position = overall.baselines[MEAN_POSITION]
+    assert summary["rows"] == [
+        ErrorRow("prediction", overall.prediction_cm, True, frame_by_frame.prediction_cm),
+        ErrorRow("imitation", overall.imitation_cm, True, frame_by_frame.imitation_cm),
+        ErrorRow("floor", overall.floor_cm, False),
+        ErrorRow("mean_position_prediction", mean_position.prediction_cm, False),
+        ErrorRow("mean_position_imitation", mean_position.imitation_cm, False),
+    ]
+    metrics.config["smoothing_hz"] = 0.0
+    del overall.baselines[UNSMOOTHED]
+    rows = evaluation_summary(metrics.save(tmp_path / "raw.json"))["rows"]
+    assert [(row.smoothed, row.raw) for row in rows] == [(False, None)] * 5

@@ -18,6 +18,7 @@ from rtcn.cli.main import main
 from rtcn.errors import RtcnError
 from rtcn.eval.metrics_schema import EvalMetrics
 from rtcn.hub import PolicyPushConfig, push_policy
+from rtcn.hub.policy_card import TCN_TAG
 from rtcn.policies.tcn import TCNPolicy
 from rtcn.policies.tcn.inference import load_tcn
 from rtcn.runs.checkpoint import resolve_checkpoint
@@ -41,7 +42,7 @@ def eval_metrics(run_dir: Path, tiny_dataset, tmp_path_factory) -> Path:
     """The metrics.json a real `rtcn eval` of the run wrote (two source episodes, one target)."""
     out = tmp_path_factory.mktemp("card_eval") / "eval"
     argv = ["eval", "--policy", str(run_dir), "--root", str(tiny_dataset[1]), "--out", str(out)]
-    assert main([*argv, "--episodes", "0", "1", "--targets", "Panda", "--smoothing-hz", "0"]) == 0
+    assert main([*argv, "--episodes", "0", "1", "--targets", "Panda"]) == 0  # smoothed at the default 2 Hz
     return out / "metrics.json"
 
 
@@ -74,26 +75,46 @@ def test_push_policy_round_trips(hub, run_dir: Path, tiny_dataset, eval_metrics:
     card = ModelCard.load(repo / "README.md")
     assert card.data.library_name == "lerobot" and card.data.pipeline_tag == "robotics"
     assert {"lerobot", "tcn", "rtcn"} <= set(card.data.tags)
-    assert card.data.datasets == [tiny_dataset[0]]
     config = json.loads((checkpoint / "config.json").read_text())
+    # Trained with the default objective (time-contrastive weight 0): a regressor, and the card says so.
+    assert config["tcn_weight"] == 0 and TCN_TAG not in card.data.tags
+    assert "It trained on the regression term alone" in card.text
+    # Trained from a local root, not named by --dataset-repo-id: the card names it without a Hub link.
+    assert card.data.datasets is None and f"`{tiny_dataset[0]}` (a local dataset, not on the Hub)" in card.text
     assert f"`{config['backbone']}`, embedding dim {config['embedding_dim']}" in card.text
     assert f"| Steps | {STEPS} (batch size 4" in card.text
     assert f"Last logged losses (step {STEPS}): `train/loss`" in card.text
     # The tiny run trained on every episode, and the card says so rather than calling them held out.
     assert "on 2 source episodes\n(0 not seen in training)" in card.text
     overall = EvalMetrics.load(eval_metrics).aggregate.overall
-    mean_position = overall.baselines["mean_position"]
+    mean_position, raw = overall.baselines["mean_position"], overall.baselines["unsmoothed"]
+
+    def cells(stats) -> str:
+        return f"{stats.mean:.2f} | {stats.median:.2f} | {stats.p95:.2f} | {stats.max:.2f}"
+
+    # Smoothed rows carry the frame-by-frame numbers beside them; the rest involve no predicted path.
+    for name, stats, raw_stats in (
+        ("prediction (smoothed)", overall.prediction_cm, raw.prediction_cm),
+        ("imitation (smoothed)", overall.imitation_cm, raw.imitation_cm),
+    ):
+        assert f"| {name} | {cells(stats)} | {cells(raw_stats)} |" in card.text, card.text
     for name, stats in (
-        ("prediction", overall.prediction_cm),
-        ("imitation", overall.imitation_cm),
         ("floor", overall.floor_cm),
         ("mean_position_prediction", mean_position.prediction_cm),
         ("mean_position_imitation", mean_position.imitation_cm),
     ):
-        row = f"| {name} | {stats.mean:.2f} | {stats.median:.2f} | {stats.p95:.2f} | {stats.max:.2f} |"
-        assert row in card.text, (row, card.text)
-    assert "unsmoothed" not in card.text  # --smoothing-hz 0: no unsmoothed baseline was measured
+        assert f"| {name} | {cells(stats)} |  |  |  |  |" in card.text, card.text
+    assert "unsmoothed_" not in card.text  # the raw numbers are columns, not a baseline row
+    assert "zero-phase low-pass at 2.0 Hz" in card.text
     assert f'load_tcn(snapshot_download("{REPO_ID}"))' in card.text
+    assert 'predict_eef({"front": front_frames, "side": side_frames})' in card.text  # every trained camera
+
+
+def test_card_links_the_dataset_the_pusher_names(hub, run_dir: Path) -> None:
+    push_policy(PolicyPushConfig(checkpoint=run_dir, repo_id=REPO_ID, dataset_repo_id="alice/rtcn_4robots"))
+    card = ModelCard.load(hub.repo_dir(REPO_ID) / "README.md")
+    assert card.data.datasets == ["alice/rtcn_4robots"]
+    assert "[alice/rtcn_4robots](https://huggingface.co/datasets/alice/rtcn_4robots)" in card.text
 
 
 def test_failure_mid_push_lists_what_is_uploaded(hub, run_dir: Path) -> None:

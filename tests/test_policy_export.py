@@ -1,12 +1,18 @@
 """`rtcn export-policy`: a trained checkpoint copied into a standalone folder that loads, with its card."""
 
+import dataclasses
+
 import numpy as np
 import pytest
+from huggingface_hub import ModelCard
 
 from rtcn.cli.main import main
 from rtcn.errors import RtcnError
+from rtcn.hub.policy_card import TCN_TAG, PolicyCardConfig, build_policy_card, load_location, policy_tags
 from rtcn.hub.policy_export import PolicyExportConfig, export_policy
+from rtcn.policies.tcn import TCNPolicy
 from rtcn.policies.tcn.inference import load_tcn
+from rtcn.pretrained import DEFAULT_POLICY, PRETRAINED_DIR
 from rtcn.runs.checkpoint import load_checkpoint
 from rtcn.runs.train import run_training
 
@@ -34,3 +40,52 @@ def test_exported_policy_predicts_like_the_checkpoint_and_names_its_recipe(tiny_
 
     with pytest.raises(RtcnError, match="is a file"):
         export_policy(PolicyExportConfig(checkpoint=str(run), out=out / "README.md", repo_id="user/tcn"))
+
+
+def _snippet(card: str) -> str:
+    """The card's python usage block."""
+    return card.split("```python\n", 1)[1].split("```", 1)[0]
+
+
+def test_card_of_the_shipped_policy_says_what_it_is(tmp_path):
+    """The card follows config.json: a regressor whose time-contrastive weight is 0 gets neither the TCN tag nor
+    the TCN description; image sizes are the ones the model reads; no link to a repo that is not on the Hub;
+    the snippet runs as written and feeds every camera the policy trained on."""
+    _, runner = load_checkpoint(str(DEFAULT_POLICY))
+    config = runner.policy.config
+    assert config.tcn_weight == 0  # the shipped policy is the regression-only run
+    out = tmp_path / "pretrained" / "tcn_4arms"
+    export_policy(PolicyExportConfig(checkpoint=str(DEFAULT_POLICY), out=out, repo_id="rtcn/tcn_4arms"))
+    card = ModelCard.load(out / "README.md")
+    assert TCN_TAG not in card.data.tags and "tcn" in card.data.tags
+    assert "It trained on the regression term alone" in card.text and "Time-contrastive term | not used" in card.text
+    assert "a [Time-Contrastive Network]" not in card.text
+    recorded = config.image_features["observation.images.front"].shape[1]
+    assert f"front (recorded {recorded}x{recorded})" in card.text
+    assert f"resizes every frame to {config.image_size}x{config.image_size}" in card.text
+    assert recorded != config.image_size  # the card must not give the recorded size as the model's input
+    assert card.data.datasets is None and "huggingface.co/datasets" not in card.text  # trained on a local root
+    assert "snapshot_download" not in card.text and 'from_pretrained("rtcn/tcn_4arms")' not in card.text
+
+    frames = np.random.default_rng(0).integers(0, 256, (4, 32, 32, 3), dtype=np.uint8)
+    scope = {f"{cam}_frames": frames for cam in runner.cameras}  # what the snippet names each camera's frames
+    exec(_snippet(card.text), scope)  # the card's own code, as a reader runs it
+    np.testing.assert_array_equal(scope["eef_xyz"], runner.predict_eef({cam: frames for cam in runner.cameras}))
+
+
+def test_card_of_an_in_package_folder_loads_it_from_the_package():
+    location = load_location(PolicyCardConfig(repo_id="rtcn/tcn_4arms", folder=DEFAULT_POLICY))
+    assert location["path"] == 'PRETRAINED_DIR / "tcn_4arms"'
+    assert "`rtcn/pretrained/tcn_4arms`" in location["where"]
+    assert eval(location["path"], {"PRETRAINED_DIR": PRETRAINED_DIR}) == DEFAULT_POLICY
+
+
+def test_card_tags_and_describes_the_time_contrastive_term_only_when_it_trained_with_one(tmp_path):
+    resolved, runner = load_checkpoint(str(DEFAULT_POLICY))
+    config = dataclasses.replace(runner.policy.config, tcn_weight=0.4, tcn_loss="triplet")
+    assert TCN_TAG in policy_tags(TCNPolicy(config), [])
+    assert TCN_TAG not in policy_tags(runner.policy, [])
+    card = build_policy_card(TCNPolicy(config), resolved, PolicyCardConfig(repo_id="u/tcn", folder=tmp_path))
+    assert "It trained with the optional time-contrastive term" in card.text
+    assert "`triplet`, weight 0.4, beside the regression term's weight 1.0" in card.text
+    assert TCN_TAG in card.data.tags

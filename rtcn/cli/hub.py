@@ -105,8 +105,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "or a Hub model repo id",
             "repo_id": "Hub model repository to create or update, USER/NAME",
             "metrics": "metrics.json of `rtcn eval`, for the card",
-            "dataset_repo_id": "Hub dataset the policy trained on, named on the card; unset: the repo id in its "
-            "train_config.json",
+            "dataset_repo_id": "Hub dataset the policy trained on, named and linked on the card; unset: the repo "
+            "id in its train_config.json, linked only if lerobot-train read it from the Hub (no local root)",
             "private": PRIVATE_HELP,
             "tags": "extra card tags besides lerobot's and rtcn's",
             "license": LICENSE_HELP,

@@ -25,6 +25,7 @@ MEAN = "mean"  # the key of the camera-averaged alignment among the per-camera o
 MEAN_POSITION = "mean_position"  # always the mean end-effector position of the training frames
 UNSMOOTHED = "unsmoothed"  # the policy's frame-by-frame path, before smoothing (when smoothing is on)
 SUPERVISED = "supervised"  # the --baseline-policy checkpoint's path
+SMOOTHED_BASELINES = (SUPERVISED,)  # low-passed like the policy's path when the eval smooths
 
 
 class SchemaError(ValueError):

@@ -2,7 +2,10 @@
 
 Figures come from the checkpoint's config.json (the policy) and train_config.json (dataset, steps,
 optimizer), the run's train.log (last logged losses) and, when given, an `rtcn eval` metrics.json
-(held-out errors); a missing source leaves its section saying so, never a made-up number.
+(held-out errors); a missing source leaves its section saying so, never a made-up number. What the card
+says the model is follows from config.json too: the `tcn` policy type is an image-to-position regressor
+whose time-contrastive term is optional, so the card (and its tags) mention that term only when the
+checkpoint trained with it.
 """
 
 from dataclasses import dataclass, field
@@ -14,14 +17,17 @@ from huggingface_hub import ModelCard, ModelCardData
 from rtcn import __version__
 from rtcn.data.features import camera_from_key
 from rtcn.errors import RtcnError
-from rtcn.eval.metrics_schema import EvalMetrics
+from rtcn.eval.metrics_schema import SMOOTHED_BASELINES, UNSMOOTHED, ErrorStats, EvalMetrics
+from rtcn.eval.smoothing import ORDER as SMOOTHING_ORDER
 from rtcn.hub.cards import CITATIONS, render
 from rtcn.policies.tcn import TCNPolicy
+from rtcn.pretrained import PRETRAINED_DIR
 from rtcn.runs.checkpoint import Checkpoint
 from rtcn.runs.train_log import read_train_log
 
 POLICY_TEMPLATE = "rtcn_policy.md"
-POLICY_TAGS = ["lerobot", "robotics", "tcn", "rtcn", "time-contrastive-networks", "robosuite"]
+POLICY_TAGS = ["lerobot", "robotics", "tcn", "rtcn", "robosuite"]
+TCN_TAG = "time-contrastive-networks"  # only on a checkpoint that trained with the time-contrastive term
 
 
 @dataclass
@@ -32,19 +38,32 @@ class PolicyCardConfig:
     metrics: Path | None = None  # metrics.json written by `rtcn eval` for this checkpoint
     dataset_repo_id: str | None = None  # Hub dataset it trained on; default: train_config's dataset.repo_id
     recipe: str | None = None  # the command that made the checkpoint (collection to selection), if known
+    # Where the card's policy lives when it is not pushed (`rtcn export-policy`): the snippet loads that
+    # folder instead of downloading `repo_id`, which need not exist on the Hub.
+    folder: Path | None = None
+
+
+def policy_tags(policy: TCNPolicy, extra: list[str]) -> list[str]:
+    """The card's tags: rtcn's, `time-contrastive-networks` only if the term had weight, then `extra`."""
+    tags = POLICY_TAGS + ([TCN_TAG] if policy.config.uses_tcn_loss else [])
+    return list(dict.fromkeys(tags + extra))
 
 
 def training_summary(train_config: dict[str, Any], dataset_repo_id: str | None) -> dict[str, Any] | None:
+    """The run's settings; `dataset_on_hub` is True only where the dataset is known to be on the Hub (named by
+    the pusher, or read by lerobot-train without a local root), so the card never links a repo that is not."""
     if not train_config:
         return None
+    dataset = train_config["dataset"]
     return {
-        "dataset": dataset_repo_id or train_config["dataset"]["repo_id"],
+        "dataset": dataset_repo_id or dataset["repo_id"],
+        "dataset_on_hub": dataset_repo_id is not None or dataset.get("root") is None,
         "steps": train_config["steps"],
         "batch_size": train_config["batch_size"],
         "seed": train_config["seed"],
         "optimizer": train_config["optimizer"]["type"],
         "lr": train_config["optimizer"]["lr"],
-        "eval_split": train_config["dataset"].get("eval_split", 0.0),
+        "eval_split": dataset.get("eval_split", 0.0),
     }
 
 
@@ -59,6 +78,38 @@ def last_losses(checkpoint: Checkpoint) -> tuple[int | None, dict[str, float]]:
     return last_step, {name: values[-1] for name, (steps, values) in curves.items() if steps[-1] == last_step}
 
 
+@dataclass(frozen=True)
+class ErrorRow:
+    """One line of the card's error table: `stats` as the eval scored it, `raw` the same quantity before the
+    low-pass where the eval measured that (the `unsmoothed` baseline), else None."""
+
+    name: str
+    stats: ErrorStats
+    smoothed: bool
+    raw: ErrorStats | None = None
+
+
+def error_rows(metrics: EvalMetrics) -> list[ErrorRow]:
+    """The overall table as card rows: the policy's prediction and imitation (smoothed when the eval smoothed,
+    raw beside them), the floor (the true path: never smoothed), then each baseline but `unsmoothed`."""
+    overall, smoothing = metrics.aggregate.overall, bool(metrics.config["smoothing_hz"])
+    raw = overall.baselines.get(UNSMOOTHED)
+    rows = [
+        ErrorRow("prediction", overall.prediction_cm, smoothing, raw.prediction_cm if raw else None),
+        ErrorRow("imitation", overall.imitation_cm, smoothing, raw.imitation_cm if raw else None),
+        ErrorRow("floor", overall.floor_cm, False),
+    ]
+    for name, baseline in overall.baselines.items():
+        if name == UNSMOOTHED:
+            continue
+        smoothed = smoothing and name in SMOOTHED_BASELINES
+        rows += [
+            ErrorRow(f"{name}_prediction", baseline.prediction_cm, smoothed),
+            ErrorRow(f"{name}_imitation", baseline.imitation_cm, smoothed),
+        ]
+    return [row for row in rows if row.stats is not None]
+
+
 def evaluation_summary(metrics_path: Path | None) -> dict[str, Any] | None:
     if metrics_path is None:
         return None
@@ -66,9 +117,34 @@ def evaluation_summary(metrics_path: Path | None) -> dict[str, Any] | None:
         raise RtcnError(f"--metrics {metrics_path} does not exist; pass the metrics.json `rtcn eval` wrote")
     metrics = EvalMetrics.load(metrics_path)
     evaluated, seen = metrics.evaluated_episodes, metrics.episodes_seen_in_training
-    flat = metrics.aggregate.overall.flat()  # prediction, imitation, floor, then each baseline's
-    errors = {key.removesuffix("_cm"): stats for key, stats in flat.items() if stats is not None}
-    return {"episodes": len(evaluated), "held_out": len(evaluated) - len(seen), "errors": errors}
+    return {
+        "episodes": len(evaluated),
+        "held_out": len(evaluated) - len(seen),
+        "smoothing_hz": metrics.config["smoothing_hz"],
+        "fps": metrics.dataset.fps,
+        "cameras": metrics.policy.cameras,
+        "rows": error_rows(metrics),
+    }
+
+
+def load_location(config: PolicyCardConfig) -> dict[str, str]:
+    """How the card's snippet reaches the policy: the Hub repo when pushed; an exported folder inside rtcn's
+    package as `PRETRAINED_DIR / name` (it moves with the install); any other folder by its path."""
+    if config.folder is None:
+        return {
+            "imports": "from huggingface_hub import snapshot_download",
+            "path": f'snapshot_download("{config.repo_id}")',
+            "where": None,
+        }
+    folder = Path(config.folder).resolve()
+    if folder.is_relative_to(PRETRAINED_DIR.resolve()):
+        relative = folder.relative_to(PRETRAINED_DIR.resolve()).as_posix()
+        return {
+            "imports": "from rtcn.pretrained import PRETRAINED_DIR",
+            "path": f'PRETRAINED_DIR / "{relative}"',
+            "where": f"`rtcn/pretrained/{relative}` of the rtcn package",
+        }
+    return {"imports": "", "path": f'"{config.folder}"', "where": f"`{config.folder}`"}
 
 
 def build_policy_card(policy: TCNPolicy, checkpoint: Checkpoint, config: PolicyCardConfig) -> ModelCard:
@@ -78,9 +154,9 @@ def build_policy_card(policy: TCNPolicy, checkpoint: Checkpoint, config: PolicyC
         license=config.license,
         library_name="lerobot",
         pipeline_tag="robotics",
-        tags=list(dict.fromkeys(POLICY_TAGS + config.tags)),
+        tags=policy_tags(policy, config.tags),
         model_name=policy.config.type,
-        datasets=[training["dataset"]] if training else None,
+        datasets=[training["dataset"]] if training and training["dataset_on_hub"] else None,
     )
     text = render(
         POLICY_TEMPLATE,
@@ -89,12 +165,15 @@ def build_policy_card(policy: TCNPolicy, checkpoint: Checkpoint, config: PolicyC
         rtcn_version=__version__,
         policy=policy.config,
         targets=policy.config.target_keys,
-        cameras={camera_from_key(key): ft.shape for key, ft in policy.config.image_features.items()},
+        # (height, width) of each camera as recorded; the policy resizes to policy.image_size unless it is 0.
+        cameras={camera_from_key(key): tuple(ft.shape[1:]) for key, ft in policy.config.image_features.items()},
         n_parameters=sum(p.numel() for p in policy.parameters()),
         training=training,
         losses=losses,
         losses_step=losses_step,
         evaluation=evaluation_summary(config.metrics),
+        smoothing_order=SMOOTHING_ORDER,
+        location=load_location(config),
         recipe=config.recipe,
         citations=CITATIONS,
     )

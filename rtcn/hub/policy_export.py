@@ -34,7 +34,9 @@ def export_policy(config: PolicyExportConfig) -> Path:
     if out.resolve() == resolved.path.resolve():
         raise RtcnError(f"--out {out} is the checkpoint itself; export into another folder")
     card = build_policy_card(
-        runner.policy, resolved, PolicyCardConfig(repo_id=config.repo_id, metrics=config.metrics, recipe=config.recipe)
+        runner.policy,
+        resolved,
+        PolicyCardConfig(repo_id=config.repo_id, metrics=config.metrics, recipe=config.recipe, folder=out),
     )
     shutil.rmtree(out, ignore_errors=True)
     out.mkdir(parents=True)

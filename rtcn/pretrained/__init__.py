@@ -6,4 +6,5 @@
 
 from pathlib import Path
 
-DEFAULT_POLICY = Path(__file__).parent / "tcn_4arms"
+PRETRAINED_DIR = Path(__file__).parent  # exported policies shipped with the package, one folder each
+DEFAULT_POLICY = PRETRAINED_DIR / "tcn_4arms"
