@@ -3,6 +3,7 @@
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -11,6 +12,7 @@ import gymnasium as gym
 import imageio.v3 as iio
 import numpy as np
 import pytest
+from conftest import collect_tiny
 from lerobot.configs import PreTrainedConfig
 from lerobot.datasets import LeRobotDataset
 
@@ -23,7 +25,7 @@ from rtcn.eval.cross_robot import METRICS_FILE, CrossRobotEvalConfig, choose_epi
 from rtcn.eval.metrics_schema import ErrorStats, EvalMetrics, Holdout
 from rtcn.eval.smoothing import smooth_path
 from rtcn.metrics import error_stats_cm
-from rtcn.runs.checkpoint import load_checkpoint, training_episodes
+from rtcn.runs.checkpoint import load_checkpoint, same_dataset, training_episodes
 from rtcn.runs.train import run_training
 from rtcn.sim.replay import replay_trajectory
 
@@ -193,6 +195,52 @@ def test_training_split_and_default_episodes(tiny_dataset):
     assert choose_episodes(cfg, index, trained=set(range(4))) == [0, 1, 2, 3]  # none held out: all
     holdout = CrossRobotEvalConfig(policy=Path("unused"), root=index.root, out=Path("unused"), holdout_robot="Jaco")
     assert choose_episodes(holdout, index, trained=set()) == index.episodes_of(["Jaco"])
+
+
+def test_mean_position_is_the_policys_training_mean_and_seen_is_told_by_content(
+    eval_out, tiny_dataset, checkpoint, tmp_path
+):
+    """The mean-position baseline is the mean end-effector position of the policy's own training data (its
+    target_mean), whatever dataset is evaluated; an episode counts as seen in training only on that dataset,
+    recognised by content: an untouched copy elsewhere is it, a re-collection under the same repo id is not."""
+    repo_id, root = tiny_dataset
+    _, runner = load_checkpoint(checkpoint)
+    on_training_data = EvalMetrics.load(eval_out / METRICS_FILE)
+    # The tiny run trained on every frame of the dataset, so its training mean is that of every frame.
+    frames = LeRobotDataset(repo_id, root=root).hf_dataset.with_format("numpy")["observation.eef_pos"]
+    np.testing.assert_allclose(on_training_data.mean_position_m, np.asarray(frames).mean(axis=0), rtol=1e-5)
+    np.testing.assert_array_equal(on_training_data.mean_position_m, runner.training_mean_eef)
+    assert "target_mean" in on_training_data.mean_position_source and repo_id in on_training_data.mean_position_source
+
+    def evaluate(data_root: Path, out: str) -> EvalMetrics:
+        argv = ["eval", "--policy", str(checkpoint), "--root", str(data_root), "--out", str(tmp_path / out)]
+        assert rtcn_main([*argv, "--episodes", "0", "--targets", "Panda", "--smoothing-hz", "0"]) == 0
+        return EvalMetrics.load(tmp_path / out / METRICS_FILE)
+
+    copy = tmp_path / "copy"
+    shutil.copytree(root, copy)
+    assert evaluate(copy, "eval_copy").episodes_seen_in_training == [0]
+
+    # The same repo id, collected again with another seed: other frames, so nothing of it was seen.
+    recollected_repo, recollected = collect_tiny(tmp_path / "again", repo_id, robots=["Panda"], frames=8, seed=1)
+    assert recollected_repo == repo_id
+    fresh = evaluate(recollected, "eval_again")
+    assert fresh.episodes_seen_in_training == [] and fresh.episodes[0].seen_in_training is False
+    np.testing.assert_array_equal(fresh.mean_position_m, on_training_data.mean_position_m)
+    fresh_frames = load_episode(recollected, 0).eef_pos
+    assert not np.allclose(fresh.mean_position_m, fresh_frames.mean(axis=0), atol=1e-3)  # not a test-set oracle
+
+
+def test_same_dataset_compares_the_recorded_stats():
+    stats = {
+        key: {"count": np.array([20.0]), "mean": np.ones(n), "std": np.ones(n), "min": np.zeros(n), "max": np.ones(n)}
+        for key, n in (("observation.eef_pos", 3), ("observation.state", 8), ("action", 4))
+    }
+    assert same_dataset(stats, {key: dict(value) for key, value in stats.items()})
+    shifted = {key: dict(value) for key, value in stats.items()}
+    shifted["action"]["max"] = np.array([1.0, 1.0, 1.0, 1.001])
+    assert not same_dataset(stats, shifted)
+    assert not same_dataset(stats, {key: value for key, value in stats.items() if key != "observation.state"})
 
 
 def test_holdout_robot_gets_its_own_table(tiny_dataset, checkpoint, tmp_path):

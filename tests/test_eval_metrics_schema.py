@@ -95,6 +95,7 @@ def test_json_keeps_the_keys_readers_use_and_round_trips(tmp_path: Path):
         "evaluated_episodes",
         "episodes_seen_in_training",
         "mean_position_m",
+        "mean_position_source",
         "episodes",
         "pairs",
         "aggregate",

@@ -1,15 +1,12 @@
 """The eval's numbers against a hand computation on a small synthetic case: pooling over frames of episodes
-of unequal length, median and p95, the source x target matrix's orientation, imitation / floor, and the
-mean-position baseline's one prediction."""
+of unequal length, median and p95, the source x target matrix's orientation and imitation / floor."""
 
 from dataclasses import asdict
 
 import numpy as np
 import pytest
 
-from rtcn.data.episodes import load_episode
-from rtcn.data.index import read_index
-from rtcn.eval.cross_robot import MEAN_POSITION, PathErrors, _aggregate, _training_mean_position
+from rtcn.eval.cross_robot import MEAN_POSITION, PathErrors, _aggregate
 from rtcn.eval.metrics_schema import Aggregate, Alignment
 from rtcn.metrics import error_stats_cm
 
@@ -86,13 +83,3 @@ def test_missing_pair_is_none_not_zero():
     errors.add("floor", "Panda", "Sawyer", *path_off_by([2.0]))
     matrix = _aggregate(errors, {}, ["Panda"], ["Panda", "Sawyer"], []).matrix
     assert matrix.imitation_mean_cm == [[None, pytest.approx(4.0)]]
-
-
-def test_mean_position_is_the_mean_over_training_frames(tiny_dataset):
-    """The baseline's prediction averages every frame of the given episodes (and only those)."""
-    repo_id, root = tiny_dataset
-    index = read_index(root, repo_id)
-    frames = np.concatenate([load_episode(root, ep, repo_id).eef_pos for ep in (0, 2)])
-    np.testing.assert_allclose(_training_mean_position(index, {0, 2}), frames.mean(axis=0), rtol=1e-6)
-    everything = np.concatenate([load_episode(root, ep, repo_id).eef_pos for ep in range(len(index.robots))])
-    assert not np.allclose(_training_mean_position(index, {0, 2}), everything.mean(axis=0))

@@ -6,6 +6,7 @@
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from lerobot.datasets import LeRobotDatasetMetadata
 
@@ -78,3 +79,8 @@ def read_index(root: Path | None, repo_id: str | None = None) -> DatasetIndex:
         robots=episode_robots(meta),
         lengths=tuple(int(n) for n in meta.episodes["length"]),
     )
+
+
+def read_stats(index: DatasetIndex) -> dict[str, dict[str, Any]]:
+    """The dataset's meta/stats.json (LeRobot's per-feature stats over every frame), as LeRobot reads it."""
+    return LeRobotDatasetMetadata(index.repo_id, root=index.root).stats

@@ -14,7 +14,7 @@ from tqdm import tqdm
 
 from rtcn.data.episodes import Episode, load_episode
 from rtcn.data.features import EEF_POS
-from rtcn.data.index import DatasetIndex, check_robots, read_index
+from rtcn.data.index import DatasetIndex, check_robots, read_index, read_stats
 from rtcn.errors import RtcnError
 from rtcn.eval.artifacts import write_artifacts
 from rtcn.eval.embedding_metrics import alignment_stats
@@ -48,7 +48,7 @@ from rtcn.eval.smoothing import check_cutoff, smooth_path
 from rtcn.metrics import error_stats_cm
 from rtcn.policies.tcn.inference import TCNRunner
 from rtcn.robots import ROBOTS
-from rtcn.runs.checkpoint import Checkpoint, load_checkpoint, training_episodes
+from rtcn.runs.checkpoint import Checkpoint, load_checkpoint, same_dataset, training_episodes
 from rtcn.sim.replay import ReplayResult, replay_trajectory
 
 METRICS_FILE = "metrics.json"
@@ -255,10 +255,12 @@ def _prepare(
     baseline, baseline_runner = (
         load_checkpoint(cfg.baseline_policy, cfg.device) if cfg.baseline_policy else (None, None)
     )
-    # Episodes seen in training count only on the dataset the policy trained on (a shipped checkpoint
-    # evaluated on freshly collected episodes has seen none of them).
+    # Episodes seen in training count only on the dataset the policy trained on, told by content (a shipped
+    # checkpoint evaluated on freshly collected episodes, or on a re-collection under its dataset's repo id,
+    # has seen none of them).
     trained_on = main.train_config.get("dataset", {}) if main.train_config else {}
-    trained = training_episodes(trained_on, index) if trained_on.get("repo_id") == index.repo_id else set()
+    same = bool(trained_on) and same_dataset(runner.training_stats, read_stats(index))
+    trained = training_episodes(trained_on, index) if same else set()
     episodes = choose_episodes(cfg, index, trained)
     cameras = [cam for cam in runner.cameras if cam in index.cameras]
     if not cameras:
@@ -272,7 +274,7 @@ def _prepare(
         baseline_runner=baseline_runner,
         cameras=cameras,
         gripper_cmd=float(runner.policy.config.held_gripper),
-        mean_position=_training_mean_position(index, trained or set(range(len(index.robots)))),
+        mean_position=runner.training_mean_eef,
         trained=trained,
         floors=floors,
     )
@@ -311,6 +313,7 @@ def evaluate(cfg: CrossRobotEvalConfig, floors: FloorCache | None = None) -> tup
         evaluated_episodes=episodes,
         episodes_seen_in_training=sorted(set(episodes) & trained),
         mean_position_m=ctx.mean_position.tolist(),
+        mean_position_source=_mean_position_source(main),
         episodes=episode_records,
         pairs=pair_records,
         aggregate=_aggregate(ctx.errors, ctx.align, sources, cfg.targets, predictions),
@@ -400,11 +403,10 @@ def _aggregate(
     )
 
 
-def _training_mean_position(index: DatasetIndex, episodes: set[int]) -> np.ndarray:
-    """The mean-position baseline's one prediction: the average end-effector position over training frames."""
-    from lerobot.datasets import LeRobotDataset
-
-    table = LeRobotDataset(index.repo_id, root=index.root).hf_dataset.with_format("numpy")
-    columns = table.select_columns([EEF_POS, "episode_index"])[:]
-    keep = np.isin(columns["episode_index"], sorted(episodes))
-    return np.asarray(columns[EEF_POS], dtype=np.float64)[keep].mean(axis=0)
+def _mean_position_source(main: Checkpoint) -> str:
+    """metrics.json's account of the mean-position baseline: the policy's own training mean."""
+    trained_on = (main.train_config or {}).get("dataset", {}).get("repo_id", "unnamed")
+    return (
+        f"policy target_mean: the {EEF_POS} mean of the dataset it trained on ({trained_on}; LeRobot's dataset "
+        "stats, held-out split included), whatever dataset is evaluated"
+    )

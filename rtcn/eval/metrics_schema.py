@@ -22,7 +22,7 @@ IMITATION = "imitation_cm"
 FLOOR = "floor_cm"
 MEAN = "mean"  # the key of the camera-averaged alignment among the per-camera ones
 # The baselines' names, in every `baselines` mapping and flat `<baseline>_...` key.
-MEAN_POSITION = "mean_position"  # always the mean end-effector position of the training frames
+MEAN_POSITION = "mean_position"  # the policy's training mean end-effector position, whatever is evaluated
 UNSMOOTHED = "unsmoothed"  # the policy's frame-by-frame path, before smoothing (when smoothing is on)
 SUPERVISED = "supervised"  # the --baseline-policy checkpoint's path
 SMOOTHED_BASELINES = (SUPERVISED,)  # low-passed like the policy's path when the eval smooths
@@ -402,6 +402,8 @@ class EvalMetrics(Record):
     evaluated_episodes: list[int]
     episodes_seen_in_training: list[int]
     mean_position_m: list[float]  # the mean-position baseline's one prediction
+    # Where that prediction came from (None: a metrics.json written before rtcn recorded it).
+    mean_position_source: str | None = None
     episodes: list[EpisodeRecord]
     pairs: list[PairRecord]
     aggregate: Aggregate

@@ -14,8 +14,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from huggingface_hub import snapshot_download
 
+from rtcn.data.features import ACTION, EEF_POS, STATE
 from rtcn.data.index import DatasetIndex, read_index
 from rtcn.errors import RtcnError
 from rtcn.hub_access import check_repo_id, hub_error, is_offline
@@ -164,6 +166,29 @@ def training_episodes(dataset_cfg: dict, index: DatasetIndex) -> set[int]:
     for ep in base:
         by_robot.setdefault(index.robots[ep], []).append(ep)
     return {ep for eps in by_robot.values() for ep in eps[: len(eps) - math.ceil(len(eps) * split)]}
+
+
+# What tells one dataset from another by content: the stats of what the arms did, frame by frame.
+FINGERPRINT_FEATURES = (EEF_POS, STATE, ACTION)
+FINGERPRINT_STATS = ("count", "mean", "std", "min", "max")
+
+
+def same_dataset(trained: dict[str, dict[str, Any]], evaluated: dict[str, dict[str, Any]]) -> bool:
+    """Whether a dataset whose meta/stats.json is `evaluated` is the one a checkpoint trained on, given the
+    stats its normalizer saved (`TCNRunner.training_stats`): equal (float32) count, mean, std, min and max
+    of the end-effector position, the state and the action. By content, not by name: a collection redone
+    under the same repo id or root differs, and an untouched copy anywhere matches."""
+
+    def values(stats: dict[str, dict[str, Any]], feature: str, stat: str) -> np.ndarray | None:
+        value = stats.get(feature, {}).get(stat)
+        return None if value is None else np.asarray(value, dtype=np.float32).ravel()
+
+    for feature in FINGERPRINT_FEATURES:
+        for stat in FINGERPRINT_STATS:
+            a, b = values(trained, feature, stat), values(evaluated, feature, stat)
+            if a is None or b is None or not np.array_equal(a, b):
+                return False
+    return True
 
 
 def held_out_episodes(train_config: dict) -> list[int]:

@@ -9,7 +9,7 @@ import numpy as np
 import torch
 from lerobot.configs import PreTrainedConfig
 from lerobot.policies.factory import make_pre_post_processors
-from lerobot.processor import PolicyProcessorPipeline
+from lerobot.processor import NormalizerProcessorStep, PolicyProcessorPipeline
 
 from rtcn.data.features import STATE, camera_from_key, image_key
 from rtcn.errors import RtcnError
@@ -36,6 +36,19 @@ class TCNRunner:
     @property
     def device(self) -> torch.device:
         return next(self.policy.parameters()).device
+
+    @property
+    def training_stats(self) -> dict[str, dict[str, Any]]:
+        """Per-feature stats of the dataset the policy trained on: LeRobot's meta/stats.json of that dataset,
+        which lerobot-train gave the normalizer and the checkpoint saved with it."""
+        (normalizer,) = [step for step in self.preprocessor.steps if isinstance(step, NormalizerProcessorStep)]
+        return normalizer.stats
+
+    @property
+    def training_mean_eef(self) -> np.ndarray:
+        """(3,) mean end-effector position (m) of the dataset the policy trained on: the `target_mean` it
+        unnormalises its output with (the end-effector position comes first among its targets)."""
+        return self.policy.target_mean[:3].cpu().numpy().astype(np.float64)
 
     def _check_frames(self, frames: np.ndarray, camera: str) -> None:
         if camera not in self.cameras:
