@@ -2,32 +2,36 @@
 
 With only a repo id the dataset comes through LeRobot, which downloads it into its cache under
 `HF_LEROBOT_HOME`; offline, the cached copy is used as is. This module is the one place that decides
-whether a folder is a LeRobot dataset and that knows the name of the collection record.
+whether a folder is a LeRobot dataset (by the markers of `rtcn.data.layout`).
 """
 
 import json
 from pathlib import Path
-from typing import Any
 
 from huggingface_hub import snapshot_download
 from lerobot.datasets.dataset_metadata import CODEBASE_VERSION
 from lerobot.datasets.utils import INFO_PATH
 from lerobot.utils.constants import HF_LEROBOT_HUB_CACHE
 
+from rtcn.data.layout import COLLECTION_PATH, UNFINISHED_PATH, is_dataset, is_unfinished_collection, read_collection
+from rtcn.data.validate import check_readable
 from rtcn.errors import RtcnError
 from rtcn.hub_access import check_repo_id, hub_error, is_offline
 
-COLLECTION_PATH = "meta/rtcn_collection.json"  # written by rtcn.collect next to LeRobot's meta/info.json
-UNFINISHED_PATH = ".parts/plan.json"  # rtcn.collect's plan: there from the start of a collection to its end
-
-
-def is_unfinished_collection(root: Path) -> bool:
-    return (Path(root) / UNFINISHED_PATH).is_file()
-
-
-def is_dataset(root: Path) -> bool:
-    """True when `root` holds LeRobot's meta/info.json (a dataset, finalized or being written)."""
-    return (Path(root) / INFO_PATH).is_file()
+# The markers are rtcn.data.layout's; the collector and the readers import them from here, with locate_dataset.
+__all__ = [
+    "COLLECTION_PATH",
+    "UNFINISHED_PATH",
+    "dataset_repo_id",
+    "download_dataset",
+    "finished_episodes",
+    "is_dataset",
+    "is_unfinished_collection",
+    "locate_dataset",
+    "open_dataset",
+    "read_collection",
+    "require_dataset",
+]
 
 
 def require_dataset(root: Path, flag: str = "--root") -> Path:
@@ -51,20 +55,6 @@ def finished_episodes(root: Path) -> int:
     """Episodes LeRobot's meta/info.json counts (0 when there is no dataset at `root`)."""
     info = Path(root) / INFO_PATH
     return json.loads(info.read_text()).get("total_episodes", 0) if info.is_file() else 0
-
-
-def read_collection(root: Path) -> dict[str, Any] | None:
-    """meta/rtcn_collection.json as the collector wrote it, or None when `root` has none."""
-    path = Path(root) / COLLECTION_PATH
-    if not path.is_file():
-        return None
-    try:
-        record = json.loads(path.read_text())
-    except json.JSONDecodeError as err:
-        raise RtcnError(f"{path} is not valid JSON ({err}); collect the dataset again with `rtcn collect`") from None
-    if not isinstance(record, dict):
-        raise RtcnError(f"{path} is not a collection record (a JSON object); collect the dataset again")
-    return record
 
 
 def download_dataset(repo_id: str) -> Path:
@@ -93,8 +83,6 @@ def locate_dataset(root: Path | None, repo_id: str | None = None, readable: bool
     Unless `readable` is False (`rtcn validate`, which reports every problem itself), the files LeRobot loads
     are checked first (`rtcn.data.validate.check_readable`): a damaged dataset is one line, not a traceback.
     """
-    from rtcn.data.validate import check_readable  # validate reads this module's markers
-
     if root is not None:
         root = require_dataset(root)
         if readable:

@@ -1,9 +1,11 @@
 """`rtcn validate`: check a LeRobot v3 dataset written by `rtcn collect` end to end, from its files.
 
 Metadata against files (totals, episode ranges, every referenced parquet and mp4 present and readable),
-every episode's frames in every video (count and size), the documented features and shapes, one robot per
-episode agreeing with its task, no NaN or Inf, actions inside the workspace box. Each problem is one line
+every episode's frames in every video (count and size), the documented features and shapes, the cameras
+the collection recorded (meta/rtcn_collection.json, when there is one), one robot per episode agreeing with
+its task, no NaN or Inf, actions inside the workspace box, gripper state in [0, 1]. Each problem is one line
 naming the file or episode; `collect` runs this before it calls a collection finished, `push` before upload.
+A leaf of `rtcn.data` but for `layout`: it reads files only, never the simulator.
 """
 
 import json
@@ -16,10 +18,9 @@ import pandas as pd
 import pyarrow.parquet as pq
 
 from rtcn.data.features import ACTION, IMAGE_KEY_PREFIX, ROBOT_INDEX, STATE, camera_from_key, make_features
-from rtcn.data.locate import is_unfinished_collection
+from rtcn.data.layout import COLLECTION_PATH, is_unfinished_collection, read_collection
 from rtcn.errors import RtcnError
 from rtcn.robots import ROBOTS, WORKSPACE, robot_from_task
-from rtcn.sim.cameras import CAMERAS
 
 INFO = "meta/info.json"
 EPISODES_DIR = "meta/episodes"
@@ -73,15 +74,27 @@ def _read_info(root: Path, report: Report) -> dict[str, Any]:
     return info
 
 
-def _check_features(info: dict[str, Any], report: Report) -> tuple[list[str], int]:
+def _check_cameras(root: Path, cameras: list[str], report: Report) -> None:
+    """The dataset's cameras are the ones its collection recorded (when it has meta/rtcn_collection.json)."""
+    try:
+        record = read_collection(root)
+    except RtcnError as err:
+        report.problems.append(str(err))
+        return
+    recorded = (record or {}).get("cameras")
+    if recorded is not None and set(recorded) != set(cameras):
+        report.problems.append(
+            f"{INFO} has the cameras {', '.join(cameras) or 'none'}; {COLLECTION_PATH} records {', '.join(recorded)}"
+        )
+
+
+def _check_features(root: Path, info: dict[str, Any], report: Report) -> tuple[list[str], int]:
     """(video keys, image size); a missing or misshapen documented feature is a problem (its values are
     then not checked: they are not what the checks expect)."""
     features = info["features"]
     video_keys = [k for k, f in features.items() if f.get("dtype") == "video"]
     cameras = [camera_from_key(k) for k in video_keys if k.startswith(IMAGE_KEY_PREFIX)]
-    for cam in cameras:
-        if cam not in CAMERAS:
-            report.problems.append(f"feature {IMAGE_KEY_PREFIX}{cam}: unknown camera; valid: {', '.join(CAMERAS)}")
+    _check_cameras(root, cameras, report)
     if not cameras:
         raise _Stop(f"{INFO} has no {IMAGE_KEY_PREFIX}* video feature: not a dataset `rtcn collect` wrote")
     size = int(features[video_keys[0]]["shape"][0])
@@ -136,6 +149,14 @@ def _read_episodes(root: Path, info: dict[str, Any], report: Report) -> pd.DataF
         report.problems.append(f"{EPISODES_DIR}/: episode frame ranges are not contiguous from 0")
     report.episodes, report.frames = n, int(lengths.sum())
     return episodes
+
+
+def _has_video_files(episodes: pd.DataFrame, key: str, report: Report) -> bool:
+    """Whether the episode metadata says where video feature `key`'s files are; if not, that is a problem."""
+    if f"videos/{key}/chunk_index" in episodes:
+        return True
+    report.problems.append(f"{EPISODES_DIR}/ gives no video file for {key}, a video feature in {INFO}")
+    return False
 
 
 def _file_groups(episodes: pd.DataFrame, prefix: str) -> dict[tuple[int, int], pd.DataFrame]:
@@ -225,6 +246,8 @@ def _decode_times(path: Path, report: Report, rel: str, size: int) -> np.ndarray
 def _check_videos(root: Path, info: dict[str, Any], episodes: pd.DataFrame, keys: list[str], size: int, report: Report):
     half_frame = 0.5 / float(info["fps"])
     for key in keys:
+        if not _has_video_files(episodes, key, report):
+            continue
         for (chunk, file), eps in _file_groups(episodes, f"videos/{key}").items():
             rel = info["video_path"].format(video_key=key, chunk_index=chunk, file_index=file)
             if not (root / rel).is_file():
@@ -248,7 +271,7 @@ def validate_dataset(root: Path, decode_videos: bool = True) -> Report:
     report = Report(root)
     try:
         info = _read_info(root, report)
-        keys, size = _check_features(info, report)
+        keys, size = _check_features(root, info, report)
         episodes = _read_episodes(root, info, report)
         _check_data(root, info, episodes, report)
         if decode_videos:
@@ -285,8 +308,7 @@ def _readable_problems(root: Path) -> list[str]:
             )
     video_keys = [key for key, ft in info["features"].items() if ft.get("dtype") == "video"]
     for key in video_keys:
-        if f"videos/{key}/chunk_index" not in episodes:
-            report.problems.append(f"{EPISODES_DIR}/ gives no video file for {key}, a video feature in {INFO}")
+        if not _has_video_files(episodes, key, report):
             continue
         for chunk, file in _file_groups(episodes, f"videos/{key}"):
             rel = info["video_path"].format(video_key=key, chunk_index=chunk, file_index=file)

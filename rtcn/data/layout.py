@@ -1,0 +1,39 @@
+"""The files that say what a folder is: a LeRobot dataset, an rtcn collection, or one still being written.
+
+A leaf of `rtcn.data`: `locate` (which finds datasets) and `validate` (which checks them) both read these
+markers, so they live below both and neither has to import the other for them.
+"""
+
+import json
+from pathlib import Path
+from typing import Any
+
+from lerobot.datasets.utils import INFO_PATH
+
+from rtcn.errors import RtcnError
+
+COLLECTION_PATH = "meta/rtcn_collection.json"  # written by rtcn.collect next to LeRobot's meta/info.json
+UNFINISHED_PATH = ".parts/plan.json"  # rtcn.collect's plan: there from the start of a collection to its end
+
+
+def is_unfinished_collection(root: Path) -> bool:
+    return (Path(root) / UNFINISHED_PATH).is_file()
+
+
+def is_dataset(root: Path) -> bool:
+    """True when `root` holds LeRobot's meta/info.json (a dataset, finalized or being written)."""
+    return (Path(root) / INFO_PATH).is_file()
+
+
+def read_collection(root: Path) -> dict[str, Any] | None:
+    """meta/rtcn_collection.json as the collector wrote it, or None when `root` has none."""
+    path = Path(root) / COLLECTION_PATH
+    if not path.is_file():
+        return None
+    try:
+        record = json.loads(path.read_text())
+    except json.JSONDecodeError as err:
+        raise RtcnError(f"{path} is not valid JSON ({err}); collect the dataset again with `rtcn collect`") from None
+    if not isinstance(record, dict):
+        raise RtcnError(f"{path} is not a collection record (a JSON object); collect the dataset again")
+    return record
