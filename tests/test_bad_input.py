@@ -191,7 +191,7 @@ def test_bad_input_is_one_line(command, message, stand_ins, tmp_path, capsys, hu
     except SystemExit as stop:  # argparse's own errors
         code = stop.code
     err = capsys.readouterr().err.strip()
-    assert code not in (0, None), f"exit {code}; stderr: {err}"
+    assert code == 2, f"exit {code} (docs/errors.md promises 2); stderr: {err}"
     assert "Traceback" not in err
     assert len(err.splitlines()) == 1, err
     assert _fill(message, paths) in err

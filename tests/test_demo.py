@@ -6,6 +6,7 @@ import json
 import imageio.v3 as iio
 
 from rtcn.cli.main import main
+from rtcn.collect import FAULT_ENV
 from rtcn.data.index import read_index
 from rtcn.eval.metrics_schema import EvalMetrics
 from rtcn.robots import ROBOTS
@@ -44,3 +45,19 @@ def test_demo_runs_end_to_end_and_reports_what_it_ran(tmp_path, capsys):
         assert f"]({linked})" in report and (out / linked).is_file()
     # One row per arm collected, 4 moments x both cameras across.
     assert iio.imread(out / "contact_sheet.png").shape == (64, 4 * 2 * 64, 3)
+
+
+def test_failing_demo_leaves_an_existing_out_as_it_was(tmp_path, monkeypatch, capsys):
+    """The demo replaces --out only once it has succeeded: a run whose collection fails exits 2 and leaves the
+    old folder's files, contents and times, as they were, with nothing beside it."""
+    out = tmp_path / "demo"
+    (out / "eval").mkdir(parents=True)
+    (out / "report.md").write_text("the last good demo")
+    (out / "eval" / "metrics.json").write_text("{}")
+    before = {str(f): (f.read_text(), f.stat().st_mtime_ns) for f in out.rglob("*") if f.is_file()}
+    monkeypatch.setenv(FAULT_ENV, "Panda:0:2")  # the first episode fails both its attempts
+    argv = ["demo", "--out", str(out), "--robots", "Panda", "--episodes", "2", "--frames", "4"]
+    assert main([*argv, "--image-size", "32", "--train-steps", "1", "--batch-size", "2"]) == 2
+    assert "failed twice" in capsys.readouterr().err
+    assert {str(f): (f.read_text(), f.stat().st_mtime_ns) for f in out.rglob("*") if f.is_file()} == before
+    assert [p.name for p in tmp_path.iterdir()] == ["demo"]

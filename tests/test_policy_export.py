@@ -1,6 +1,7 @@
 """`rtcn export-policy`: a trained checkpoint copied into a standalone folder that loads, with its card."""
 
 import dataclasses
+import shutil
 
 import numpy as np
 import pytest
@@ -89,3 +90,15 @@ def test_card_tags_and_describes_the_time_contrastive_term_only_when_it_trained_
     assert "It trained with the optional time-contrastive term" in card.text
     assert "`triplet`, weight 0.4, beside the regression term's weight 1.0" in card.text
     assert TCN_TAG in card.data.tags
+
+
+def test_export_into_the_folder_holding_the_checkpoint_is_refused_and_deletes_nothing(tmp_path, capsys):
+    """Replacing --out there would delete the checkpoint being exported: exit 2, the run folder as it was."""
+    run = tmp_path / "run"
+    shutil.copytree(DEFAULT_POLICY, run / "pretrained_model")
+    before = {str(f): f.stat().st_mtime_ns for f in run.rglob("*")}
+    argv = ["export-policy", "--checkpoint", str(run / "pretrained_model"), "--out", str(run), "--repo-id", "u/tcn"]
+    assert main(argv) == 2
+    assert "is or holds the checkpoint" in capsys.readouterr().err
+    assert {str(f): f.stat().st_mtime_ns for f in run.rglob("*")} == before
+    load_tcn(run / "pretrained_model")  # still a loadable checkpoint

@@ -6,7 +6,6 @@ works, and a policy the demo trains itself for a few steps, which shows the trai
 """
 
 import argparse
-import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -23,6 +22,7 @@ from rtcn.errors import RtcnError, check_positive
 from rtcn.eval.cross_robot import CrossRobotEvalConfig, run_eval
 from rtcn.eval.metrics_schema import MEAN_POSITION, EvalMetrics
 from rtcn.eval.report import markdown_table
+from rtcn.output_dir import replacing
 from rtcn.pretrained import DEFAULT_POLICY
 from rtcn.robots import ROBOTS
 from rtcn.runs.train import run_training
@@ -83,40 +83,39 @@ def run_demo(config: DemoConfig) -> Path:
         )
     if out.exists() and not out.is_dir():
         raise RtcnError(f"--out {out} is a file; give a folder (it is replaced)")
-    if out.exists():
-        shutil.rmtree(out)
-    out.mkdir(parents=True)
-    print(f"[1/6] collecting {len(config.robots)} arms x {config.episodes} episodes x {config.frames} frames")
-    collect_dataset(collection)
-    print(f"[2/6] replaying {config.robots[0]} episode 0 on Sawyer (the ground-truth-replay floor)")
-    replay = replay_episode(root, 0, "Sawyer", out / "replay")
-    print(
-        f"[3/6] training the tcn policy with lerobot-train ({config.train_steps} steps, last episode of each arm held out)"
-    )
-    run_dir = run_training(
-        root,
-        "local/rtcn_demo",
-        out / "train",
-        steps=config.train_steps,
-        batch_size=config.batch_size,
-        overrides=[
-            f"--dataset.eval_split={1 / config.episodes}",
-            f"--eval_steps={max(1, config.train_steps // 3)}",
-            f"--log_freq={max(1, config.train_steps // 6)}",
-            f"--save_freq={config.train_steps}",
-            "--num_workers=0",
-        ],
-        quiet=True,
-    )
-    print("[4/6] cross-robot eval of the shipped policy on each arm's first new episode, every target arm")
-    firsts = sorted({robot: ep for ep, robot in reversed(list(enumerate(read_index(root).robots)))}.values())
-    shipped = run_eval(
-        CrossRobotEvalConfig(policy=str(DEFAULT_POLICY), root=root, out=out / "eval_pretrained", episodes=firsts)
-    )
-    print("[5/6] cross-robot eval of the smoke-trained policy on its held-out episodes, Sawyer imitating")
-    metrics = run_eval(CrossRobotEvalConfig(policy=run_dir, root=root, out=out / "eval", targets=["Sawyer"]))
-    print("[6/6] writing the report")
-    write_report(config, out, root, replay, shipped, metrics)
+    # The old folder comes back if anything below fails.
+    with replacing(out):
+        print(f"[1/6] collecting {len(config.robots)} arms x {config.episodes} episodes x {config.frames} frames")
+        collect_dataset(collection)
+        print(f"[2/6] replaying {config.robots[0]} episode 0 on Sawyer (the ground-truth-replay floor)")
+        replay = replay_episode(root, 0, "Sawyer", out / "replay")
+        print(
+            f"[3/6] training the tcn policy with lerobot-train ({config.train_steps} steps, last episode of each arm held out)"
+        )
+        run_dir = run_training(
+            root,
+            "local/rtcn_demo",
+            out / "train",
+            steps=config.train_steps,
+            batch_size=config.batch_size,
+            overrides=[
+                f"--dataset.eval_split={1 / config.episodes}",
+                f"--eval_steps={max(1, config.train_steps // 3)}",
+                f"--log_freq={max(1, config.train_steps // 6)}",
+                f"--save_freq={config.train_steps}",
+                "--num_workers=0",
+            ],
+            quiet=True,
+        )
+        print("[4/6] cross-robot eval of the shipped policy on each arm's first new episode, every target arm")
+        firsts = sorted({robot: ep for ep, robot in reversed(list(enumerate(read_index(root).robots)))}.values())
+        shipped = run_eval(
+            CrossRobotEvalConfig(policy=str(DEFAULT_POLICY), root=root, out=out / "eval_pretrained", episodes=firsts)
+        )
+        print("[5/6] cross-robot eval of the smoke-trained policy on its held-out episodes, Sawyer imitating")
+        metrics = run_eval(CrossRobotEvalConfig(policy=run_dir, root=root, out=out / "eval", targets=["Sawyer"]))
+        print("[6/6] writing the report")
+        write_report(config, out, root, replay, shipped, metrics)
     report = out / "report.md"
     print(f"report: {report}")
     return report
