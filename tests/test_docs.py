@@ -82,6 +82,20 @@ def test_every_readme_rtcn_flag_exists_in_its_parser():
 LEROBOT_POLICY_FLAGS = {"type", "path", "discover_packages_path"}
 
 
+def test_every_flag_states_at_most_one_default():
+    """A flag's --help gives one default: argparse's "(default: X)" or the help's own "unset: ...", not both
+    (nor two "unset:" clauses, as `rtcn card --repo-id` had)."""
+    commands = {name: p for name, p in _subcommands().items() if name not in ("", "COMMAND")}
+    for name, parser in commands.items():
+        formatter = parser._get_formatter()
+        for action in parser._actions:
+            text = " ".join((formatter._get_help_string(action) or "").split())
+            stated = text.count("(default:") + text.count("unset:")
+            assert stated <= 1, f"rtcn {name} {'/'.join(action.option_strings)}: {text}"
+    card_repo_id = next(a for a in commands["card"]._actions if "--repo-id" in a.option_strings)
+    assert "unset: USER/<root folder name>" in card_repo_id.help
+
+
 def test_readme_opening_says_what_the_shipped_policy_is():
     """The opening paragraph names the model by what the shipped config trains: a regressor, with the
     time-contrastive term's weight as config.json records it."""

@@ -56,9 +56,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         default=None,
         help="source episodes for every run (default: each one's held-out)",
     )
-    p.add_argument(
-        "--targets", nargs="+", default=list(ROBOTS), metavar="ROBOT", help="target robots that imitate (default: all)"
-    )
+    p.add_argument("--targets", nargs="+", default=list(ROBOTS), metavar="ROBOT", help="target robots that imitate")
     p.add_argument("--device", default="cpu", help="torch device for the policies")
     p.set_defaults(func=handle_compare)
 

@@ -22,12 +22,20 @@ REPO_ID_HELP = (
 OUT_HELP = "output folder"
 
 
+class DefaultsHelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Every flag's default in --help, but for an unset (None) default: "(default: None)" would be a second,
+    empty default beside the one a help text states ("unset: ...")."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        return action.help if action.default is None else super()._get_help_string(action)
+
+
 class Parser(argparse.ArgumentParser):
     """argparse with every flag's default in --help and a bad flag reported as one line, like every other
     rtcn error: `rtcn COMMAND: error: MESSAGE (see rtcn COMMAND --help)`, exit status 2 (no usage block)."""
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
-        kwargs.setdefault("formatter_class", argparse.ArgumentDefaultsHelpFormatter)
+        kwargs.setdefault("formatter_class", DefaultsHelpFormatter)
         super().__init__(*args, **kwargs)
 
     def error(self, message: str) -> typing.NoReturn:
@@ -38,9 +46,7 @@ def add_command(
     subparsers: argparse._SubParsersAction, name: str, help: str, description: str
 ) -> argparse.ArgumentParser:
     """A subcommand parser (a `Parser`): --help shows every flag's default, a bad flag is one line."""
-    return subparsers.add_parser(
-        name, help=help, description=description, formatter_class=argparse.ArgumentDefaultsHelpFormatter
-    )
+    return subparsers.add_parser(name, help=help, description=description, formatter_class=DefaultsHelpFormatter)
 
 
 def add_dataset_flags(parser: argparse.ArgumentParser) -> None:

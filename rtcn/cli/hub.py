@@ -3,7 +3,7 @@
 import argparse
 from pathlib import Path
 
-from rtcn.cli.flags import OUT_HELP, REPO_ID_HELP, ROOT_HELP, add_command, add_config_flags, config_from_args
+from rtcn.cli.flags import OUT_HELP, ROOT_HELP, add_command, add_config_flags, config_from_args
 from rtcn.data.locate import locate_dataset
 from rtcn.hub.dataset_card import CardConfig, write_dataset_card
 from rtcn.hub.policy_export import PolicyExportConfig, export_policy
@@ -76,7 +76,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--repo-id",
         default=None,
         metavar="USER/NAME",
-        help=f"{REPO_ID_HELP}; the repo id the card names (with --root, unset: USER/<root folder name>)",
+        help="dataset repo id USER/NAME, the one the card names; alone, the dataset is downloaded into LeRobot's "
+        "cache (offline: the cached copy); with --root, only that name (unset: USER/<root folder name>, the "
+        "placeholder for where it will be pushed)",
     )
     card.add_argument(
         "--out",
