@@ -1,14 +1,19 @@
 """The tcn policy inside the real lerobot-train loop, on datasets the real collector recorded."""
 
 import json
+import re
+import shlex
 import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+from rtcn.cli.main import build_parser
 from rtcn.cli.main import main as rtcn_main
+from rtcn.cli.train import train_job
 from rtcn.data.episodes import load_episode
 from rtcn.errors import RtcnError
 from rtcn.metrics import error_stats_cm
@@ -18,6 +23,7 @@ from rtcn.runs.best_checkpoint import select_best_checkpoint, write_scores
 from rtcn.runs.checkpoint import BEST, LAST_STEP, held_out_episodes, load_checkpoint, resolve_checkpoint
 from rtcn.runs.train import SEED_TCN_WEIGHT, run_training, train_command
 
+REPO = Path(__file__).resolve().parent.parent
 # A narrower net and fewer frames per triplet keep each step cheap on two cores.
 SMALL = ["--policy.conv_channels=16", "--policy.pos_window=1", "--policy.neg_window=5"]
 
@@ -150,3 +156,64 @@ def test_found_without_discovery_flag(tiny_dataset, tmp_path):
     )
     # Our own config check ran, so the type resolved to TCNConfig (an unknown type fails differently).
     assert proc.returncode != 0 and "pos_window (9) must be smaller" in proc.stdout + proc.stderr
+
+
+def _readme_train_flags() -> dict[str, str]:
+    """The `--key=value` flags of README's lerobot-train command (the block `rtcn train` claims to run)."""
+    readme = (REPO / "README.md").read_text()
+    block = next(b for b in re.findall(r"```bash\n(.*?)```", readme, re.S) if "lerobot-train --policy.type=tcn" in b)
+    words = shlex.split(block.replace("\\\n", " ").split("\n")[0])
+    return dict(w[2:].split("=", 1) for w in words if w.startswith("--"))
+
+
+def test_rtcn_train_defaults_are_the_readme_command(two_episode_dataset, tmp_path):
+    """With no flag but the dataset and --out, `rtcn train` builds README's lerobot-train command: every flag
+    README shows, with README's value (its dataset and output placeholders aside)."""
+    repo_id, root = two_episode_dataset
+    out = tmp_path / "run"
+    args = build_parser().parse_args(["train", "--root", str(root), "--out", str(out)])
+    command = dict(w[2:].split("=", 1) for w in train_job(args).command()[1:])
+    readme = _readme_train_flags()
+    placeholders = {"dataset.repo_id": repo_id, "dataset.root": str(root), "output_dir": str(out)}
+    assert {key: placeholders.get(key, value) for key, value in readme.items()} == {key: command[key] for key in readme}
+    # Beyond README's block: the discovery flag (README: "without it add ...") and the log interval.
+    assert set(command) - set(readme) == {"policy.discover_packages_path", "log_freq"}
+
+
+def test_rtcn_train_end_to_end_logs_the_exact_command_it_ran(two_episode_dataset, tmp_path, capsys):
+    """A tiny `rtcn train` through the CLI: lerobot-train runs, train.log's first line is the command (as
+    lerobot-train's own train_config.json confirms it ran), and the checkpoint loads."""
+    repo_id, root = two_episode_dataset
+    out = tmp_path / "run"
+    argv = ["train", "--root", str(root), "--out", str(out), "--steps", "2", "--batch-size", "4", "--eval-every", "1"]
+    assert rtcn_main(argv) == 0
+    assert f"checkpoints in {out / 'checkpoints'}; log in {out / 'train.log'}" in capsys.readouterr().out
+    expected = [
+        "lerobot-train",
+        "--policy.discover_packages_path=rtcn",
+        "--policy.type=tcn",
+        f"--dataset.repo_id={repo_id}",
+        f"--dataset.root={root}",
+        "--policy.device=cpu",
+        "--policy.push_to_hub=false",
+        "--steps=2",
+        "--batch_size=4",
+        f"--output_dir={out}",
+        "--dataset.eval_split=0.1",
+        "--eval_steps=1",
+        "--save_freq=1",
+        "--log_freq=1",
+        "--num_workers=1",
+    ]
+    assert (out / "train.log").read_text().splitlines()[0] == f"$ {shlex.join(expected)}"
+    ran = json.loads((out / "checkpoints" / "last" / "pretrained_model" / "train_config.json").read_text())
+    assert (ran["steps"], ran["batch_size"], ran["eval_steps"], ran["save_freq"], ran["log_freq"]) == (2, 4, 1, 1, 1)
+    assert (ran["num_workers"], ran["output_dir"], ran["policy"]["device"]) == (1, str(out), "cpu")
+    assert (ran["dataset"]["repo_id"], ran["dataset"]["root"], ran["dataset"]["eval_split"]) == (
+        repo_id,
+        str(root),
+        0.1,
+    )
+    assert held_out_episodes(ran) == [1]  # 0.1 of Panda's two episodes: the last one
+    assert [p.name for p in sorted((out / "checkpoints").iterdir())] == ["000001", "000002", "last"]
+    assert load_tcn(out / "checkpoints" / "last" / "pretrained_model").policy.config.tcn_weight == 0

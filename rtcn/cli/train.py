@@ -2,6 +2,7 @@
 
 import argparse
 from collections import Counter
+from dataclasses import asdict
 from pathlib import Path
 
 from rtcn.cli.flags import add_command, add_dataset_flags, check_overrides
@@ -10,7 +11,7 @@ from rtcn.errors import RtcnError, check_positive
 from rtcn.policies.tcn.configuration_tcn import TCNConfig
 from rtcn.runs.best_checkpoint import select_best_checkpoint, write_scores
 from rtcn.runs.checkpoint import CHECKPOINTS_DIR, LOG_FILE, training_episodes
-from rtcn.runs.train import LOSSES, run_training
+from rtcn.runs.train import LOSSES, TrainJob, run_training
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -112,13 +113,18 @@ def check_train_args(args: argparse.Namespace):
     return index
 
 
-def handle_train(args: argparse.Namespace) -> None:
+def train_job(args: argparse.Namespace) -> TrainJob:
+    """The lerobot-train run `rtcn train` makes of its flags (checked first), without starting it."""
     index = check_train_args(args)
-    repo_id, root = index.repo_id, index.root
     split = [f"--dataset.eval_split={args.eval_split}", f"--eval_steps={args.eval_every}"] if args.eval_split else []
     flags = [*split, f"--save_freq={args.eval_every}", f"--log_freq={max(1, args.eval_every // 5)}"]
     flags.append(f"--num_workers={args.num_workers}")
-    out = run_training(root, repo_id, args.out, args.steps, args.batch_size, args.loss, [*flags, *args.overrides])
+    overrides = [*flags, *args.overrides]
+    return TrainJob(index.root, index.repo_id, args.out, args.steps, args.batch_size, args.loss, overrides)
+
+
+def handle_train(args: argparse.Namespace) -> None:
+    out = run_training(**asdict(train_job(args)))
     print(f"checkpoints in {out / CHECKPOINTS_DIR}; log in {out / LOG_FILE}")
 
 
