@@ -19,7 +19,8 @@ machine, and measures the held-out end-effector error as it trains. Stages:
   for the TCN loss), and 10% of the episodes labelled.
 - `unseen-arm`: the levers for reading an arm never labelled (UR5e, on a six-arm collection): training on five
   arms vs three, and the time-contrastive term on all six arms' video with UR5e's unlabelled (regression on
-  the labelled arms only), at the seed's weight and a lower one, single-view triplet and multi-view n-pairs.
+  the labelled arms only), at the seed's weight and a lower one, single-view triplet and multi-view n-pairs;
+  and colour channels shuffled per image, regression only.
 
 Each stage owns a section of docs/learning.md (between its BEGIN/END markers) and a figure; every number
 there is written by this script, with the command line that ran it. Per-variant results are saved as JSON
@@ -173,16 +174,8 @@ VIEW_COLOURS = [
 UNSEEN = "UR5e"  # the arm left out in stage unseen-arm: the one least like the others (6 joints)
 THREE_ARMS = ("Panda", "IIWA", "Jaco")
 TUNED_WEIGHT = {"tcn_weight": 0.1}
-UNSEEN_ARM = [
+UNSEEN_ARM = [  # most telling first: the baseline, then the TCN verdict's pair, then the other levers
     Variant("five-arms", "arms", "regression only on the five other arms", SUPERVISED, exclude_robot=UNSEEN),
-    Variant(
-        "three-arms",
-        "arms",
-        f"regression only on {', '.join(THREE_ARMS)}",
-        SUPERVISED,
-        exclude_robot=UNSEEN,
-        only_robots=THREE_ARMS,
-    ),
     Variant(
         "triplet-unlabelled",
         "tcn on unlabelled video",
@@ -198,6 +191,21 @@ UNSEEN_ARM = [
         TUNED_WEIGHT | {"tcn_loss": "triplet"},
         batch=8,
         unlabelled_robot=UNSEEN,
+    ),
+    Variant(
+        "three-arms",
+        "arms",
+        f"regression only on {', '.join(THREE_ARMS)}",
+        SUPERVISED,
+        exclude_robot=UNSEEN,
+        only_robots=THREE_ARMS,
+    ),
+    Variant(
+        "five-arms-shuffled",
+        "appearance",
+        "regression only on the five other arms, colour channels shuffled per image",
+        SUPERVISED | {"shuffle_channels": True},
+        exclude_robot=UNSEEN,
     ),
     Variant(
         "npairs-shuffled-unlabelled",
