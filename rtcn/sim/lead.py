@@ -1,0 +1,76 @@
+"""Controller-lag compensation: each arm's OSC trails its command by a fraction of a frame or so, so B is
+commanded where the path will be `lead` frames later.
+
+Most of the gap between robot B's achieved path and the path it is told to follow is this lag, not
+reach or accuracy (docs/RESULTS.md, "Controller lag"). Offline, the whole path is known before B moves,
+so B follows it sampled at t + lead (`lead_path`); live (the `rtcn_imitation` env), only the frames so
+far are known, so the command is extrapolated from the last ones (`extrapolate`).
+"""
+
+import numpy as np
+
+from rtcn.errors import RtcnError, check_choice
+from rtcn.robots import ROBOTS
+
+# Each arm's effective delay in frames at LEAD_FPS: its achieved end-effector path is, best fit, its commanded
+# path delayed by this much (absolute world-frame OSC_POSE at kp 1500). Measured by
+#     python benchmarks/controller_lag.py --paths 5 --frames 400 --fps 20
+# (docs/RESULTS.md, "Controller lag"); rerun it when an arm, the controller or its gains change.
+CONTROLLER_LEAD_FRAMES: dict[str, float] = {"Panda": 0.58, "Sawyer": 0.71, "IIWA": 0.60, "Jaco": 0.60}
+LEAD_FPS = 20  # the control rate the leads were measured at
+
+
+def controller_lead(robot: str, fps: int) -> float:
+    """The measured lead of `robot` in frames at `fps`; an RtcnError for an unknown robot, or an arm or a rate
+    not measured (an arm added to ROBOTS has no lead until the benchmark is rerun)."""
+    check_choice("robot", robot, ROBOTS)
+    if robot not in CONTROLLER_LEAD_FRAMES:
+        raise RtcnError(
+            f"no controller lead measured for robot {robot!r}; measured: {', '.join(CONTROLLER_LEAD_FRAMES)} "
+            "(run benchmarks/controller_lag.py, or pass --lead 0 to replay without compensation)"
+        )
+    if fps != LEAD_FPS:
+        # The lag depends on how long each command is held (1 / fps): a lead measured at one rate is not
+        # the lead at another.
+        raise RtcnError(
+            f"controller leads were measured at {LEAD_FPS} fps, not {fps} fps; pass --lead FRAMES explicitly "
+            "(0: no compensation)"
+        )
+    return CONTROLLER_LEAD_FRAMES[robot]
+
+
+def resolve_lead(robot: str, fps: int, lead: float | None) -> float:
+    """The lead to replay with: `lead` frames as given (0: off), or `robot`'s measured lead when None."""
+    if lead is None:
+        return controller_lead(robot, fps)
+    check_lead(lead)
+    return float(lead)
+
+
+def check_lead(lead: float) -> float:
+    """`lead` if it is a finite number of frames >= 0 (a negative lead would delay the arm further)."""
+    if not np.isfinite(lead) or lead < 0:
+        raise RtcnError(f"lead must be a finite number of frames >= 0 (0: no compensation), got {lead}")
+    return lead
+
+
+def lead_path(path: np.ndarray, lead: float) -> np.ndarray:
+    """`path` (T, D) sampled at t + `lead` frames, linearly interpolated between frames (the lead is
+    fractional), the last point held once t + lead passes the end. Lead 0 returns the path's values exactly."""
+    path = np.asarray(path, dtype=np.float64)
+    check_lead(lead)
+    frames = np.arange(len(path), dtype=np.float64)
+    at = np.minimum(frames + lead, frames[-1])
+    return np.stack([np.interp(at, frames, path[:, k]) for k in range(path.shape[1])], axis=1)
+
+
+def extrapolate(recent: np.ndarray, lead: float) -> np.ndarray:
+    """Causal counterpart of `lead_path`: the position `lead` frames after the last of `recent` (k, D), the
+    oldest first, from the last point and the mean per-frame velocity over `recent` (a line through the
+    first and last; more frames average out more of a per-frame predictor's noise). One frame: held."""
+    recent = np.asarray(recent, dtype=np.float64)
+    check_lead(lead)
+    if len(recent) < 2:
+        return recent[-1].copy()
+    velocity = (recent[-1] - recent[0]) / (len(recent) - 1)
+    return recent[-1] + lead * velocity
