@@ -39,7 +39,7 @@ def paths(n: int, frames: int, fps: int, seed: int) -> list[tuple[np.ndarray, np
 def achieved(robot: str, path: tuple[np.ndarray, np.ndarray], lead: float, fps: int) -> np.ndarray:
     """The arm's achieved end-effector path commanded with `path` sampled `lead` frames ahead, unrendered."""
     targets, gripper = path
-    return replay_trajectory(robot, lead_path(targets, lead), gripper, [], fps=fps).achieved
+    return replay_trajectory(robot, targets, gripper, [], fps=fps, lead=lead).achieved
 
 
 def fit_delay(pairs: list[tuple[np.ndarray, np.ndarray]]) -> float:

@@ -21,6 +21,7 @@ from rtcn.eval.floor_cache import FLOOR_CACHE_FILE, FloorCache, FloorKey
 from rtcn.eval.metrics_schema import EvalMetrics
 from rtcn.metrics import error_stats_cm
 from rtcn.runs.train import run_training
+from rtcn.sim.lead import CONTROLLER_LEAD_FRAMES
 from rtcn.sim.replay import replay_trajectory
 
 TARGETS = ["Sawyer", "Jaco"]
@@ -74,29 +75,37 @@ def test_compare_replays_each_floor_once_and_shares_it(compared, tiny_dataset):
     true = np.asarray(load_episode(root, EPISODE, repo_id).eef_pos, dtype=np.float64)
     runs = {name: EvalMetrics.load(out / name / METRICS_FILE) for name in RUNS}
     for target in TARGETS:
-        assert counter.replays_of(true, target) == 1, target  # two policies, one floor replay
+        # Two policies, one replay of each floor: at the arm's lead and uncompensated (lead 0).
+        assert counter.replays_of(true, target) == 2, target
     # Every other replay is per policy: per pair, the imitation and the mean-position and unsmoothed baselines.
-    assert len(counter.calls) == len(TARGETS) + len(RUNS) * len(TARGETS) * 3
+    assert len(counter.calls) == 2 * len(TARGETS) + len(RUNS) * len(TARGETS) * 3
     index = read_index(root, repo_id)
     gripper = runs["early"].policy.held_gripper
     for target in TARGETS:
-        # What an uncached floor replay gives, computed here without the eval.
-        achieved = replay_trajectory(target, true, np.full(len(true), gripper), [], index.image_size, fps=index.fps)
-        expected = error_stats_cm(achieved.achieved, true)
+        # What uncached floor replays give, computed here without the eval: by default at the arm's lead.
+        expected = {}
+        for kind, lead in (("floor_cm", None), ("floor_uncompensated_cm", 0.0)):
+            held = np.full(len(true), gripper)
+            achieved = replay_trajectory(target, true, held, [], index.image_size, fps=index.fps, lead=lead)
+            expected[kind] = error_stats_cm(achieved.achieved, true)
+        assert expected["floor_cm"]["mean"] < expected["floor_uncompensated_cm"]["mean"], target
         for name in RUNS:
             (pair,) = [p for p in runs[name].pairs if p.target == target]
-            assert asdict(pair.floor_cm) == expected, (name, target)
+            assert asdict(pair.floor_cm) == expected["floor_cm"], (name, target)
+            assert asdict(pair.floor_uncompensated_cm) == expected["floor_uncompensated_cm"], (name, target)
+            assert runs[name].lead_frames[target] == CONTROLLER_LEAD_FRAMES[target]
     early, late = runs["early"].aggregate.overall, runs["late"].aggregate.overall
     assert early.floor_cm == late.floor_cm
     assert early.prediction_cm != late.prediction_cm  # the two checkpoints are different policies
 
     # The floors persist: a rerun into the same OUT answers them from OUT/floor_cache.json, replaying nothing.
     cache, before = FloorCache(out / FLOOR_CACHE_FILE), len(counter.calls)
-    assert len(cache) == len(TARGETS)
+    assert len(cache) == 2 * len(TARGETS)
     for target in TARGETS:
-        key = FloorKey.of(repo_id, EPISODE, target, index.fps, gripper, true)
         (pair,) = [p for p in runs["late"].pairs if p.target == target]
-        assert error_stats_cm(cache.achieved(key, true, index.image_size), true) == asdict(pair.floor_cm)
+        for lead, floor in ((CONTROLLER_LEAD_FRAMES[target], pair.floor_cm), (0.0, pair.floor_uncompensated_cm)):
+            key = FloorKey.of(repo_id, EPISODE, target, index.fps, gripper, lead, true)
+            assert error_stats_cm(cache.achieved(key, true, index.image_size), true) == asdict(floor)
     assert cache.replays == 0 and len(counter.calls) == before
 
 
@@ -118,6 +127,7 @@ def test_comparison_md_has_one_row_per_run_from_its_metrics(compared):
             "prediction mean (cm)": f"{overall.prediction_cm.mean:.3g}",
             "imitation mean (cm)": f"{overall.imitation_cm.mean:.3g}",
             "floor mean (cm)": f"{overall.floor_cm.mean:.3g}",
+            "floor at lead 0 (cm)": f"{overall.floor_uncompensated_cm.mean:.3g}",
             "imitation / floor": f"{overall.imitation_over_floor:.3g}",
             "mean-position prediction (cm)": f"{overall.baselines['mean_position'].prediction_cm.mean:.3g}",
             "alignment error": f"{emb.alignment_error:.3g}",

@@ -25,6 +25,7 @@ from rtcn.eval.smoothing import smooth_path
 from rtcn.metrics import error_stats_cm
 from rtcn.runs.checkpoint import load_checkpoint, training_episodes
 from rtcn.runs.train import run_training
+from rtcn.sim.lead import CONTROLLER_LEAD_FRAMES
 from rtcn.sim.replay import replay_trajectory
 
 SOURCES = ["Panda", "Sawyer"]
@@ -73,8 +74,11 @@ def test_metrics_json_has_every_number(eval_out, tiny_dataset):
     assert m.episodes_seen_in_training == m.evaluated_episodes
     assert [m.dataset.episode_robots[e] for e in m.evaluated_episodes] == SOURCES
     assert len(m.pairs) == len(SOURCES) * len(TARGETS)
+    # By default every replay on a target is led by that arm's measured lead, and metrics.json says so.
+    assert m.lead_frames == {t: CONTROLLER_LEAD_FRAMES[t] for t in TARGETS}
     for pair in m.pairs:
         assert _finite_stats(pair.imitation_cm) and _finite_stats(pair.floor_cm)
+        assert _finite_stats(pair.floor_uncompensated_cm) and pair.floor_uncompensated_cm != pair.floor_cm
         assert set(pair.baselines) == {"mean_position", "supervised", "unsmoothed"}
         emb = pair.embedding.source_vs_imitation
         assert set(emb.cameras) == {"front", "side"}
@@ -83,7 +87,7 @@ def test_metrics_json_has_every_number(eval_out, tiny_dataset):
     for ep in m.episodes:
         assert _finite_stats(ep.prediction_cm) and "front_vs_side" in ep.embedding
     overall = m.aggregate.overall
-    for stats in (overall.prediction_cm, overall.imitation_cm, overall.floor_cm):
+    for stats in (overall.prediction_cm, overall.imitation_cm, overall.floor_cm, overall.floor_uncompensated_cm):
         assert _finite_stats(stats)
     assert _finite_stats(overall.baselines["mean_position"].prediction_cm)
     assert _finite_stats(overall.baselines["supervised"].imitation_cm)
@@ -128,12 +132,25 @@ def test_figures_video_and_report_are_written(eval_out):
     assert '<img src="figures/imitation_heatmap.png"' in (eval_out / "report.html").read_text()
 
 
-def test_lerobot_eval_agrees_with_rtcn_eval(eval_out, checkpoint, tiny_dataset, tmp_path):
+def test_lerobot_eval_agrees_with_rtcn_eval(checkpoint, tiny_dataset, tmp_path):
     """The stock evaluator, on the same episode and pair, gives the same mean imitation error as rtcn eval's
-    raw per-frame path (lerobot-eval acts frame by frame, so it cannot smooth the path offline)."""
+    raw per-frame path (lerobot-eval acts frame by frame, so it cannot smooth the path offline), both without
+    lag compensation (which each does its own way: offline on the whole path, live by extrapolation)."""
     repo_id, root = tiny_dataset
-    m = EvalMetrics.load(eval_out / METRICS_FILE)
-    pair = next(p for p in m.pairs if (p.source, p.target) == ("Panda", "Sawyer"))
+    m = run_eval(
+        CrossRobotEvalConfig(
+            policy=checkpoint,
+            root=root,
+            out=tmp_path / "eval",
+            repo_id=repo_id,
+            sources=["Panda"],
+            targets=["Sawyer"],
+            lead=0.0,
+        )
+    )
+    assert m.lead_frames == {"Sawyer": 0.0}
+    (pair,) = m.pairs
+    assert pair.floor_cm == pair.floor_uncompensated_cm  # at lead 0 the two floors are one replay
     out = tmp_path / "lerobot_eval"
     cmd = [
         sys.executable,
@@ -176,7 +193,7 @@ def test_imitation_env_steps_like_rtcn_replay(tiny_dataset):
         _, reward, done, _, info = env.step(np.concatenate([true[len(rewards)], [-1.0]]))
         rewards.append(reward)
     assert len(rewards) == len(true) and info["mean_distance_cm"] == pytest.approx(-np.mean(rewards))
-    replay = replay_trajectory("IIWA", true, np.full(len(true), -1.0), [], index.image_size, fps=index.fps)
+    replay = replay_trajectory("IIWA", true, np.full(len(true), -1.0), [], index.image_size, fps=index.fps, lead=0)
     expected = np.linalg.norm(replay.achieved - true, axis=1) * 100
     np.testing.assert_allclose(-np.array(rewards), expected, atol=1e-4)
     assert env.render().shape[1] == 2 * index.image_size

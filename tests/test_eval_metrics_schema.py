@@ -49,6 +49,7 @@ def _metrics() -> EvalMetrics:
         target="Sawyer",
         imitation_cm=errors.add("imitation", "Panda", "Sawyer", imitation, true),
         floor_cm=errors.add("floor", "Panda", "Sawyer", floor, true),
+        floor_uncompensated_cm=errors.add("floor_uncompensated", "Panda", "Sawyer", imitation, true),
         baselines={
             MEAN_POSITION: BaselineImitation(
                 errors.add(f"{MEAN_POSITION}/imitation", "Panda", "Sawyer", mean_path, true)
@@ -74,6 +75,7 @@ def _metrics() -> EvalMetrics:
         evaluated_episodes=[0],
         episodes_seen_in_training=[],
         mean_position_m=true.mean(axis=0).tolist(),
+        lead_frames={"Sawyer": 0.71},
         episodes=[episode],
         pairs=[pair],
         aggregate=_aggregate(errors, align, ["Panda"], ["Sawyer"], [MEAN_POSITION]),
@@ -94,6 +96,7 @@ def test_json_keeps_the_keys_readers_use_and_round_trips(tmp_path: Path):
         "evaluated_episodes",
         "episodes_seen_in_training",
         "mean_position_m",
+        "lead_frames",
         "episodes",
         "pairs",
         "aggregate",
@@ -110,6 +113,7 @@ def test_json_keeps_the_keys_readers_use_and_round_trips(tmp_path: Path):
         "prediction_cm",
         "imitation_cm",
         "floor_cm",
+        "floor_uncompensated_cm",
         "mean_position_prediction_cm",
         "mean_position_imitation_cm",
         "imitation_over_floor",
@@ -119,6 +123,7 @@ def test_json_keeps_the_keys_readers_use_and_round_trips(tmp_path: Path):
     assert list(raw["aggregate"]["by_pair"]["Panda->Sawyer"]) == [
         "imitation_cm",
         "floor_cm",
+        "floor_uncompensated_cm",
         "mean_position_imitation_cm",
         "embedding",
     ]
@@ -178,6 +183,7 @@ def test_policy_card_errors_are_the_overall_table(tmp_path: Path):
         "prediction": overall.prediction_cm,
         "imitation": overall.imitation_cm,
         "floor": overall.floor_cm,
+        "floor_uncompensated": overall.floor_uncompensated_cm,
         "mean_position_prediction": overall.baselines[MEAN_POSITION].prediction_cm,
         "mean_position_imitation": overall.baselines[MEAN_POSITION].imitation_cm,
     }

@@ -30,15 +30,16 @@ def test_replay_cli_prints_json_for_another_arm(tiny_dataset, tmp_path, capsys):
 
 def test_replay_source_action_replays_the_commands_not_the_achieved_path(tiny_dataset, tmp_path, capsys):
     """`--source action` drives the arm with the recorded action column: on the recording arm (deterministic
-    physics) that reproduces the recorded path; the default (`pos`) commands the achieved path, which the arm
-    follows with its usual lag."""
+    physics) that reproduces the recorded path (the default lead for `action` is 0: the commands already lead
+    the path by the arm's lag); `pos` commands the achieved path, which at lead 0 the arm follows with its
+    usual lag."""
     _, root = tiny_dataset
     argv = ["replay", "--root", str(root), "--episode", "0", "--robot", "Panda", "--out", str(tmp_path / "action")]
     assert main([*argv, "--source", "action"]) == 0
     commands = json.loads(capsys.readouterr().out)
-    assert commands["source"] == "action"
+    assert commands["source"] == "action" and commands["lead_frames"] == 0.0
     assert commands["tracking_error_cm"]["max"] < 0.01, commands["tracking_error_cm"]
-    achieved = replay_episode(root, 0, "Panda", tmp_path / "pos", show_progress=False)
+    achieved = replay_episode(root, 0, "Panda", tmp_path / "pos", show_progress=False, lead=0.0)
     assert achieved["source"] == "pos"
     assert achieved["tracking_error_cm"]["mean"] > 0.1, achieved["tracking_error_cm"]
 

@@ -16,7 +16,7 @@ import argparse
 import time
 from pathlib import Path
 
-from rtcn.cli.flags import OUT_HELP, add_command, add_dataset_flags
+from rtcn.cli.flags import OUT_HELP, add_command, add_dataset_flags, add_lead_flag
 from rtcn.data.index import check_robots
 from rtcn.errors import RtcnError
 from rtcn.eval.compare import comparison_table
@@ -60,6 +60,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--targets", nargs="+", default=list(ROBOTS), metavar="ROBOT", help="target robots that imitate (default: all)"
     )
     p.add_argument("--device", default="cpu", help="torch device for the policies")
+    add_lead_flag(p)
     p.set_defaults(func=handle_compare)
 
 
@@ -83,6 +84,7 @@ def handle_compare(args: argparse.Namespace) -> None:
             episodes=args.episodes,
             targets=list(args.targets),
             holdout_robot=holdout,
+            lead=args.lead,
             device=args.device,
         )
         runs[label] = run_eval(cfg, floors)

@@ -132,6 +132,7 @@ def imitation_summary(metrics: EvalMetrics) -> str:
         ["imitation (robot B following the prediction)", overall.imitation_cm],
         ["imitation (robot B at the mean position)", mean_position.imitation_cm],
         ["floor (robot B replaying the true path)", overall.floor_cm],
+        ["floor at lead 0 (uncompensated)", overall.floor_uncompensated_cm],
     ]
     table = markdown_table(
         ["error (cm)", "median", "mean", "p95"],

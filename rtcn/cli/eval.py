@@ -2,7 +2,15 @@
 
 import argparse
 
-from rtcn.cli.flags import OUT_HELP, REPO_ID_HELP, ROOT_HELP, add_command, add_config_flags, config_from_args
+from rtcn.cli.flags import (
+    LEAD_HELP,
+    OUT_HELP,
+    REPO_ID_HELP,
+    ROOT_HELP,
+    add_command,
+    add_config_flags,
+    config_from_args,
+)
 from rtcn.eval.cross_robot import METRICS_FILE, CrossRobotEvalConfig, run_eval
 from rtcn.robots import ROBOTS
 
@@ -35,6 +43,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "holdout_robot": "leave-one-robot-out: evaluate only this robot as the source and report it as its own table",
             "smoothing_hz": "low-pass cutoff (Hz) of the predicted path before robot B replays it; 0: the raw "
             "per-frame path (the raw path is always reported too, as the `unsmoothed` baseline)",
+            "lead": LEAD_HELP,
             "device": "torch device for the policy",
         },
         policy={"metavar": "CKPT"},
@@ -45,6 +54,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         sources={"metavar": "ROBOT"},
         targets={"metavar": "ROBOT"},
         holdout_robot={"metavar": "ROBOT"},
+        lead={"metavar": "FRAMES"},
     )
     parser.set_defaults(func=handle_eval)
 
@@ -55,5 +65,6 @@ def handle_eval(args: argparse.Namespace) -> None:
     step = "unknown step" if policy.step is None else f"step {policy.step}"
     print(f"evaluated {policy.path} at {step} ({policy.selected_by})")
     means = {"prediction": overall.prediction_cm, "imitation": overall.imitation_cm, "floor": overall.floor_cm}
+    means["floor at lead 0"] = overall.floor_uncompensated_cm
     print(", ".join(f"{k} {v.mean:.2f} cm" for k, v in means.items()) + " (means over frames)")
     print(f"wrote {args.out / METRICS_FILE} and {args.out / metrics.outputs['report_md']}")

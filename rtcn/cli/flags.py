@@ -20,6 +20,10 @@ REPO_ID_HELP = (
     "copy); with --root, only its label (unset: the one the collection recorded)"
 )
 OUT_HELP = "output folder"
+LEAD_HELP = (
+    "frames ahead on the path robot B is commanded, to make up for its controller lag (fractional, linearly "
+    "interpolated, the path's end held); unset: each arm's measured lead (rtcn.sim.lead); 0: off"
+)
 
 
 class Parser(argparse.ArgumentParser):
@@ -47,6 +51,11 @@ def add_dataset_flags(parser: argparse.ArgumentParser) -> None:
     """`--root DIR` and/or `--repo-id USER/NAME`, as every dataset-reading command takes them."""
     parser.add_argument("--root", type=Path, default=None, metavar="DIR", help=ROOT_HELP)
     parser.add_argument("--repo-id", default=None, metavar="USER/NAME", help=REPO_ID_HELP)
+
+
+def add_lead_flag(parser: argparse.ArgumentParser) -> None:
+    """`--lead FRAMES`, as every command that replays a path on an arm takes it (unset: the measured lead)."""
+    parser.add_argument("--lead", type=float, default=None, metavar="FRAMES", help=LEAD_HELP)
 
 
 def _flag_type(hint: Any) -> tuple[Any, bool]:

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rtcn.cli.flags import add_command, add_dataset_flags
+from rtcn.cli.flags import add_command, add_dataset_flags, add_lead_flag
 from rtcn.data.episodes import load_episode
 from rtcn.errors import check_choice
 from rtcn.metrics import error_stats_cm
@@ -25,14 +25,21 @@ def replay_episode(
     source: str = "pos",
     repo_id: str | None = None,
     show_progress: bool = True,
+    lead: float | None = None,
 ) -> dict:
-    """Replay episode `episode`'s recorded path on `robot`; write a video of all cameras and the errors as JSON."""
+    """Replay episode `episode`'s recorded path on `robot`, commanded `lead` frames ahead (None: the arm's
+    measured controller lag for `pos`, 0 for `action`; 0: off); write a video of all cameras and the errors as
+    JSON."""
     check_choice("replay source", source, REPLAY_SOURCES)
     ep = load_episode(root, episode, repo_id=repo_id)
     targets = ep.eef_pos if source == "pos" else ep.action[:, :3]
+    if source == "action" and lead is None:
+        # The commands already lead the recorded path by the source arm's own lag: replayed as they are, on
+        # the recording arm they reproduce it exactly. The default lead is for being on a path at time t.
+        lead = 0.0
     size = next(iter(ep.images.values())).shape[1]
     result = replay_trajectory(
-        robot, targets, ep.action[:, 3], ep.cameras, size, fps=ep.fps, show_progress=show_progress
+        robot, targets, ep.action[:, 3], ep.cameras, size, fps=ep.fps, show_progress=show_progress, lead=lead
     )
     out = Path(out)
     stem = f"replay_ep{episode:03d}_{ep.robot}_on_{robot}"
@@ -45,9 +52,10 @@ def replay_episode(
         "source_robot": ep.robot,
         "target_robot": robot,
         "source": source,
+        "lead_frames": result.lead,
         "frames": len(ep),
         # Against the source arm's recorded end-effector path whatever --source replayed: how close the
-        # replay comes to what the source robot actually did.
+        # replay comes to what the source robot actually did (never against the led path B was commanded).
         "tracking_error_cm": error_stats_cm(result.achieved, ep.eef_pos),
         "tracking_reference": "recorded observation.eef_pos",
         "video": str(video),
@@ -74,9 +82,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         choices=REPLAY_SOURCES,
         help="pos: the achieved end-effector path; action: the commanded targets",
     )
+    add_lead_flag(p)
     p.set_defaults(func=handle_replay)
 
 
 def handle_replay(args: argparse.Namespace) -> None:
-    summary = replay_episode(args.root, args.episode, args.robot, args.out, source=args.source, repo_id=args.repo_id)
+    summary = replay_episode(
+        args.root, args.episode, args.robot, args.out, source=args.source, repo_id=args.repo_id, lead=args.lead
+    )
     print(json.dumps(summary, indent=2))

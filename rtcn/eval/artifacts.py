@@ -117,19 +117,21 @@ def build_report(metrics: EvalMetrics, figures: dict) -> Report:
         _stats_row("prediction (predicted vs source's true path)", overall.prediction_cm),
         _stats_row("imitation (target's achieved vs source's true path)", overall.imitation_cm),
         _stats_row("floor (target replays the true path)", overall.floor_cm),
+        _stats_row("floor at lead 0 (uncompensated)", overall.floor_uncompensated_cm),
     ]
     for name, errors in overall.baselines.items():
         rows.append(_stats_row(f"{name} baseline: prediction", errors.prediction_cm))
         rows.append(_stats_row(f"{name} baseline: imitation", errors.imitation_cm))
     report.add(Heading("Overall"), Table(["error (cm)", *STATS], rows))
     report.add(Paragraph(f"Imitation error / floor (means): {overall.imitation_over_floor:.2f}."))
+    report.add(Paragraph(_lead_phrase(metrics.lead_frames)))
 
-    header = ["source robot", "prediction", "imitation", "floor"]
+    header = ["source robot", "prediction", "imitation", "floor", "floor at lead 0"]
     header += [f"{b} {k}" for b in baselines for k in ("prediction", "imitation")]
     rows = [
         [
             src,
-            *(_mean(stats) for stats in (s.prediction_cm, s.imitation_cm, s.floor_cm)),
+            *(_mean(stats) for stats in (s.prediction_cm, s.imitation_cm, s.floor_cm, s.floor_uncompensated_cm)),
             *(_mean(stats) for b in baselines for stats in (s.baselines[b].prediction_cm, s.baselines[b].imitation_cm)),
         ]
         for src, s in agg.by_source.items()
@@ -179,6 +181,16 @@ def build_report(metrics: EvalMetrics, figures: dict) -> Report:
     else:
         report.add(Paragraph(f"No lerobot-train log ({LOG_FILE}) next to the checkpoint: no loss curves."))
     return report
+
+
+def _lead_phrase(leads: dict[str, float]) -> str:
+    """Which lead each target's replays were commanded with, for the reader comparing with older reports."""
+    each = ", ".join(f"{robot} {lead:g}" for robot, lead in leads.items())
+    return (
+        f"Every replay on a target (imitation, floor, baselines) was commanded this many frames ahead on its "
+        f"path, to make up for the arm's controller lag: {each}. The floor at lead 0 is the uncompensated "
+        "one; all errors are against the source's recorded path."
+    )
 
 
 def _alignment(stats: Alignment | None) -> list[str]:

@@ -4,6 +4,10 @@ For every evaluated source episode and target robot this measures, in cm, the pr
 vs A's true path), the imitation error (B's achieved path vs A's true path) and the floor (B replaying
 A's true path), plus the same for the baselines; and the embedding alignment between A's video and B's
 replay video, and between two cameras of one episode. `run_eval` writes metrics.json and the report.
+
+Every replay on B, the imitation, the floor and the baselines' alike, is commanded the same lead ahead on
+its path (rtcn.sim.lead: B's measured controller lag by default), so imitation / floor compares like with
+like; the floor at lead 0 is reported beside it, and every error is measured against A's recorded path.
 """
 
 from dataclasses import asdict, dataclass, field
@@ -49,6 +53,7 @@ from rtcn.metrics import error_stats_cm
 from rtcn.policies.tcn.inference import TCNRunner
 from rtcn.robots import ROBOTS
 from rtcn.runs.checkpoint import Checkpoint, load_checkpoint, training_episodes
+from rtcn.sim.lead import resolve_lead
 from rtcn.sim.replay import ReplayResult, replay_trajectory
 
 METRICS_FILE = "metrics.json"
@@ -69,6 +74,9 @@ class CrossRobotEvalConfig:
     # Low-pass cutoff (Hz) of the predicted path handed to robot B; 0 hands over the raw per-frame path.
     # The raw path is always evaluated too, as the `unsmoothed` baseline.
     smoothing_hz: float = 2.0
+    # Frames ahead on its path every replay on robot B is commanded (rtcn.sim.lead); None: each target arm's
+    # measured controller lag; 0: the path as it is (uncompensated).
+    lead: float | None = None
     device: str = "cpu"
 
 
@@ -154,18 +162,23 @@ class _EvalContext:
     mean_position: np.ndarray
     trained: set[int]
     floors: FloorCache
+    leads: dict[str, float]  # target robot -> the lead its replays are commanded with
     errors: PathErrors = field(default_factory=PathErrors)
     align: dict[tuple, list[Alignment]] = field(default_factory=dict)
 
     def replay(self, robot: str, path: np.ndarray, render: bool) -> ReplayResult:
-        """Robot B follows `path` as `rtcn replay` does, with the policy's held gripper command."""
+        """Robot B follows `path` as `rtcn replay` does, at its lead, with the policy's held gripper command."""
         gripper = np.full(len(path), self.gripper_cmd)
         cameras = self.cameras if render else []
-        return replay_trajectory(robot, path, gripper, cameras, self.index.image_size, fps=self.index.fps)
+        return replay_trajectory(
+            robot, path, gripper, cameras, self.index.image_size, fps=self.index.fps, lead=self.leads[robot]
+        )
 
-    def floor(self, episode: int, target: str, true: np.ndarray) -> np.ndarray:
-        """Robot B replaying the true path: the same for every policy, so from the (maybe shared) cache."""
-        key = FloorKey.of(self.index.repo_id, episode, target, self.index.fps, self.gripper_cmd, true)
+    def floor(self, episode: int, target: str, true: np.ndarray, compensated: bool = True) -> np.ndarray:
+        """Robot B replaying the true path, at its lead (or at lead 0, uncompensated): the same for every
+        policy, so from the (maybe shared) cache."""
+        lead = self.leads[target] if compensated else 0.0
+        key = FloorKey.of(self.index.repo_id, episode, target, self.index.fps, self.gripper_cmd, lead, true)
         return self.floors.achieved(key, true, self.index.image_size)
 
 
@@ -219,6 +232,7 @@ def _evaluate_pair(ctx: _EvalContext, episode: _Episode, target: str) -> tuple[P
     ep, true, errors = episode.result.episode, episode.true, ctx.errors
     imitation = ctx.replay(target, episode.result.predicted, render=True)
     floor = ctx.floor(ep.index, target, true)
+    floor_uncompensated = ctx.floor(ep.index, target, true, compensated=False)
     embeddings = episode.result.embeddings
     alignment = {
         cam: Alignment(**alignment_stats(embeddings[cam], ctx.runner.embed(imitation.images[cam], cam)))
@@ -228,6 +242,7 @@ def _evaluate_pair(ctx: _EvalContext, episode: _Episode, target: str) -> tuple[P
     ctx.align.setdefault(("imitation", ep.robot, target), []).append(mean_align)
     imitation_cm = errors.add("imitation", ep.robot, target, imitation.achieved, true)
     floor_cm = errors.add("floor", ep.robot, target, floor, true)
+    floor_uncompensated_cm = errors.add("floor_uncompensated", ep.robot, target, floor_uncompensated, true)
     baselines = {}
     for name, path in episode.predictions.items():
         achieved = ctx.replay(target, path, render=False).achieved
@@ -238,6 +253,7 @@ def _evaluate_pair(ctx: _EvalContext, episode: _Episode, target: str) -> tuple[P
         target=target,
         imitation_cm=imitation_cm,
         floor_cm=floor_cm,
+        floor_uncompensated_cm=floor_uncompensated_cm,
         baselines=baselines,
         embedding=PairEmbedding(ImitationAlignment(cameras=alignment, mean=mean_align)),
     )
@@ -249,8 +265,9 @@ def _prepare(
 ) -> tuple[_EvalContext, list[int], Checkpoint, Checkpoint | None]:
     """Load the dataset index and the checkpoints; choose the episodes and the cameras."""
     index = read_index(cfg.root, cfg.repo_id)
-    source_robots(cfg)  # bad robot names and cutoffs fail before the slow checkpoint load
+    source_robots(cfg)  # bad robot names, cutoffs and leads fail before the slow checkpoint load
     check_cutoff(index.fps, cfg.smoothing_hz)
+    leads = {target: resolve_lead(target, index.fps, cfg.lead) for target in cfg.targets}
     main, runner = load_checkpoint(cfg.policy, cfg.device)
     baseline, baseline_runner = (
         load_checkpoint(cfg.baseline_policy, cfg.device) if cfg.baseline_policy else (None, None)
@@ -275,6 +292,7 @@ def _prepare(
         mean_position=_training_mean_position(index, trained or set(range(len(index.robots)))),
         trained=trained,
         floors=floors,
+        leads=leads,
     )
     return ctx, episodes, main, baseline
 
@@ -311,6 +329,7 @@ def evaluate(cfg: CrossRobotEvalConfig, floors: FloorCache | None = None) -> tup
         evaluated_episodes=episodes,
         episodes_seen_in_training=sorted(set(episodes) & trained),
         mean_position_m=ctx.mean_position.tolist(),
+        lead_frames=ctx.leads,
         episodes=episode_records,
         pairs=pair_records,
         aggregate=_aggregate(ctx.errors, ctx.align, sources, cfg.targets, predictions),
@@ -359,6 +378,7 @@ def _aggregate(
             "prediction_cm": errors.pooled("prediction", source, target),
             "imitation_cm": errors.pooled("imitation", source, target),
             "floor_cm": errors.pooled("floor", source, target),
+            "floor_uncompensated_cm": errors.pooled("floor_uncompensated", source, target),
             "baselines": {
                 b: BaselineErrors(
                     errors.pooled(f"{b}/prediction", source, target), errors.pooled(f"{b}/imitation", source, target)
@@ -380,6 +400,7 @@ def _aggregate(
             pair_key(s, t): PairErrors(
                 imitation_cm=errors.pooled("imitation", s, t),
                 floor_cm=errors.pooled("floor", s, t),
+                floor_uncompensated_cm=errors.pooled("floor_uncompensated", s, t),
                 baselines={b: errors.pooled(f"{b}/imitation", s, t) for b in baselines},
                 embedding=_mean_alignment(align.get(("imitation", s, t), [])),
             )

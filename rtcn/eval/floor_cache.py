@@ -1,7 +1,8 @@
-"""The ground-truth-replay floor, computed once per (dataset, episode, target robot, fps, held gripper).
+"""The ground-truth-replay floor, computed once per (dataset, episode, target robot, fps, held gripper, lead).
 
 The floor is robot B replaying robot A's *true* path without rendering: it depends on the episode's recorded
-path, the target, the frame rate and the gripper command B holds, never on the policy under test. `rtcn compare`
+path, the target, the frame rate, the gripper command B holds and the lead it is commanded with (the
+compensated floor at the arm's lead, the uncompensated one at 0), never on the policy under test. `rtcn compare`
 evaluates several policies on the same episodes, so it shares one cache across its runs (and keeps it as
 OUT/floor_cache.json, so a rerun skips them too); `rtcn eval` alone uses a fresh in-memory one.
 """
@@ -18,7 +19,8 @@ from rtcn.errors import RtcnError
 from rtcn.sim.replay import replay_trajectory
 
 FLOOR_CACHE_FILE = "floor_cache.json"
-CACHE_VERSION = 1  # bump when the replay's physics or control changes, so old files are not reused
+# Bump when the replay's physics or control changes, so old files are not reused; 2: the lead joined the key.
+CACHE_VERSION = 2
 
 
 @dataclass(frozen=True)
@@ -31,15 +33,21 @@ class FloorKey:
     target: str
     fps: int
     held_gripper: float
+    lead: float  # frames ahead on the path B is commanded (rtcn.sim.lead); 0: uncompensated
     path_sha256: str
 
     @classmethod
-    def of(cls, repo_id: str, episode: int, target: str, fps: int, held_gripper: float, true: np.ndarray) -> "FloorKey":
+    def of(
+        cls, repo_id: str, episode: int, target: str, fps: int, held_gripper: float, lead: float, true: np.ndarray
+    ) -> "FloorKey":
         digest = hashlib.sha256(np.ascontiguousarray(true, dtype=np.float64).tobytes()).hexdigest()
-        return cls(repo_id, int(episode), target, int(fps), float(held_gripper), digest)
+        return cls(repo_id, int(episode), target, int(fps), float(held_gripper), float(lead), digest)
 
     def name(self) -> str:
-        return f"{self.repo_id}|ep{self.episode}|{self.target}|{self.fps}fps|gripper{self.held_gripper!r}|{self.path_sha256}"
+        return (
+            f"{self.repo_id}|ep{self.episode}|{self.target}|{self.fps}fps|gripper{self.held_gripper!r}"
+            f"|lead{self.lead!r}|{self.path_sha256}"
+        )
 
 
 class FloorCache:
@@ -60,7 +68,7 @@ class FloorCache:
         name = key.name()
         if name not in self._achieved:
             gripper = np.full(len(true), key.held_gripper)
-            replay = replay_trajectory(key.target, true, gripper, [], image_size, fps=key.fps)
+            replay = replay_trajectory(key.target, true, gripper, [], image_size, fps=key.fps, lead=key.lead)
             self._achieved[name] = replay.achieved
             self.replays += 1
         return self._achieved[name]

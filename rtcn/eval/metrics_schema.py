@@ -16,10 +16,13 @@ from typing import Any, Self
 from rtcn.data.index import DatasetIndex
 from rtcn.errors import RtcnError
 
-SCHEMA_VERSION = 1
+# 2: every replay on robot B is commanded at a lead (rtcn.sim.lead), so `floor_cm` and the imitation errors
+# are compensated ones; `lead_frames` says which lead, `floor_uncompensated_cm` is the floor at lead 0.
+SCHEMA_VERSION = 2
 PREDICTION = "prediction_cm"
 IMITATION = "imitation_cm"
 FLOOR = "floor_cm"
+FLOOR_UNCOMPENSATED = "floor_uncompensated_cm"
 MEAN = "mean"  # the key of the camera-averaged alignment among the per-camera ones
 # The baselines' names, in every `baselines` mapping and flat `<baseline>_...` key.
 MEAN_POSITION = "mean_position"  # always the mean end-effector position of the training frames
@@ -176,13 +179,15 @@ class PairEmbedding(Record):
 
 @dataclass
 class PairRecord(Record):
-    """One (source episode, target robot) pair: the target imitating the prediction, and replaying the truth."""
+    """One (source episode, target robot) pair: the target imitating the prediction, and replaying the truth
+    (at its lead, and at lead 0)."""
 
     episode: int
     source: str
     target: str
     imitation_cm: ErrorStats
     floor_cm: ErrorStats
+    floor_uncompensated_cm: ErrorStats
     baselines: dict[str, BaselineImitation]
     embedding: PairEmbedding
 
@@ -208,17 +213,20 @@ def _stats(data: dict[str, Any], key: str, where: str) -> ErrorStats | None:
 class ErrorTable:
     """Errors pooled over the frames of one slice (every frame, or one source robot's), policy and baselines.
 
-    JSON: flat `prediction_cm`, `imitation_cm`, `floor_cm`, then `<baseline>_prediction_cm` and
-    `<baseline>_imitation_cm` for each baseline; null where the slice has no frames of that kind."""
+    JSON: flat `prediction_cm`, `imitation_cm`, `floor_cm`, `floor_uncompensated_cm`, then
+    `<baseline>_prediction_cm` and `<baseline>_imitation_cm` for each baseline; null where the slice has no
+    frames of that kind."""
 
     prediction_cm: ErrorStats | None
     imitation_cm: ErrorStats | None
     floor_cm: ErrorStats | None
+    floor_uncompensated_cm: ErrorStats | None
     baselines: dict[str, BaselineErrors] = field(default_factory=dict)
 
     def flat(self) -> dict[str, ErrorStats | None]:
         """The JSON keys -> stats, in metrics.json's order."""
         out = {PREDICTION: self.prediction_cm, IMITATION: self.imitation_cm, FLOOR: self.floor_cm}
+        out[FLOOR_UNCOMPENSATED] = self.floor_uncompensated_cm
         for name, b in self.baselines.items():
             out |= {f"{name}_{PREDICTION}": b.prediction_cm, f"{name}_{IMITATION}": b.imitation_cm}
         return out
@@ -238,6 +246,7 @@ class ErrorTable:
             "prediction_cm": _stats(data, PREDICTION, where),
             "imitation_cm": _stats(data, IMITATION, where),
             "floor_cm": _stats(data, FLOOR, where),
+            "floor_uncompensated_cm": _stats(data, FLOOR_UNCOMPENSATED, where),
             "baselines": baselines,
         }
 
@@ -265,15 +274,17 @@ class OverallErrors(ErrorTable):
 @dataclass
 class PairErrors:
     """One (source, target) robot pair pooled over its episodes. JSON: `imitation_cm`, `floor_cm`,
-    `<baseline>_imitation_cm`..., `embedding` (no prediction: it does not depend on the target)."""
+    `floor_uncompensated_cm`, `<baseline>_imitation_cm`..., `embedding` (no prediction: it does not depend on
+    the target)."""
 
     imitation_cm: ErrorStats | None
     floor_cm: ErrorStats | None
+    floor_uncompensated_cm: ErrorStats | None
     baselines: dict[str, ErrorStats | None]  # baseline -> its imitation error
     embedding: Alignment | None  # source video vs imitation video, mean over episodes and cameras
 
     def to_json(self) -> dict[str, Any]:
-        flat = {IMITATION: self.imitation_cm, FLOOR: self.floor_cm}
+        flat = {IMITATION: self.imitation_cm, FLOOR: self.floor_cm, FLOOR_UNCOMPENSATED: self.floor_uncompensated_cm}
         flat |= {f"{name}_{IMITATION}": stats for name, stats in self.baselines.items()}
         return {**_encode(flat), "embedding": _encode(self.embedding)}
 
@@ -283,6 +294,7 @@ class PairErrors:
         return cls(
             imitation_cm=_stats(data, IMITATION, where),
             floor_cm=_stats(data, FLOOR, where),
+            floor_uncompensated_cm=_stats(data, FLOOR_UNCOMPENSATED, where),
             baselines={name: _stats(data, f"{name}_{IMITATION}", where) for name in _baseline_keys(data, IMITATION)},
             embedding=_decode(Alignment | None, _field(data, "embedding", where), f"{where}.embedding"),
         )
@@ -401,6 +413,7 @@ class EvalMetrics(Record):
     evaluated_episodes: list[int]
     episodes_seen_in_training: list[int]
     mean_position_m: list[float]  # the mean-position baseline's one prediction
+    lead_frames: dict[str, float]  # target robot -> frames ahead its replays were commanded (0: uncompensated)
     episodes: list[EpisodeRecord]
     pairs: list[PairRecord]
     aggregate: Aggregate

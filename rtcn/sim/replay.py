@@ -1,7 +1,9 @@
 """Replay a world-frame end-effector trajectory on any of the four arms and measure how closely it tracks.
 
 This is the seed paper's action replay; replaying robot A's *true* path on robot B is the floor that
-learned imitation is measured against.
+learned imitation is measured against. The arm is commanded `lead` frames ahead on the path
+(rtcn.sim.lead), by default its measured controller lag, so that it is on the path on time rather than
+trailing it; lead 0 commands the path as it is.
 """
 
 from dataclasses import dataclass
@@ -10,6 +12,7 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from rtcn.sim.env import DEFAULT_KP, ArmSim
+from rtcn.sim.lead import lead_path, resolve_lead
 from rtcn.sim.randomization import DomainRandomizer, RandomizeSchedule
 from rtcn.sim.trajectory import min_jerk
 
@@ -20,6 +23,7 @@ SETTLE_S = 1.0  # unrecorded move from the arm's home pose to the path's first p
 class ReplayResult:
     robot: str
     achieved: np.ndarray  # (T, 3) achieved eef positions, world frame, metres
+    lead: float  # frames ahead on the path the arm was commanded (0: the path as given)
     images: dict[str, np.ndarray]  # camera -> (T, H, W, 3) uint8
 
 
@@ -44,9 +48,13 @@ def replay_trajectory(
     fps: int = 20,
     kp: float = DEFAULT_KP,
     show_progress: bool = False,
+    lead: float | None = None,
 ) -> ReplayResult:
-    """Drive `robot` through `targets` (T, 3) with absolute world-frame OSC, rendering `cameras`."""
-    targets = np.asarray(targets, dtype=np.float64)
+    """Drive `robot` along `targets` (T, 3) with absolute world-frame OSC, rendering `cameras`: at frame t
+    it is commanded `targets` at t + `lead` frames (`rtcn.sim.lead.lead_path`; None: the arm's measured lead,
+    0: `targets[t]` itself). The gripper is not led: its command is `gripper[t]`."""
+    lead = resolve_lead(robot, fps, lead)
+    targets = lead_path(targets, lead)
     gripper = np.full(len(targets), -1.0) if gripper is None else np.asarray(gripper, dtype=np.float64)
     schedule = RandomizeSchedule.parse(randomize)
     with ArmSim(robot, list(cameras), image_size, fps, kp=kp) as sim:
@@ -61,4 +69,4 @@ def replay_trajectory(
             for cam in cameras:
                 frames[cam].append(frame.images[cam])
     images = {cam: np.stack(v) for cam, v in frames.items()} if cameras else {}
-    return ReplayResult(robot=robot, achieved=np.asarray(achieved, dtype=np.float64), images=images)
+    return ReplayResult(robot=robot, achieved=np.asarray(achieved, dtype=np.float64), lead=lead, images=images)
