@@ -7,8 +7,11 @@ import pytest
 
 from rtcn.cli.main import main
 from rtcn.cli.replay import replay_episode
+from rtcn.data.episodes import load_episode
+from rtcn.metrics import error_stats_cm
 from rtcn.sim.env import ArmSim
-from rtcn.sim.replay import replay_trajectory
+from rtcn.sim.lead import CONTROLLER_LEAD_FRAMES
+from rtcn.sim.replay import replay_trajectory, settle
 
 
 def test_replay_on_own_robot_tracks_within_a_few_cm(tiny_dataset, tmp_path):
@@ -44,6 +47,33 @@ def test_replay_source_action_replays_the_commands_not_the_achieved_path(tiny_da
     assert achieved["tracking_error_cm"]["mean"] > 0.1, achieved["tracking_error_cm"]
 
 
+def test_lead_zero_is_the_replay_without_compensation_and_the_default_lowers_the_error(tiny_dataset, tmp_path, capsys):
+    """`rtcn replay --lead 0` commands the recorded path as it is, frame for frame: the numbers are those of
+    the arm stepped through the path by hand (the replay before lag compensation existed). By default the arm
+    is commanded its measured lead ahead, and tracks the recorded Sawyer episode closer."""
+    _, root = tiny_dataset
+    ep = load_episode(root, 1)  # the tiny dataset's Sawyer episode
+    assert ep.robot == "Sawyer"
+    targets, gripper = np.asarray(ep.eef_pos, dtype=np.float64), ep.action[:, 3]
+    with ArmSim("Sawyer", [], 64, ep.fps, render=False) as sim:
+        settle(sim, targets[0], gripper[0], ep.fps)
+        by_hand = np.array([sim.step(targets[t], gripper[t]).eef_pos for t in range(len(targets))])
+    np.testing.assert_array_equal(
+        replay_trajectory("Sawyer", targets, gripper, [], fps=ep.fps, lead=0).achieved, by_hand
+    )
+
+    runs = {}
+    for name, flags in (("off", ["--lead", "0"]), ("default", [])):
+        argv = ["replay", "--root", str(root), "--episode", "1", "--robot", "Sawyer", "--out", str(tmp_path / name)]
+        assert main([*argv, *flags]) == 0
+        runs[name] = json.loads(capsys.readouterr().out)
+    assert runs["off"]["lead_frames"] == 0.0
+    assert runs["off"]["tracking_error_cm"] == error_stats_cm(by_hand, ep.eef_pos)
+    assert runs["default"]["lead_frames"] == CONTROLLER_LEAD_FRAMES["Sawyer"]
+    off, on = runs["off"]["tracking_error_cm"], runs["default"]["tracking_error_cm"]
+    assert on["mean"] < 0.8 * off["mean"], (on, off)
+
+
 def test_replay_trajectory_without_cameras_follows_a_line():
     line = np.linspace([-0.15, -0.1, 1.0], [0.0, 0.1, 1.1], 30)
     result = replay_trajectory("IIWA", line, cameras=[])
@@ -56,6 +86,7 @@ def test_replay_trajectory_without_cameras_follows_a_line():
     [
         (["--episode", "99", "--robot", "Panda"], "episode 99 is out of range"),
         (["--episode", "0", "--robot", "UR5"], "unknown robot 'UR5'"),
+        (["--episode", "0", "--robot", "Panda", "--lead", "-1"], "lead must be a finite number of frames >= 0"),
     ],
 )
 def test_replay_bad_input_gives_one_line_error(tiny_dataset, tmp_path, capsys, argv, expected):
