@@ -10,6 +10,7 @@ from rtcn.data.episodes import load_episode
 from rtcn.envs.configuration import GYM_NAMESPACE, GYM_TASK
 from rtcn.policies.tcn.inference import load_tcn
 from rtcn.pretrained import DEFAULT_POLICY
+from rtcn.sim.lead import CONTROLLER_LEAD_FRAMES
 
 
 def single_env_sum_rewards(root, repo_id, source: str, target: str, seeds: list[int]) -> dict[int, float]:
@@ -42,3 +43,28 @@ def test_lerobot_eval_runs_several_episodes_in_batches(two_episode_dataset, tmp_
     for seed, sum_reward in enumerate(metrics["sum_rewards"]):
         assert sum_reward == pytest.approx(expected[seed % 2], abs=1e-3), (seed, metrics["sum_rewards"], expected)
     assert len(list((out / "videos").rglob("*.mp4"))) >= 3
+
+
+def test_live_lead_extrapolates_the_targets_and_lowers_the_error(tiny_dataset):
+    """By default the env commands each target extrapolated by the arm's measured lead from the last targets;
+    following the source's recorded path that way, the target arm tracks it closer than at lead 0, where each
+    action is executed as it is."""
+    repo_id, root = tiny_dataset
+    means = {}
+    for lead in (None, 0.0):
+        env = gym.make(
+            f"{GYM_NAMESPACE}/{GYM_TASK}",
+            root=root,
+            repo_id=repo_id,
+            source_robot="Sawyer",
+            target_robot="Sawyer",
+            lead=lead,
+        )
+        env.reset(seed=0)
+        true = env.unwrapped._episode.eef_pos
+        for t in range(len(true)):
+            _, _, done, _, info = env.step(np.append(true[t], -1.0))
+        assert done and info["lead_frames"] == (CONTROLLER_LEAD_FRAMES["Sawyer"] if lead is None else 0.0)
+        means[lead] = info["mean_distance_cm"]
+        env.close()
+    assert means[None] < 0.9 * means[0.0], means

@@ -164,6 +164,7 @@ def test_lerobot_eval_agrees_with_rtcn_eval(checkpoint, tiny_dataset, tmp_path):
         "--env.target_robot=Sawyer",
         f"--env.root={root}",
         f"--env.repo_id={repo_id}",
+        "--env.lead=0",
         "--eval.n_episodes=1",
         "--eval.batch_size=1",
         "--seed=0",
@@ -179,9 +180,10 @@ def test_lerobot_eval_agrees_with_rtcn_eval(checkpoint, tiny_dataset, tmp_path):
 
 
 def test_imitation_env_steps_like_rtcn_replay(tiny_dataset):
-    """The env's reward is minus the cm distance to the source path, on the same physics as the eval."""
+    """The env's reward is minus the cm distance to the source path, on the same physics as the eval (both at
+    lead 0: the env's live compensation is not the eval's offline one)."""
     repo_id, root = tiny_dataset
-    env = gym.make(ENV_ID, root=root, repo_id=repo_id, source_robot="Jaco", target_robot="IIWA")
+    env = gym.make(ENV_ID, root=root, repo_id=repo_id, source_robot="Jaco", target_robot="IIWA", lead=0)
     index = read_index(root, repo_id)
     obs, info = env.reset(seed=0)
     assert info["episode_index"] == index.episodes_of(["Jaco"])[0]

@@ -34,8 +34,12 @@ def test_a_fractional_lead_interpolates_linearly_between_frames():
 def test_extrapolation_continues_the_recent_velocity_and_holds_a_lone_point():
     recent = np.array([[0.0, 1.0, 2.0], [0.1, 1.0, 1.8], [0.2, 1.0, 1.6]])
     np.testing.assert_allclose(extrapolate(recent, 0.5), [0.25, 1.0, 1.5])
-    np.testing.assert_array_equal(extrapolate(recent, 0.0), recent[-1])
     np.testing.assert_array_equal(extrapolate(recent[:1], 2.0), recent[0])
+    # Along the fitted line, not the last step: the last point's jitter is damped, not amplified.
+    jittered = recent + np.array([[0.0, 0, 0], [0.0, 0, 0], [0.03, 0, 0]])
+    assert extrapolate(jittered, 1.0)[0] == pytest.approx(0.34)  # from the last step alone: 0.23 + 0.13
+    # Lead 0 is compensation off: the last target as it is, jitter and all.
+    np.testing.assert_array_equal(extrapolate(jittered, 0.0), jittered[-1])
 
 
 def test_every_arm_has_a_measured_lead_and_none_is_given_where_there_is_none():

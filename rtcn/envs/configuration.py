@@ -12,6 +12,7 @@ from lerobot.envs.configs import EnvConfig
 from lerobot.utils.constants import ACTION, OBS_IMAGES, OBS_STATE
 
 from rtcn.data.features import ACTION_NAMES, STATE_NAMES
+from rtcn.sim.lead import LIVE_FIT_FRAMES
 
 GYM_NAMESPACE = "rtcn"
 GYM_TASK = "CrossRobotImitation-v0"
@@ -38,6 +39,11 @@ class RtcnImitationEnvConfig(EnvConfig):
     episodes: list[int] | None = None
     # `is_success`: the episode's mean end-effector distance (cm) stays under this.
     success_threshold_cm: float = 3.0
+    # Frames the target arm's command is extrapolated ahead of the policy's target, to make up for its
+    # controller lag (rtcn.sim.lead); unset: the target arm's measured lead; 0: each action as it is.
+    lead: float | None = None
+    # How many of the last targets the extrapolation fits its line to (with a lead other than 0).
+    fit_frames: int = LIVE_FIT_FRAMES
     features: dict[str, PolicyFeature] = field(
         default_factory=lambda: {
             ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(len(ACTION_NAMES),)),
@@ -75,4 +81,6 @@ class RtcnImitationEnvConfig(EnvConfig):
             "target_robot": self.target_robot,
             "episodes": self.episodes,
             "success_threshold_cm": self.success_threshold_cm,
+            "lead": self.lead,
+            "fit_frames": self.fit_frames,
         }

@@ -5,6 +5,11 @@ is the target's absolute world-frame end-effector target (x, y, z, gripper), exe
 does: before the first step the arm moves, unrecorded, from its home pose to the first target. Reward is minus the distance in cm between the target's achieved
 end-effector position and the source's recorded one, so lerobot-eval's `avg_sum_reward / T` is minus the
 mean imitation error that `rtcn eval` reports.
+
+Live lag compensation: `rtcn eval` commands B the whole predicted path `lead` frames ahead (rtcn.sim.lead),
+which needs the future; here the policy's targets arrive one frame at a time, so each target is
+extrapolated to where the line fitted to the last `fit_frames` targets is `lead` frames later
+(`rtcn.sim.lead.extrapolate`). Lead 0 executes each action as it is, which is what `rtcn eval --lead 0` replays.
 """
 
 from pathlib import Path
@@ -15,9 +20,10 @@ import numpy as np
 from rtcn.data.episodes import Episode, load_episode
 from rtcn.data.features import ACTION_NAMES, STATE_NAMES
 from rtcn.data.index import check_robots, read_index
-from rtcn.errors import RtcnError
+from rtcn.errors import RtcnError, check_positive
 from rtcn.robots import robot_task
 from rtcn.sim.env import ArmSim
+from rtcn.sim.lead import LIVE_FIT_FRAMES, extrapolate, resolve_lead
 from rtcn.sim.replay import settle
 from rtcn.video import side_by_side
 
@@ -36,6 +42,8 @@ class CrossRobotImitationEnv(gym.Env):
         episodes: list[int] | None = None,
         success_threshold_cm: float = 3.0,
         render_mode: str = "rgb_array",
+        lead: float | None = None,
+        fit_frames: int = LIVE_FIT_FRAMES,
     ):
         if root is None and repo_id is None:
             raise RtcnError("rtcn_imitation needs the source dataset: pass --env.root=DIR or --env.repo_id=USER/NAME")
@@ -50,6 +58,9 @@ class CrossRobotImitationEnv(gym.Env):
                 f"{source_robot} episodes in {self.index.root}: {of_source}"
             )
         self.source_robot, self.target_robot = source_robot, target_robot
+        # Frames ahead the target is extrapolated (None: the target arm's measured controller lag; 0: off).
+        self.lead = resolve_lead(target_robot, self.index.fps, lead)
+        self.fit_frames = int(check_positive("fit frames", fit_frames))
         self.success_threshold_cm = success_threshold_cm
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "render_fps": self.index.fps}
@@ -82,15 +93,17 @@ class CrossRobotImitationEnv(gym.Env):
             self._slot = seed % len(self.episodes)
         if self._episode is None or self._episode.index != self.episode_index:
             self._episode = load_episode(self.index.root, self.episode_index, repo_id=self.index.repo_id)
-        self._t, self._distances_cm = 0, []
+        self._t, self._distances_cm, self._targets = 0, [], []
         self._frame = self.sim.reset()
         return self._observation(), {"episode_index": self.episode_index}
 
     def step(self, action: np.ndarray):
         action = np.asarray(action, dtype=np.float64)
+        self._targets.append(action[:3])
+        command = extrapolate(np.asarray(self._targets[-self.fit_frames :]), self.lead)
         if self._t == 0:
-            settle(self.sim, action[:3], float(action[3]), self.index.fps)
-        self._frame = self.sim.step(action[:3], float(action[3]))
+            settle(self.sim, command, float(action[3]), self.index.fps)
+        self._frame = self.sim.step(command, float(action[3]))
         true_pos = self._episode.eef_pos[self._t]
         distance_cm = float(np.linalg.norm(self._frame.eef_pos - true_pos) * 100.0)
         self._distances_cm.append(distance_cm)
@@ -101,6 +114,7 @@ class CrossRobotImitationEnv(gym.Env):
             "episode_index": self.episode_index,
             "distance_cm": distance_cm,
             "mean_distance_cm": mean_cm,
+            "lead_frames": self.lead,
             "is_success": bool(terminated and mean_cm < self.success_threshold_cm),
         }
         return self._observation(), -distance_cm, terminated, False, info

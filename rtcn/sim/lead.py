@@ -18,6 +18,10 @@ from rtcn.robots import ROBOTS
 # (docs/RESULTS.md, "Controller lag"); rerun it when an arm, the controller or its gains change.
 CONTROLLER_LEAD_FRAMES: dict[str, float] = {"Panda": 0.58, "Sawyer": 0.71, "IIWA": 0.60, "Jaco": 0.60}
 LEAD_FPS = 20  # the control rate the leads were measured at
+# How many of the last targets the live extrapolation fits its line to (`extrapolate`, in the rtcn_imitation
+# env): a per-frame policy's predictions jitter, and a line through few of them amplifies that jitter by the
+# lead. benchmarks/live_lead.py compares windows (docs/RESULTS.md, "Live vs offline lag compensation").
+LIVE_FIT_FRAMES = 8
 
 
 def controller_lead(robot: str, fps: int) -> float:
@@ -65,12 +69,13 @@ def lead_path(path: np.ndarray, lead: float) -> np.ndarray:
 
 
 def extrapolate(recent: np.ndarray, lead: float) -> np.ndarray:
-    """Causal counterpart of `lead_path`: the position `lead` frames after the last of `recent` (k, D), the
-    oldest first, from the last point and the mean per-frame velocity over `recent` (a line through the
-    first and last; more frames average out more of a per-frame predictor's noise). One frame: held."""
+    """Causal counterpart of `lead_path`: where the least-squares line through `recent` (k, D; the oldest
+    first, one per frame) is `lead` frames after the last. The line is a small filter: it averages out a
+    per-frame predictor's jitter, which extrapolating from the last two points would amplify by the lead.
+    Lead 0 is compensation off: the last point as it is, unfiltered (so is a single point)."""
     recent = np.asarray(recent, dtype=np.float64)
-    check_lead(lead)
-    if len(recent) < 2:
+    if check_lead(lead) == 0 or len(recent) < 2:
         return recent[-1].copy()
-    velocity = (recent[-1] - recent[0]) / (len(recent) - 1)
-    return recent[-1] + lead * velocity
+    frames = np.arange(len(recent), dtype=np.float64) - (len(recent) - 1)  # the last one at 0
+    slope, intercept = np.polyfit(frames, recent, 1)
+    return intercept + lead * slope

@@ -1,0 +1,149 @@
+"""Live vs offline lag compensation: a policy watches source episodes and robot B imitates, in the
+`rtcn_imitation` env (causal: each frame's target extrapolated `lead` frames ahead from the last ones) and
+as `rtcn eval` does it (offline: the whole smoothed path, sampled `lead` frames ahead).
+
+    python benchmarks/live_lead.py --root DIR [--policy CKPT] [--episodes N ...] [--targets ROBOT ...]
+        [--fit-frames 3 5 8 12]
+
+The policy predicts every frame from that frame's images alone, so the same per-frame predictions feed
+both; what differs is only what B is commanded. Errors are against the source's recorded path, frames
+pooled over the episodes and targets: offline as `rtcn eval` reports imitation (smoothed at its default
+cutoff, the target's measured lead) and unsmoothed; live with the measured lead (extrapolated along the line
+through the last targets, for each of the `--fit-frames` windows; the env's default is marked) and at lead 0
+(compensation off). The table goes into docs/RESULTS.md.
+"""
+
+import argparse
+import os
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+from results import markdown_table, write_section
+
+import rtcn.envs  # noqa: F401  (registers the gym id)
+from rtcn.data.episodes import load_episode
+from rtcn.data.index import read_index
+from rtcn.data.locate import read_collection
+from rtcn.envs.configuration import GYM_NAMESPACE, GYM_TASK
+from rtcn.eval.cross_robot import CrossRobotEvalConfig
+from rtcn.eval.smoothing import smooth_path
+from rtcn.metrics import error_stats_cm
+from rtcn.policies.tcn.inference import load_tcn
+from rtcn.pretrained import DEFAULT_POLICY
+from rtcn.sim.lead import LIVE_FIT_FRAMES, resolve_lead
+from rtcn.sim.replay import replay_trajectory
+
+SMOOTHING_HZ = CrossRobotEvalConfig.smoothing_hz  # the eval's default cutoff, as `rtcn eval` runs
+
+
+def live_achieved(
+    root: Path,
+    repo_id: str,
+    source: str,
+    target: str,
+    episode: int,
+    predicted: np.ndarray,
+    gripper: float,
+    lead: float,
+    fit_frames: int,
+) -> np.ndarray:
+    """Robot `target`'s achieved path in the env, stepped with the per-frame predictions as its actions."""
+    env = gym.make(
+        f"{GYM_NAMESPACE}/{GYM_TASK}",
+        root=root,
+        repo_id=repo_id,
+        source_robot=source,
+        target_robot=target,
+        episodes=[episode],
+        lead=lead,
+        fit_frames=fit_frames,
+    )
+    env.reset(seed=0)
+    achieved = []
+    for target_pos in predicted:
+        env.step(np.append(target_pos, gripper))
+        achieved.append(env.unwrapped.sim.frame().eef_pos)
+    env.close()
+    return np.asarray(achieved, dtype=np.float64)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--root", type=Path, required=True)
+    parser.add_argument("--policy", default=os.path.relpath(DEFAULT_POLICY))
+    parser.add_argument("--episodes", type=int, nargs="+", default=None, help="source episodes (default: all)")
+    parser.add_argument("--targets", nargs="+", default=["Sawyer", "Jaco"])
+    parser.add_argument("--fit-frames", type=int, nargs="+", default=[3, 5, 8, 12], help="live windows")
+    args = parser.parse_args()
+    index = read_index(args.root, None)
+    runner = load_tcn(args.policy)
+    gripper = float(runner.policy.config.held_gripper)
+    episodes = args.episodes or list(range(len(index.robots)))
+    offline_label = f"offline, as `rtcn eval`: the whole predicted path smoothed at {SMOOTHING_HZ:g} Hz, led tau"
+    unsmoothed_label = "offline, unsmoothed (`rtcn eval`'s `unsmoothed` baseline): the per-frame path, led tau"
+    # Live runs: label -> (led by the target's lead?, the window of last targets the line is fitted to).
+    live = {
+        f"live (`rtcn_imitation` env), led tau along the line through the last {k} targets"
+        + (" (the env's default)" if k == LIVE_FIT_FRAMES else ""): (True, k)
+        for k in args.fit_frames
+    }
+    live["live, lead 0 (compensation off): each target as the policy gives it"] = (False, LIVE_FIT_FRAMES)
+    runs: dict[str, list[np.ndarray]] = {name: [] for name in [offline_label, unsmoothed_label, *live]}
+    trues = []
+    for episode in episodes:
+        ep = load_episode(index.root, episode, repo_id=index.repo_id)
+        true = np.asarray(ep.eef_pos, dtype=np.float64)
+        predicted = runner.predict_eef({cam: ep.images[cam] for cam in runner.cameras if cam in ep.images})
+        for target in args.targets:
+            lead = resolve_lead(target, index.fps, None)
+            for name, path in (
+                (offline_label, smooth_path(predicted, index.fps, SMOOTHING_HZ)),
+                (unsmoothed_label, predicted),
+            ):
+                held = np.full(len(true), gripper)
+                runs[name].append(
+                    replay_trajectory(target, path, held, [], index.image_size, fps=index.fps, lead=lead).achieved
+                )
+            for name, (led, window) in live.items():
+                runs[name].append(
+                    live_achieved(
+                        index.root,
+                        index.repo_id,
+                        ep.robot,
+                        target,
+                        episode,
+                        predicted,
+                        gripper,
+                        lead if led else 0.0,
+                        window,
+                    )
+                )
+            trues.append(true)
+            print(episode, ep.robot, target, [round(error_stats_cm(v[-1], true)["mean"], 3) for v in runs.values()])
+    true = np.concatenate(trues)
+    stats = {name: error_stats_cm(np.concatenate(paths), true) for name, paths in runs.items()}
+    header = ["imitation", "mean (cm)", "p95 (cm)", "/ offline (means)"]
+    rows = [
+        [name, f"{s['mean']:.2f}", f"{s['p95']:.2f}", f"{s['mean'] / stats[offline_label]['mean']:.2f}x"]
+        for name, s in stats.items()
+    ]
+    made = read_collection(index.root) or {}
+    dataset = "; ".join(
+        f"{k} {' '.join(made[k]) if isinstance(made[k], list) else made[k]}"
+        for k in ("robots", "frames", "image_size", "seed")
+        if k in made
+    )
+    body = (
+        f"Policy `{args.policy}` watching {len(episodes)} source episode(s) of a dataset from `rtcn collect` "
+        f"({dataset}), sources {', '.join(sorted(set(index.robots[e] for e in episodes)))}, targets "
+        f"{', '.join(args.targets)}; tau is "
+        "each target's measured lead (`rtcn.sim.lead.CONTROLLER_LEAD_FRAMES`). Errors against the source's "
+        "recorded path, frames pooled.\n\n" + markdown_table(header, rows)
+    )
+    write_section("Live vs offline lag compensation", body)
+    print(body)
+
+
+if __name__ == "__main__":
+    main()
