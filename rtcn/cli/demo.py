@@ -169,7 +169,8 @@ Tracking error of the collecting arm (commanded vs achieved end-effector, cm):
 {tracking}
 
 ## Ground-truth replay: {config.robots[0]} episode 0 on Sawyer
-Sawyer replaying {config.robots[0]}'s recorded end-effector path: mean {err["mean"]:.2f} cm, median {err["median"]:.2f} cm,
+Sawyer replaying {config.robots[0]}'s recorded end-effector path, commanded {replay["lead_frames"]:g} frames ahead
+(its controller lag): mean {err["mean"]:.2f} cm, median {err["median"]:.2f} cm,
 p95 {err["p95"]:.2f} cm, max {err["max"]:.2f} cm. Video: `{Path(replay["video"]).relative_to(out)}`.
 
 ## The shipped policy watching robot A, robot B imitating
