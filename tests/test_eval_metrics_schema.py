@@ -50,6 +50,7 @@ def _metrics() -> EvalMetrics:
         target="Sawyer",
         imitation_cm=errors.add("imitation", "Panda", "Sawyer", imitation, true),
         floor_cm=errors.add("floor", "Panda", "Sawyer", floor, true),
+        floor_uncompensated_cm=errors.add("floor_uncompensated", "Panda", "Sawyer", imitation, true),
         baselines={
             MEAN_POSITION: BaselineImitation(
                 errors.add(f"{MEAN_POSITION}/imitation", "Panda", "Sawyer", mean_path, true)
@@ -75,6 +76,7 @@ def _metrics() -> EvalMetrics:
         evaluated_episodes=[0],
         episodes_seen_in_training=[],
         mean_position_m=true.mean(axis=0).tolist(),
+        lead_frames={"Sawyer": 0.71},
         episodes=[episode],
         pairs=[pair],
         aggregate=_aggregate(errors, align, ["Panda"], ["Sawyer"], [MEAN_POSITION]),
@@ -96,6 +98,7 @@ def test_json_keeps_the_keys_readers_use_and_round_trips(tmp_path: Path):
         "episodes_seen_in_training",
         "mean_position_m",
         "mean_position_source",
+        "lead_frames",
         "episodes",
         "pairs",
         "aggregate",
@@ -112,6 +115,7 @@ def test_json_keeps_the_keys_readers_use_and_round_trips(tmp_path: Path):
         "prediction_cm",
         "imitation_cm",
         "floor_cm",
+        "floor_uncompensated_cm",
         "mean_position_prediction_cm",
         "mean_position_imitation_cm",
         "imitation_over_floor",
@@ -121,6 +125,7 @@ def test_json_keeps_the_keys_readers_use_and_round_trips(tmp_path: Path):
     assert list(raw["aggregate"]["by_pair"]["Panda->Sawyer"]) == [
         "imitation_cm",
         "floor_cm",
+        "floor_uncompensated_cm",
         "mean_position_imitation_cm",
         "embedding",
     ]
@@ -185,10 +190,11 @@ def test_policy_card_errors_are_the_overall_table_smoothed_rows_beside_raw(tmp_p
         ErrorRow("prediction", overall.prediction_cm, True, frame_by_frame.prediction_cm),
         ErrorRow("imitation", overall.imitation_cm, True, frame_by_frame.imitation_cm),
         ErrorRow("floor", overall.floor_cm, False),
+        ErrorRow("floor_uncompensated", overall.floor_uncompensated_cm, False),
         ErrorRow("mean_position_prediction", mean_position.prediction_cm, False),
         ErrorRow("mean_position_imitation", mean_position.imitation_cm, False),
     ]
     metrics.config["smoothing_hz"] = 0.0
     del overall.baselines[UNSMOOTHED]
     rows = evaluation_summary(metrics.save(tmp_path / "raw.json"))["rows"]
-    assert [(row.smoothed, row.raw) for row in rows] == [(False, None)] * 5
+    assert [(row.smoothed, row.raw) for row in rows] == [(False, None)] * 6

@@ -131,6 +131,7 @@ def imitation_summary(metrics: EvalMetrics) -> str:
         ["imitation (robot B following the prediction)", overall.imitation_cm],
         ["imitation (robot B at the mean position)", mean_position.imitation_cm],
         ["floor (robot B replaying the true path)", overall.floor_cm],
+        ["floor at lead 0 (uncompensated)", overall.floor_uncompensated_cm],
     ]
     table = markdown_table(
         ["error (cm)", "median", "mean", "p95"],
@@ -167,7 +168,8 @@ Tracking error of the collecting arm (commanded vs achieved end-effector, cm):
 {tracking}
 
 ## Ground-truth replay: {config.robots[0]} episode 0 on Sawyer
-Sawyer replaying {config.robots[0]}'s recorded end-effector path: mean {err["mean"]:.2f} cm, median {err["median"]:.2f} cm,
+Sawyer replaying {config.robots[0]}'s recorded end-effector path, commanded {replay["lead_frames"]:g} frames ahead
+(its controller lag): mean {err["mean"]:.2f} cm, median {err["median"]:.2f} cm,
 p95 {err["p95"]:.2f} cm, max {err["max"]:.2f} cm. Video: `{Path(replay["video"]).relative_to(out)}`.
 
 ## The shipped policy watching robot A, robot B imitating

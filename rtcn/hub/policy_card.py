@@ -91,13 +91,15 @@ class ErrorRow:
 
 def error_rows(metrics: EvalMetrics) -> list[ErrorRow]:
     """The overall table as card rows: the policy's prediction and imitation (smoothed when the eval smoothed,
-    raw beside them), the floor (the true path: never smoothed), then each baseline but `unsmoothed`."""
+    raw beside them), the floor (the true path: never smoothed) compensated for the controller lag and not,
+    then each baseline but `unsmoothed`."""
     overall, smoothing = metrics.aggregate.overall, bool(metrics.config["smoothing_hz"])
     raw = overall.baselines.get(UNSMOOTHED)
     rows = [
         ErrorRow("prediction", overall.prediction_cm, smoothing, raw.prediction_cm if raw else None),
         ErrorRow("imitation", overall.imitation_cm, smoothing, raw.imitation_cm if raw else None),
         ErrorRow("floor", overall.floor_cm, False),
+        ErrorRow("floor_uncompensated", overall.floor_uncompensated_cm, False),
     ]
     for name, baseline in overall.baselines.items():
         if name == UNSMOOTHED:
