@@ -39,6 +39,18 @@ def _raw(table: OverallErrors) -> ErrorStats:
     return table.baselines[UNSMOOTHED].prediction_cm
 
 
+def lead_sentence(metrics: EvalMetrics) -> str:
+    """Which lead robot B's replays ran at: metrics.json records it from schema 2 on (older ones replayed at 0)."""
+    leads = getattr(metrics, "lead_frames", None)
+    if not leads:
+        return "Robot B's replays (imitation, baselines, floor) are uncompensated: lead 0, written before rtcn compensated the controller lag."
+    return (
+        "Robot B's replays are commanded ahead by each target's lead (frames): "
+        + ", ".join(f"{robot} {lead:g}" for robot, lead in leads.items())
+        + "."
+    )
+
+
 def table(rows: list[dict]) -> str:
     header = [
         "left-out arm",
@@ -136,9 +148,10 @@ def main() -> None:
     parser.add_argument("--title", default="Unseen-arm benchmark (leave one arm out)")
     parser.add_argument("--command", default=None, help="the command line the section names")
     args = parser.parse_args()
-    rows = []
+    rows, first = [], None
     for arm in args.folds:
         evals = args.out / "eval" / f"no_{arm}"
+        first = first or EvalMetrics.load(evals / "unseen" / "metrics.json")
         rows.append(
             fold_row(
                 arm,
@@ -154,7 +167,8 @@ def main() -> None:
             "training episodes (LeRobot's split: the last 10% of each arm held out), the checkpoint with the lowest "
             "held-out error on those arms (`rtcn best-checkpoint`); then `rtcn eval --holdout-robot ARM` on the left-out "
             "arm's held-out episodes onto every target, and `rtcn eval` on the seen arms' held-out episodes. Smoothed: "
-            "the 2 Hz zero-phase low-pass path robot B follows (`--smoothing-hz`); raw: the per-frame prediction.",
+            "the 2 Hz zero-phase low-pass path robot B follows (`--smoothing-hz`); raw: the per-frame prediction. "
+            + lead_sentence(first),
             f"![unseen vs seen](figures/{FIGURE.name})",
             table(rows),
             goals(rows),
