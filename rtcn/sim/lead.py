@@ -14,9 +14,16 @@ from rtcn.robots import ROBOTS
 
 # Each arm's effective delay in frames at LEAD_FPS: its achieved end-effector path is, best fit, its commanded
 # path delayed by this much (absolute world-frame OSC_POSE at kp 1500). Measured by
-#     python benchmarks/controller_lag.py --paths 5 --frames 400 --fps 20
+#     python benchmarks/controller_lag.py --paths 3 --frames 400 --fps 20
 # (docs/RESULTS.md, "Controller lag"); rerun it when an arm, the controller or its gains change.
-CONTROLLER_LEAD_FRAMES: dict[str, float] = {"Panda": 0.58, "Sawyer": 0.71, "IIWA": 0.60, "Jaco": 0.60}
+CONTROLLER_LEAD_FRAMES: dict[str, float] = {
+    "Panda": 0.59,
+    "Sawyer": 0.74,
+    "IIWA": 0.59,
+    "Jaco": 0.60,
+    "Kinova3": 0.61,
+    "UR5e": 0.58,
+}
 LEAD_FPS = 20  # the control rate the leads were measured at
 # How many of the last targets the live extrapolation fits its line to (`extrapolate`, in the rtcn_imitation
 # env): a per-frame policy's predictions jitter, and a line through few of them amplifies that jitter by the
