@@ -210,8 +210,8 @@ def test_training_split_and_default_episodes(tiny_dataset):
     # One episode per robot: a 0.5 split holds out each robot's only episode.
     assert training_episodes({"episodes": None, "eval_split": 0.5}, index) == set()
     cfg = CrossRobotEvalConfig(policy=Path("unused"), root=index.root, out=Path("unused"))
-    assert choose_episodes(cfg, index, trained={0, 1}) == [2, 3]  # default: the held-out ones
-    assert choose_episodes(cfg, index, trained=set(range(4))) == [0, 1, 2, 3]  # none held out: all
+    assert choose_episodes(cfg, index, trained={0, 1}) == [2, 3, 4, 5]  # default: the held-out ones
+    assert choose_episodes(cfg, index, trained=set(range(6))) == [0, 1, 2, 3, 4, 5]  # none held out: all
     holdout = CrossRobotEvalConfig(policy=Path("unused"), root=index.root, out=Path("unused"), holdout_robot="Jaco")
     assert choose_episodes(holdout, index, trained=set()) == index.episodes_of(["Jaco"])
 
@@ -313,7 +313,7 @@ def test_unknown_robot_and_episode_out_of_range(tiny_dataset, checkpoint, tmp_pa
         run_eval(_cfg(root, checkpoint, tmp_path, targets=["Baxter"]))
     with pytest.raises(RtcnError, match=r"unknown robot 'UR5'"):
         run_eval(_cfg(root, checkpoint, tmp_path, holdout_robot="UR5"))
-    with pytest.raises(RtcnError, match=r"episode 99 is out of range; the dataset has episodes 0\.\.3"):
+    with pytest.raises(RtcnError, match=r"episode 99 is out of range; the dataset has episodes 0\.\.5"):
         run_eval(_cfg(root, checkpoint, tmp_path, episodes=[99]))
     with pytest.raises(RtcnError, match=r"no episodes of source robot\(s\) Jaco among episodes \[0\]"):
         run_eval(_cfg(root, checkpoint, tmp_path, episodes=[0], sources=["Jaco"]))

@@ -3,11 +3,12 @@ package, every module of rtcn sits in one of their layers, and README's layout t
 docs/architecture.md's table list exactly those layers, bottom first, in the contracts' order."""
 
 import re
+import subprocess
+import sys
 import tomllib
 from pathlib import Path
 
 import pytest
-from importlinter.cli import lint_imports
 
 REPO = Path(__file__).resolve().parent.parent
 PYPROJECT = REPO / "pyproject.toml"
@@ -29,9 +30,14 @@ def layer_of(module: str) -> int:
     return found[0]
 
 
-def test_import_contracts_hold(capsys):
-    code = lint_imports(config_filename=str(PYPROJECT), no_cache=True, no_logo=True)
-    assert code == 0, capsys.readouterr().out
+def test_import_contracts_hold():
+    # In a process of its own: import-linter reconfigures logging, which silenced the log records later
+    # tests (test_quiet_output) read.
+    lint = Path(sys.executable).with_name("lint-imports")
+    run = subprocess.run(
+        [str(lint), "--config", str(PYPROJECT), "--no-cache"], capture_output=True, text=True, cwd=REPO
+    )
+    assert run.returncode == 0, run.stdout + run.stderr
 
 
 def test_every_module_of_rtcn_is_in_a_layer():

@@ -23,6 +23,7 @@ MERGING_DIR = ".merging"
 DATASET_DIRS = ("data", "videos", "meta")  # moved in this order: meta/ (with info.json) comes last
 # Collection settings that may differ between shards of one plan (they do not change the episodes).
 SHARD_KEYS = ("shard", "num_shards", "workers", "rtcn_version", "tracking_error_cm", "episode_tracking_cm")
+DERIVED_KEYS = ("arm_joints",)  # follows from --robots: a difference there is reported as --robots
 
 
 @contextlib.contextmanager
@@ -110,7 +111,7 @@ def _shard_order(roots: list[Path], records: list[dict[str, Any]]) -> tuple[list
     """The roots sorted by shard, after checking they are the complete set of shards of one plan."""
     first = records[0]
     for root, record in zip(roots[1:], records[1:], strict=True):
-        diff = differing_setting(first, record, ignore=SHARD_KEYS)
+        diff = differing_setting(first, record, ignore=SHARD_KEYS + DERIVED_KEYS)
         if diff is not None:
             raise RtcnError(f"{root} is not a shard of the same collection as {roots[0]}: {diff}")
     total = first.get("num_shards", 1)
