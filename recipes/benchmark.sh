@@ -26,22 +26,8 @@ RTCN=${RTCN:-.venv/bin/rtcn}
 export MUJOCO_GL=${MUJOCO_GL:-egl}
 
 DATA="$OUT/dataset"
-TIMES="$OUT/wall_times.md"
-mkdir -p "$OUT"
-[ -f "$TIMES" ] || printf '| stage | wall time (min) |\n|---|---|\n' > "$TIMES"  # a resumed run appends
-stage() {  # stage NAME CMD...: run CMD, log its wall time
-  local name=$1 start=$SECONDS
-  shift
-  echo "=== $name"
-  "$@"
-  printf '| %s | %.1f |\n' "$name" "$(echo "($SECONDS - $start) / 60" | bc -l)" >> "$TIMES"
-}
-
-if [ ! -f "$DATA/meta/rtcn_collection.json" ]; then
-  rm -rf "$DATA"  # an unfinished collection: start over
-  stage "collect" "$RTCN" collect --root "$DATA" --repo-id "$REPO_ID" --episodes "$EPISODES" --frames "$FRAMES" \
-    --image-size "$IMAGE_SIZE" --cameras front side --randomize every-frame --workers "$WORKERS"
-fi
+source recipes/stage.sh
+collect_once
 
 # Episode lists from LeRobot's own split rule: held out (every arm), and training episodes without $HOLDOUT.
 HELDOUT=$("$RTCN" episodes --root "$DATA" --held-out "$EVAL_SPLIT")
