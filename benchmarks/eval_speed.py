@@ -51,6 +51,7 @@ def main() -> None:
     parser.add_argument("--root", type=Path, required=True, help="an rtcn dataset")
     parser.add_argument("--policy", type=Path, required=True, help="a tcn checkpoint (run folder or pretrained_model)")
     parser.add_argument("--episodes", type=int, nargs="+", required=True)
+    # The four arms every rtcn version knows, so an older --ref accepts the default too.
     parser.add_argument("--targets", nargs="+", default=["Panda", "Sawyer", "IIWA", "Jaco"])
     parser.add_argument("--ref", default="HEAD", help="the git ref of the previous code")
     args = parser.parse_args()

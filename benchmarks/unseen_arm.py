@@ -148,17 +148,10 @@ def main() -> None:
     parser.add_argument("--title", default="Unseen-arm benchmark (leave one arm out)")
     parser.add_argument("--command", default=None, help="the command line the section names")
     args = parser.parse_args()
-    rows, first = [], None
-    for arm in args.folds:
-        evals = args.out / "eval" / f"no_{arm}"
-        first = first or EvalMetrics.load(evals / "unseen" / "metrics.json")
-        rows.append(
-            fold_row(
-                arm,
-                EvalMetrics.load(evals / "unseen" / "metrics.json"),
-                EvalMetrics.load(evals / "seen" / "metrics.json"),
-            )
-        )
+    rows, evals = [], [args.out / "eval" / f"no_{arm}" for arm in args.folds]
+    unseen = [EvalMetrics.load(fold / "unseen" / "metrics.json") for fold in evals]
+    for arm, fold, metrics in zip(args.folds, evals, unseen, strict=True):
+        rows.append(fold_row(arm, metrics, EvalMetrics.load(fold / "seen" / "metrics.json")))
     plot(rows, FIGURE)
     times = args.out / "wall_times.md"
     body = "\n\n".join(
@@ -168,7 +161,7 @@ def main() -> None:
             "held-out error on those arms (`rtcn best-checkpoint`); then `rtcn eval --holdout-robot ARM` on the left-out "
             "arm's held-out episodes onto every target, and `rtcn eval` on the seen arms' held-out episodes. Smoothed: "
             "the 2 Hz zero-phase low-pass path robot B follows (`--smoothing-hz`); raw: the per-frame prediction. "
-            + lead_sentence(first),
+            + lead_sentence(unseen[0]),
             f"![unseen vs seen](figures/{FIGURE.name})",
             table(rows),
             goals(rows),
