@@ -105,6 +105,15 @@ def test_push_policy_round_trips(hub, run_dir: Path, tiny_dataset, eval_metrics:
     ):
         assert f"| {name} | {cells(stats)} |  |  |  |  |" in card.text, card.text
     assert "unsmoothed_" not in card.text  # the raw numbers are columns, not a baseline row
+    # A row per watched arm: episodes 0 and 1 are two arms, one episode each, smoothed and raw side by side.
+    by_source = EvalMetrics.load(eval_metrics).aggregate.by_source
+    assert len(by_source) == 2
+    for robot, table in by_source.items():
+        smoothed, frame_by_frame = table.prediction_cm, table.baselines["unsmoothed"].prediction_cm
+        row = f"| {robot} | 1 | {smoothed.median:.2f} | {smoothed.mean:.2f} | {frame_by_frame.median:.2f} | "
+        assert (
+            f"{row}{frame_by_frame.mean:.2f} | {table.imitation_cm.mean:.2f} | {table.floor_cm.mean:.2f} |" in card.text
+        )
     assert "zero-phase low-pass at 2.0 Hz" in card.text
     assert f'load_tcn(snapshot_download("{REPO_ID}"))' in card.text
     assert 'predict_eef({"front": front_frames, "side": side_frames})' in card.text  # every trained camera

@@ -112,6 +112,38 @@ def error_rows(metrics: EvalMetrics) -> list[ErrorRow]:
     return [row for row in rows if row.stats is not None]
 
 
+@dataclass(frozen=True)
+class SourceRow:
+    """One line of the card's per-arm table: the errors with `robot` as the watched arm (robot A), over every
+    target; `raw_prediction` is the frame-by-frame prediction where the eval smoothed (else None)."""
+
+    robot: str
+    episodes: int
+    prediction: ErrorStats
+    raw_prediction: ErrorStats | None
+    imitation: ErrorStats | None
+    floor: ErrorStats | None
+
+
+def source_rows(metrics: EvalMetrics) -> list[SourceRow]:
+    """A row per source arm the eval watched, in the order it reported them."""
+    counts = {robot: sum(ep.robot == robot for ep in metrics.episodes) for robot in metrics.aggregate.by_source}
+    rows = []
+    for robot, table in metrics.aggregate.by_source.items():
+        raw = table.baselines.get(UNSMOOTHED)
+        rows.append(
+            SourceRow(
+                robot,
+                counts[robot],
+                table.prediction_cm,
+                raw.prediction_cm if raw else None,
+                table.imitation_cm,
+                table.floor_cm,
+            )
+        )
+    return rows
+
+
 def evaluation_summary(metrics_path: Path | None) -> dict[str, Any] | None:
     if metrics_path is None:
         return None
@@ -126,6 +158,7 @@ def evaluation_summary(metrics_path: Path | None) -> dict[str, Any] | None:
         "fps": metrics.dataset.fps,
         "cameras": metrics.policy.cameras,
         "rows": error_rows(metrics),
+        "sources": source_rows(metrics),
     }
 
 
