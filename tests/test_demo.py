@@ -5,11 +5,11 @@ import json
 
 import imageio.v3 as iio
 
+from rtcn.cli.demo import DemoConfig
 from rtcn.cli.main import main
 from rtcn.collect import FAULT_ENV
 from rtcn.data.index import read_index
 from rtcn.eval.metrics_schema import EvalMetrics
-from rtcn.robots import ROBOTS
 
 
 def test_demo_runs_end_to_end_and_reports_what_it_ran(tmp_path, capsys):
@@ -26,10 +26,10 @@ def test_demo_runs_end_to_end_and_reports_what_it_ran(tmp_path, capsys):
     assert (replay["source_robot"], replay["target_robot"], replay["frames"]) == ("Panda", "Sawyer", 10)
     assert (out / "train" / "checkpoints" / "000002" / "pretrained_model" / "model.safetensors").is_file()
 
-    # The shipped policy on the arm's first episode x every target; the smoke-trained one on the episode its
-    # training held out (eval_split 1/2: the last of the two), Sawyer imitating.
+    # The shipped policy on the arm's first episode x the demo's targets; the smoke-trained one on the episode
+    # its training held out (eval_split 1/2: the last of the two), Sawyer imitating.
     shipped = EvalMetrics.load(out / "eval_pretrained" / "metrics.json")
-    assert shipped.evaluated_episodes == [0] and [p.target for p in shipped.pairs] == list(ROBOTS)
+    assert shipped.evaluated_episodes == [0] and [p.target for p in shipped.pairs] == DemoConfig().targets
     smoke = EvalMetrics.load(out / "eval" / "metrics.json")
     assert smoke.evaluated_episodes == [1] and smoke.episodes_seen_in_training == []
     assert [p.target for p in smoke.pairs] == ["Sawyer"] and smoke.policy.step == 2

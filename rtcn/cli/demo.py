@@ -16,7 +16,7 @@ from rtcn.cli.flags import add_command, add_config_flags, config_from_args
 from rtcn.cli.replay import replay_episode
 from rtcn.collect import CollectConfig, collect_dataset
 from rtcn.data.episodes import load_episode
-from rtcn.data.index import read_index
+from rtcn.data.index import check_robots, read_index
 from rtcn.data.locate import read_collection
 from rtcn.errors import RtcnError, check_positive
 from rtcn.eval.cross_robot import CrossRobotEvalConfig, run_eval
@@ -35,7 +35,10 @@ class DemoConfig:
     episodes: int = 2  # per robot
     frames: int = 40
     image_size: int = 128  # as the shipped policy's training data (it resizes to its own 64 px)
-    workers: int = 1
+    # Robot B for the shipped policy's imitation: the arm with the most controller lag and the one with six
+    # joints (every target costs a replay per source episode: all six made this the demo's longest stage).
+    targets: list[str] = field(default_factory=lambda: ["Sawyer", "UR5e"])
+    workers: int = 2
     seed: int = 2026  # not the shipped policy's training seed: every episode is new to it
     train_steps: int = 60
     batch_size: int = 8
@@ -75,6 +78,7 @@ def run_demo(config: DemoConfig) -> Path:
     )
     # Every flag is checked before the old demo folder is replaced.
     collection.validate(check_root=False)
+    check_robots(config.targets)
     for flag, value in (("--train-steps", config.train_steps), ("--batch-size", config.batch_size)):
         check_positive(flag, value)
     if config.episodes < 2:
@@ -107,10 +111,18 @@ def run_demo(config: DemoConfig) -> Path:
             ],
             quiet=True,
         )
-        print("[4/6] cross-robot eval of the shipped policy on each arm's first new episode, every target arm")
+        print(
+            f"[4/6] cross-robot eval of the shipped policy on each arm's first new episode, {' and '.join(config.targets)} imitating"
+        )
         firsts = sorted({robot: ep for ep, robot in reversed(list(enumerate(read_index(root).robots)))}.values())
         shipped = run_eval(
-            CrossRobotEvalConfig(policy=str(DEFAULT_POLICY), root=root, out=out / "eval_pretrained", episodes=firsts)
+            CrossRobotEvalConfig(
+                policy=str(DEFAULT_POLICY),
+                root=root,
+                out=out / "eval_pretrained",
+                episodes=firsts,
+                targets=config.targets,
+            )
         )
         print("[5/6] cross-robot eval of the smoke-trained policy on its held-out episodes, Sawyer imitating")
         metrics = run_eval(CrossRobotEvalConfig(policy=run_dir, root=root, out=out / "eval", targets=["Sawyer"]))
@@ -206,6 +218,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "episodes": "episodes per robot",
             "frames": "frames per episode",
             "image_size": "image side in pixels",
+            "targets": "arms that imitate the shipped policy's prediction",
             "workers": "collection processes",
             "seed": "collection seed",
             "train_steps": "lerobot-train optimizer steps",

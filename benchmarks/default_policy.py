@@ -1,0 +1,99 @@
+"""The shipped default policy, arm by arm: held-out and fresh episodes of every arm it was trained on.
+
+    python benchmarks/default_policy.py --work outputs/default_policy [--title T]
+
+Reads what `bash recipes/make_default_policy.sh WORK` left: WORK/eval/metrics.json (the held-out episodes of
+the training collection, every target) and WORK/eval_fresh/metrics.json (a collection with another seed), and
+WORK/train/best_checkpoint.json (the selected step). Writes one table, a row per source arm, into
+docs/RESULTS.md and checks issue 16's bar: a smoothed prediction median of at most 1.5 cm on fresh episodes of
+every arm.
+"""
+
+import argparse
+import json
+from pathlib import Path
+
+from results import markdown_table, write_section
+
+from rtcn.eval.metrics_schema import MEAN_POSITION, UNSMOOTHED, ErrorStats, ErrorTable, EvalMetrics
+
+GOAL_FRESH_MEDIAN_CM = 1.5  # issue 16: at most 1.5 cm smoothed median on fresh episodes of each arm
+
+
+def _cells(table: ErrorTable) -> list[str]:
+    """Smoothed prediction median / mean, raw median, mean-position median, imitation and floor means (cm)."""
+
+    def pair(stats: ErrorStats) -> str:
+        return f"{stats.median:.2f} / {stats.mean:.2f}"
+
+    raw = table.baselines[UNSMOOTHED].prediction_cm
+    mean_position = table.baselines[MEAN_POSITION].prediction_cm
+    return [
+        pair(table.prediction_cm),
+        f"{raw.median:.2f}",
+        f"{mean_position.median:.2f}",
+        f"{table.imitation_cm.mean:.2f} / {table.floor_cm.mean:.2f}",
+    ]
+
+
+def arm_rows(held_out: EvalMetrics, fresh: EvalMetrics) -> tuple[list[list[str]], list[str]]:
+    """The table's rows (one per arm, then all arms) and the arms that miss the fresh-episode bar."""
+    rows, missed = [], []
+    counts = {
+        name: {r: sum(ep.robot == r for ep in m.episodes) for r in m.aggregate.by_source}
+        for name, m in (("held_out", held_out), ("fresh", fresh))
+    }
+    for robot, table in held_out.aggregate.by_source.items():
+        fresh_table = fresh.aggregate.by_source[robot]
+        if fresh_table.prediction_cm.median > GOAL_FRESH_MEDIAN_CM:
+            missed.append(robot)
+        rows.append(
+            [
+                robot,
+                f"{counts['held_out'][robot]} / {counts['fresh'][robot]}",
+                *_cells(table),
+                *_cells(fresh_table),
+            ]
+        )
+    rows.append(["all arms", f"{len(held_out.episodes)} / {len(fresh.episodes)}"])
+    rows[-1] += [*_cells(held_out.aggregate.overall), *_cells(fresh.aggregate.overall)]
+    return rows, missed
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--work", type=Path, required=True, help="WORK_DIR of recipes/make_default_policy.sh")
+    parser.add_argument("--title", default="Shipped default policy: every arm, held-out and fresh episodes")
+    args = parser.parse_args()
+    held_out = EvalMetrics.load(args.work / "eval" / "metrics.json")
+    fresh = EvalMetrics.load(args.work / "eval_fresh" / "metrics.json")
+    best = json.loads((args.work / "train" / "best_checkpoint.json").read_text())
+    rows, missed = arm_rows(held_out, fresh)
+    header = ["source arm", "episodes (held-out / fresh)"]
+    for name in ("held-out", "fresh"):
+        header += [
+            f"{name}: prediction smoothed, median / mean",
+            f"{name}: raw median",
+            f"{name}: mean-position median",
+            f"{name}: imitation / floor, means",
+        ]
+    verdict = (
+        f"Every arm meets the bar of at most {GOAL_FRESH_MEDIAN_CM} cm smoothed median on fresh episodes."
+        if not missed
+        else f"Missing the {GOAL_FRESH_MEDIAN_CM} cm bar on fresh episodes: {', '.join(missed)}."
+    )
+    body = (
+        f"`{held_out.policy.path}` (step {held_out.policy.step}, picked by `rtcn best-checkpoint`: held-out mean "
+        f"{best['best']['eef_err_cm']:.2f} cm), watching each arm's held-out episodes of its training collection "
+        f"(targets {', '.join(held_out.aggregate.matrix.targets)}) and fresh episodes collected with another seed "
+        f"(targets {', '.join(fresh.aggregate.matrix.targets)}). Errors in cm over every frame of the source arm; "
+        f"smoothed = zero-phase low-pass at {held_out.config['smoothing_hz']} Hz (`rtcn eval`'s default), raw = "
+        "frame by frame; the mean-position baseline is the policy's training mean.\n\n"
+        f"{markdown_table(header, rows)}\n\n{verdict}"
+    )
+    print(body)
+    print(f"wrote {write_section(args.title, body)}")
+
+
+if __name__ == "__main__":
+    main()
