@@ -123,14 +123,17 @@ def test_settle_renders_nothing_and_changes_nothing_after():
 
 def test_pooled_simulator_replays_bit_for_bit_like_a_new_one():
     """The eval's SimPool resets one simulator per target instead of building one per replay: after another
-    path (and with cameras, rendered frames too), a replay on the reset simulator equals a new simulator's."""
+    path (and with cameras, rendered frames too), a replay on the reset simulator equals a new simulator's,
+    also after another arm's simulator was built and rendered in between (each renders into its own GL
+    context, not the last-built one)."""
     line = np.linspace([-0.15, -0.1, 1.0], [0.0, 0.1, 1.1], 12)
     other = np.linspace([0.0, 0.15, 0.95], [-0.2, -0.15, 1.15], 12)
     robot = "UR5e"
     fresh = replay_trajectory(robot, line, cameras=["front"], image_size=32)
     with SimPool() as pool:
         replay_trajectory(robot, other, cameras=["front"], image_size=32, pool=pool)
+        replay_trajectory("Jaco", other, cameras=["front"], image_size=32, pool=pool)
         pooled = replay_trajectory(robot, line, cameras=["front"], image_size=32, pool=pool)
-        assert len(pool) == 1  # the second replay reused the first one's simulator
+        assert len(pool) == 2  # the third replay reused the first one's simulator
     assert np.array_equal(pooled.achieved, fresh.achieved)
     assert np.array_equal(pooled.images["front"], fresh.images["front"])

@@ -145,6 +145,7 @@ class ArmSim:
 
     def reset(self) -> Frame:
         """Back to the arm's home pose; the held orientation is the home pose's (gripper down)."""
+        self._make_current()
         self._obs = self.env.reset()
         self.hold_rotvec = self._current_rotvec()
         return self.frame()
@@ -152,8 +153,18 @@ class ArmSim:
     def step(self, target_pos: np.ndarray, gripper: float) -> Frame:
         """Command an absolute world-frame eef position (m) and gripper in [-1 open, 1 closed]."""
         action = np.concatenate([np.asarray(target_pos, dtype=np.float64), self.hold_rotvec, [gripper]])
+        self._make_current()
         self._obs, _, _, _ = self.env.step(action)
         return self.frame()
+
+    def _make_current(self) -> None:
+        """Make this simulator's GL context the one rendered into. robosuite's render uses whichever context
+        is current, and a context becomes current only when it is created: with several simulators alive
+        (rtcn.sim.replay.SimPool keeps one per target arm), one arm's scene was drawn with the last-built
+        one's context and came out wrong (its table missing, most pixels off)."""
+        context = self.env.sim._render_context_offscreen if self.render else None
+        if context is not None:
+            context.gl_ctx.make_current()
 
     @contextmanager
     def cameras_off(self) -> Iterator[None]:
