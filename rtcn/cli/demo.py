@@ -38,7 +38,7 @@ class DemoConfig:
     # Robot B for the shipped policy's imitation: the arm with the most controller lag and the one with six
     # joints (every target costs a replay per source episode: all six made this the demo's longest stage).
     targets: list[str] = field(default_factory=lambda: ["Sawyer", "UR5e"])
-    workers: int = 2
+    workers: int = 2  # collection and eval processes
     seed: int = 2026  # not the shipped policy's training seed: every episode is new to it
     train_steps: int = 60
     batch_size: int = 8
@@ -122,10 +122,15 @@ def run_demo(config: DemoConfig) -> Path:
                 out=out / "eval_pretrained",
                 episodes=firsts,
                 targets=config.targets,
+                workers=config.workers,
             )
         )
         print("[5/6] cross-robot eval of the smoke-trained policy on its held-out episodes, Sawyer imitating")
-        metrics = run_eval(CrossRobotEvalConfig(policy=run_dir, root=root, out=out / "eval", targets=["Sawyer"]))
+        metrics = run_eval(
+            CrossRobotEvalConfig(
+                policy=run_dir, root=root, out=out / "eval", targets=["Sawyer"], workers=config.workers
+            )
+        )
         print("[6/6] writing the report")
         write_report(config, out, root, replay, shipped, metrics)
     report = out / "report.md"
@@ -219,7 +224,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "frames": "frames per episode",
             "image_size": "image side in pixels",
             "targets": "arms that imitate the shipped policy's prediction",
-            "workers": "collection processes",
+            "workers": "collection and eval processes",
             "seed": "collection seed",
             "train_steps": "lerobot-train optimizer steps",
             "batch_size": "lerobot-train batch size",

@@ -7,6 +7,7 @@ from rtcn.cli.flags import (
     OUT_HELP,
     REPO_ID_HELP,
     ROOT_HELP,
+    WORKERS_HELP,
     add_command,
     add_config_flags,
     config_from_args,
@@ -45,6 +46,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "per-frame path (the raw path is always reported too, as the `unsmoothed` baseline)",
             "lead": LEAD_HELP,
             "device": "torch device for the policy",
+            "workers": WORKERS_HELP,
         },
         policy={"metavar": "CKPT"},
         baseline_policy={"metavar": "CKPT"},
@@ -55,6 +57,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         targets={"metavar": "ROBOT"},
         holdout_robot={"metavar": "ROBOT"},
         lead={"metavar": "FRAMES"},
+        workers={"metavar": "N"},
     )
     parser.set_defaults(func=handle_eval)
 

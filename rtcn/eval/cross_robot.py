@@ -8,18 +8,28 @@ replay video, and between two cameras of one episode. `run_eval` writes metrics.
 Every replay on B, the imitation, the floor and the baselines' alike, is commanded the same lead ahead on
 its path (rtcn.sim.lead: B's measured controller lag by default), so imitation / floor compares like with
 like; the floor at lead 0 is reported beside it, and every error is measured against A's recorded path.
+
+With `workers` > 1 the source episodes (each with all its targets) are spread over that many processes, each
+with its own policy copy and simulators; their results are merged in episode order, so metrics.json is the
+same as from one process.
 """
 
-from dataclasses import asdict, dataclass, field
+import multiprocessing as mp
+import queue
+from collections.abc import Callable, Iterator
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import asdict, dataclass, field, fields
+from multiprocessing.queues import Queue
 from pathlib import Path
 
 import numpy as np
+import torch
 from tqdm import tqdm
 
 from rtcn.data.episodes import Episode, load_episode
 from rtcn.data.features import EEF_POS
 from rtcn.data.index import DatasetIndex, check_robots, read_index, read_stats
-from rtcn.errors import RtcnError
+from rtcn.errors import RtcnError, check_positive
 from rtcn.eval.artifacts import write_artifacts
 from rtcn.eval.embedding_metrics import alignment_stats
 from rtcn.eval.floor_cache import FloorCache, FloorKey
@@ -50,7 +60,7 @@ from rtcn.eval.metrics_schema import (
 )
 from rtcn.eval.smoothing import check_cutoff, smooth_path
 from rtcn.metrics import error_stats_cm
-from rtcn.policies.tcn.inference import TCNRunner
+from rtcn.policies.tcn.inference import TCNRunner, load_tcn
 from rtcn.robots import ROBOTS
 from rtcn.runs.checkpoint import Checkpoint, load_checkpoint, same_dataset, training_episodes
 from rtcn.sim.lead import resolve_lead
@@ -78,6 +88,9 @@ class CrossRobotEvalConfig:
     # measured controller lag; 0: the path as it is (uncompensated).
     lead: float | None = None
     device: str = "cpu"
+    # Processes the source episodes are spread over (each with its own policy copy and simulators); the
+    # numbers do not depend on it.
+    workers: int = 1
 
 
 def source_robots(cfg: CrossRobotEvalConfig) -> list[str]:
@@ -129,6 +142,25 @@ class PathErrors:
             **error_stats_cm(np.concatenate([a for a, _ in picked]), np.concatenate([r for _, r in picked]))
         )
 
+    def extend(self, other: "PathErrors") -> None:
+        """Append `other`'s entries after this one's, in their order."""
+        self._entries.extend(other._entries)
+
+
+@dataclass
+class _Tally:
+    """Per-frame errors and alignments in the order they were added. Pooled stats sum in that order, and
+    floating-point sums depend on it: merging every episode's tally in episode order gives the numbers of
+    one process whichever worker computed each episode."""
+
+    errors: PathErrors = field(default_factory=PathErrors)
+    align: dict[tuple, list[Alignment]] = field(default_factory=dict)
+
+    def merge(self, other: "_Tally") -> None:
+        self.errors.extend(other.errors)
+        for key, records in other.align.items():
+            self.align.setdefault(key, []).extend(records)
+
 
 def _mean_alignment(records: list[Alignment]) -> Alignment | None:
     if not records:
@@ -150,22 +182,41 @@ class EpisodeResult:
 
 
 @dataclass
-class _EvalContext:
-    """What every episode and pair step reads, fixed for the run; plus the errors and alignments they add to."""
+class _EvalPlan:
+    """What every episode and pair step reads, fixed for the run, the policies as their folders: picklable,
+    so a worker process rebuilds the run's context from it."""
 
     cfg: CrossRobotEvalConfig
     index: DatasetIndex
-    runner: TCNRunner
-    baseline_runner: TCNRunner | None
+    policy_path: Path
+    baseline_path: Path | None
     cameras: list[str]
     gripper_cmd: float
     mean_position: np.ndarray
     trained: set[int]
-    floors: FloorCache
     leads: dict[str, float]  # target robot -> the lead its replays are commanded with
+
+
+@dataclass
+class _EvalContext(_EvalPlan):
+    """The plan with the loaded policies, the floor cache and this process's simulators."""
+
+    runner: TCNRunner
+    baseline_runner: TCNRunner | None
+    floors: FloorCache
     sims: SimPool = field(default_factory=SimPool)  # one simulator per target and camera set, reset per replay
-    errors: PathErrors = field(default_factory=PathErrors)
-    align: dict[tuple, list[Alignment]] = field(default_factory=dict)
+
+    @classmethod
+    def load(cls, plan: _EvalPlan, floors: FloorCache) -> "_EvalContext":
+        """This process's own copy of the policies (and the baseline's), loaded from the plan's folders."""
+        baseline = None if plan.baseline_path is None else load_tcn(plan.baseline_path, plan.cfg.device)
+        values = {f.name: getattr(plan, f.name) for f in fields(_EvalPlan)}
+        return cls(
+            **values, runner=load_tcn(plan.policy_path, plan.cfg.device), baseline_runner=baseline, floors=floors
+        )
+
+    def plan(self) -> _EvalPlan:
+        return _EvalPlan(**{f.name: getattr(self, f.name) for f in fields(_EvalPlan)})
 
     def replay(self, robot: str, path: np.ndarray, render: bool) -> ReplayResult:
         """Robot B follows `path` as `rtcn replay` does, at its lead, with the policy's held gripper command."""
@@ -199,9 +250,9 @@ class _Episode:
     predictions: dict[str, np.ndarray]  # baseline name -> its path
 
 
-def _evaluate_episode(ctx: _EvalContext, ep_index: int) -> tuple[EpisodeRecord, _Episode]:
+def _evaluate_episode(ctx: _EvalContext, ep_index: int, tally: _Tally) -> tuple[EpisodeRecord, _Episode]:
     """Predict the episode's path with the policy and the baselines; score the predictions and cross-view."""
-    cfg, index, errors = ctx.cfg, ctx.index, ctx.errors
+    cfg, index, errors = ctx.cfg, ctx.index, tally.errors
     ep = load_episode(index.root, ep_index, repo_id=index.repo_id)
     source, true = ep.robot, np.asarray(ep.eef_pos, dtype=np.float64)
     images = {cam: ep.images[cam] for cam in ctx.cameras}
@@ -229,15 +280,15 @@ def _evaluate_episode(ctx: _EvalContext, ep_index: int) -> tuple[EpisodeRecord, 
         first, second = ctx.cameras[:2]
         cross = Alignment(**alignment_stats(embeddings[first], embeddings[second]))
         record.embedding[f"{first}_vs_{second}"] = cross
-        ctx.align.setdefault(("cross_view",), []).append(cross)
+        tally.align.setdefault(("cross_view",), []).append(cross)
     result = EpisodeResult(episode=ep, predicted=predicted, embeddings=embeddings)
     return record, _Episode(result=result, true=true, predictions=predictions)
 
 
-def _evaluate_pair(ctx: _EvalContext, episode: _Episode, target: str) -> tuple[PairRecord, ReplayResult]:
+def _evaluate_pair(ctx: _EvalContext, episode: _Episode, target: str, tally: _Tally) -> tuple[PairRecord, ReplayResult]:
     """Robot `target` imitates the predicted path (rendered, to align its video with the source's), replays
     the true path (the floor) and each baseline's path; returns the pair's numbers and the imitation."""
-    ep, true, errors = episode.result.episode, episode.true, ctx.errors
+    ep, true, errors = episode.result.episode, episode.true, tally.errors
     imitation = ctx.replay(target, episode.result.predicted, render=True)
     floor = ctx.floor(ep.index, target, true)
     floor_uncompensated = ctx.floor(ep.index, target, true, compensated=False)
@@ -247,7 +298,7 @@ def _evaluate_pair(ctx: _EvalContext, episode: _Episode, target: str) -> tuple[P
         for cam in ctx.cameras
     }
     mean_align = _mean_alignment(list(alignment.values()))
-    ctx.align.setdefault(("imitation", ep.robot, target), []).append(mean_align)
+    tally.align.setdefault(("imitation", ep.robot, target), []).append(mean_align)
     imitation_cm = errors.add("imitation", ep.robot, target, imitation.achieved, true)
     floor_cm = errors.add("floor", ep.robot, target, floor, true)
     floor_uncompensated_cm = errors.add("floor_uncompensated", ep.robot, target, floor_uncompensated, true)
@@ -268,13 +319,99 @@ def _evaluate_pair(ctx: _EvalContext, episode: _Episode, target: str) -> tuple[P
     return record, imitation
 
 
+@dataclass
+class _SourceOutcome:
+    """What one source episode, with all its targets, adds to the eval; merged in episode order."""
+
+    record: EpisodeRecord
+    pairs: list[PairRecord]
+    tally: _Tally
+    baselines: list[str]  # the baseline names it predicted, in order
+    result: EpisodeResult | None  # its arrays, kept for the report's sample only
+    floors: dict[str, np.ndarray] = field(default_factory=dict)  # the floors a worker process replayed
+
+
+def _evaluate_source(
+    ctx: _EvalContext, ep_index: int, keep_arrays: bool, on_pair: Callable[[], object]
+) -> _SourceOutcome:
+    """One source episode: its predictions, then every target's pair; `on_pair` after each pair."""
+    tally = _Tally()
+    record, episode = _evaluate_episode(ctx, ep_index, tally)
+    pairs = []
+    for target in ctx.cfg.targets:
+        pair, imitation = _evaluate_pair(ctx, episode, target, tally)
+        pairs.append(pair)
+        if keep_arrays:
+            episode.result.imitations[target] = imitation
+        on_pair()
+    result = episode.result if keep_arrays else None
+    return _SourceOutcome(record, pairs, tally, list(episode.predictions), result)
+
+
+_WORKER: tuple[_EvalContext, Queue] | None = None  # in a worker process: its context and the pair queue
+
+
+def _start_worker(plan: _EvalPlan, floors: dict[str, np.ndarray], pairs_done: Queue) -> None:
+    """A worker process's initializer: its own policies, simulators and copy of the floor cache."""
+    global _WORKER
+    # One torch thread per worker: the workers are the parallelism. torch's default (a thread per core) in
+    # each of N workers puts N times as many threads as cores on the policy's convolutions, which then wait
+    # on each other and on the other workers' simulators and renderers. The numbers do not change: these
+    # CPU kernels give the same bits at any thread count (tests/test_eval_workers.py compares 1 and 2 workers).
+    torch.set_num_threads(1)
+    _WORKER = (_EvalContext.load(plan, FloorCache.holding(floors)), pairs_done)
+
+
+def _worker_source(ep_index: int, keep_arrays: bool) -> _SourceOutcome:
+    """A worker's task: one source episode, the floors it replayed handed back to the main process's cache."""
+    ctx, pairs_done = _WORKER
+    outcome = _evaluate_source(ctx, ep_index, keep_arrays, lambda: pairs_done.put(ep_index))
+    outcome.floors = ctx.floors.hand_over()
+    return outcome
+
+
+def _in_workers(ctx: _EvalContext, episodes: list[int], workers: int, progress: tqdm) -> Iterator[_SourceOutcome]:
+    """The source episodes' outcomes from `workers` processes, yielded in episode order as they come in."""
+    spawn = mp.get_context("spawn")  # MuJoCo's EGL contexts and torch do not survive a fork
+    pairs_done = spawn.Queue()
+    init = (ctx.plan(), ctx.floors.known(), pairs_done)
+    pool = ProcessPoolExecutor(workers, mp_context=spawn, initializer=_start_worker, initargs=init)
+    try:
+        futures: dict[Future, int] = {pool.submit(_worker_source, ep, pos == 0): pos for pos, ep in enumerate(episodes)}
+        arrived: dict[int, _SourceOutcome] = {}
+        next_pos = 0
+        while next_pos < len(episodes):
+            done, _ = wait(futures, timeout=0.5, return_when=FIRST_COMPLETED)
+            _drain(pairs_done, progress)
+            for future in done:
+                arrived[futures.pop(future)] = future.result()  # a worker's error is raised here
+            while next_pos in arrived:
+                yield arrived.pop(next_pos)
+                next_pos += 1
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+        _drain(pairs_done, progress)
+        pairs_done.close()
+
+
+def _drain(pairs_done: Queue, progress: tqdm) -> None:
+    """Advance the progress bar by the pairs the workers finished since the last call."""
+    while True:
+        try:
+            pairs_done.get_nowait()
+        except queue.Empty:
+            return
+        progress.update()
+
+
 def _prepare(
     cfg: CrossRobotEvalConfig, floors: FloorCache
 ) -> tuple[_EvalContext, list[int], Checkpoint, Checkpoint | None]:
     """Load the dataset index and the checkpoints; choose the episodes and the cameras."""
     index = read_index(cfg.root, cfg.repo_id)
-    source_robots(cfg)  # bad robot names, cutoffs and leads fail before the slow checkpoint load
+    source_robots(cfg)  # bad robot names, cutoffs, leads and worker counts fail before the slow checkpoint load
     check_cutoff(index.fps, cfg.smoothing_hz)
+    check_positive("--workers", cfg.workers)
     leads = {target: resolve_lead(target, index.fps, cfg.lead) for target in cfg.targets}
     main, runner = load_checkpoint(cfg.policy, cfg.device)
     baseline, baseline_runner = (
@@ -295,14 +432,16 @@ def _prepare(
     ctx = _EvalContext(
         cfg=cfg,
         index=index,
-        runner=runner,
-        baseline_runner=baseline_runner,
+        policy_path=main.path,
+        baseline_path=None if baseline is None else baseline.path,
         cameras=cameras,
         gripper_cmd=float(runner.policy.config.held_gripper),
         mean_position=runner.training_mean_eef,
         trained=trained,
-        floors=floors,
         leads=leads,
+        runner=runner,
+        baseline_runner=baseline_runner,
+        floors=floors,
     )
     return ctx, episodes, main, baseline
 
@@ -314,20 +453,22 @@ def evaluate(cfg: CrossRobotEvalConfig, floors: FloorCache | None = None) -> tup
     ctx, episodes, main, baseline = _prepare(cfg, FloorCache() if floors is None else floors)
     sample: EpisodeResult | None = None
     episode_records, pair_records, predictions = [], [], []
+    tally = _Tally()
     progress = tqdm(total=len(episodes) * len(cfg.targets), desc="eval (episode x target)", unit="pair")
+    workers = min(cfg.workers, len(episodes))
     with ctx.sims:  # the simulators close when the last pair is done, or on an error
-        for ep_index in episodes:
-            record, episode = _evaluate_episode(ctx, ep_index)
-            episode_records.append(record)
-            predictions = list(episode.predictions)
-            if sample is None:
-                sample = episode.result
-            for target in cfg.targets:
-                pair, imitation = _evaluate_pair(ctx, episode, target)
-                pair_records.append(pair)
-                if sample is episode.result:
-                    sample.imitations[target] = imitation
-                progress.update()
+        if workers > 1:
+            outcomes = _in_workers(ctx, episodes, workers, progress)
+        else:
+            outcomes = (_evaluate_source(ctx, ep, pos == 0, progress.update) for pos, ep in enumerate(episodes))
+        for outcome in outcomes:
+            ctx.floors.add_replayed(outcome.floors)
+            tally.merge(outcome.tally)
+            episode_records.append(outcome.record)
+            pair_records.extend(outcome.pairs)
+            predictions = outcome.baselines
+            if outcome.result is not None:
+                sample = outcome.result
     progress.close()
 
     index, trained = ctx.index, ctx.trained
@@ -344,7 +485,7 @@ def evaluate(cfg: CrossRobotEvalConfig, floors: FloorCache | None = None) -> tup
         lead_frames=ctx.leads,
         episodes=episode_records,
         pairs=pair_records,
-        aggregate=_aggregate(ctx.errors, ctx.align, sources, cfg.targets, predictions),
+        aggregate=_aggregate(tally.errors, tally.align, sources, cfg.targets, predictions),
     )
     if cfg.holdout_robot is not None:
         metrics.holdout = Holdout(

@@ -4,7 +4,8 @@ The floor is robot B replaying robot A's *true* path without rendering: it depen
 path, the target, the frame rate, the gripper command B holds and the lead it is commanded with (the
 compensated floor at the arm's lead, the uncompensated one at 0), never on the policy under test. `rtcn compare`
 evaluates several policies on the same episodes, so it shares one cache across its runs (and keeps it as
-OUT/floor_cache.json, so a rerun skips them too); `rtcn eval` alone uses a fresh in-memory one.
+OUT/floor_cache.json, so a rerun skips them too); `rtcn eval` alone uses a fresh in-memory one. With
+`--workers`, each worker process starts from a copy of the cache and hands the floors it replayed back to it.
 """
 
 import hashlib
@@ -57,8 +58,31 @@ class FloorCache:
         self.path = None if path is None else Path(path)
         self.replays = 0  # floors this cache computed (the rest it answered from memory or the file)
         self._achieved: dict[str, np.ndarray] = {}
+        self._replayed: list[str] = []  # names of the floors replayed since the last `hand_over`
         if self.path is not None and self.path.is_file():
             self._achieved = _read(self.path)
+
+    @classmethod
+    def holding(cls, floors: dict[str, np.ndarray]) -> "FloorCache":
+        """An in-memory cache that already holds `floors` (another cache's `known()`), for a worker process."""
+        cache = cls()
+        cache._achieved = dict(floors)
+        return cache
+
+    def known(self) -> dict[str, np.ndarray]:
+        """Every floor held, by key name."""
+        return dict(self._achieved)
+
+    def hand_over(self) -> dict[str, np.ndarray]:
+        """The floors replayed since the last call, for `add_replayed` of the cache this one was copied from."""
+        floors = {name: self._achieved[name] for name in self._replayed}
+        self._replayed.clear()
+        return floors
+
+    def add_replayed(self, floors: dict[str, np.ndarray]) -> None:
+        """Keep the floors another process replayed for this cache (its `hand_over`), counted as replays."""
+        self._achieved.update(floors)
+        self.replays += len(floors)
 
     def __len__(self) -> int:
         return len(self._achieved)
@@ -71,6 +95,7 @@ class FloorCache:
             gripper = np.full(len(true), key.held_gripper)
             replay = replay_trajectory(key.target, true, gripper, [], image_size, fps=key.fps, lead=key.lead, pool=pool)
             self._achieved[name] = replay.achieved
+            self._replayed.append(name)
             self.replays += 1
         return self._achieved[name]
 

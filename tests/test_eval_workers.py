@@ -1,0 +1,60 @@
+"""`rtcn eval --workers N`: the source episodes spread over N processes give the numbers of one process, bit
+for bit, and the floors the workers replay reach the (shared) floor cache."""
+
+import json
+from pathlib import Path
+
+import pytest
+
+from rtcn.cli.main import main as rtcn_main
+from rtcn.eval.cross_robot import METRICS_FILE, CrossRobotEvalConfig, run_eval
+from rtcn.eval.floor_cache import FloorCache
+from rtcn.pretrained import DEFAULT_POLICY
+
+# Three source episodes over two workers: one worker takes two, so they arrive out of episode order.
+EPISODES = ["0", "1", "2"]  # the tiny dataset's Panda, Sawyer and IIWA episodes
+TARGETS = ["Sawyer", "Jaco"]
+
+
+def _eval(root: Path, out: Path, workers: int) -> dict:
+    """metrics.json of `rtcn eval` of the shipped policy (its own checkpoint as the supervised baseline too, so
+    every baseline runs in the workers) on EPISODES x TARGETS."""
+    argv = ["eval", "--policy", str(DEFAULT_POLICY), "--baseline-policy", str(DEFAULT_POLICY), "--root", str(root)]
+    argv += ["--out", str(out), "--episodes", *EPISODES, "--targets", *TARGETS, "--workers", str(workers)]
+    assert rtcn_main(argv) == 0
+    return json.loads((out / METRICS_FILE).read_text())
+
+
+def test_two_workers_write_the_numbers_of_one(tiny_dataset, tmp_path):
+    _, root = tiny_dataset
+    one, two = (_eval(root, tmp_path / f"w{n}", n) for n in (1, 2))
+    assert (one["config"]["workers"], two["config"]["workers"]) == (1, 2)
+    del one["config"], two["config"]  # the flags as given: the worker count, and the out folder
+    assert len(two["pairs"]) == len(EPISODES) * len(TARGETS)
+    assert [p["episode"] for p in two["pairs"]] == [int(e) for e in EPISODES for _ in TARGETS]
+    # Exact equality of every number (floats compared bit for bit), not approximate.
+    assert json.dumps(two, sort_keys=True) == json.dumps(one, sort_keys=True)
+
+
+def test_workers_hand_their_floors_to_the_shared_cache(tiny_dataset, tmp_path):
+    """Each worker starts from the cache's floors and returns those it replayed: a second run on the same
+    cache replays none, as `rtcn compare`'s runs after the first do in one process."""
+    _, root = tiny_dataset
+    cfg = CrossRobotEvalConfig(
+        policy=str(DEFAULT_POLICY), root=root, out=tmp_path / "a", episodes=[0, 1], targets=["Sawyer"], workers=2
+    )
+    floors = FloorCache()
+    first = run_eval(cfg, floors)
+    assert floors.replays == len(floors) == 2 * 2  # two pairs, each a floor at the arm's lead and at lead 0
+    cfg.out = tmp_path / "b"
+    second = run_eval(cfg, floors)
+    assert floors.replays == 4
+    assert second.aggregate.overall.floor_cm == first.aggregate.overall.floor_cm
+
+
+@pytest.mark.parametrize("workers", ["0", "-2"])
+def test_bad_worker_count_is_one_line(tiny_dataset, tmp_path, capsys, workers):
+    _, root = tiny_dataset
+    argv = ["eval", "--policy", str(DEFAULT_POLICY), "--root", str(root), "--out", str(tmp_path), "--workers", workers]
+    assert rtcn_main(argv) == 2
+    assert capsys.readouterr().err.strip() == f"rtcn eval: error: --workers must be positive, got {workers}"
