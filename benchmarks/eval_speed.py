@@ -1,11 +1,13 @@
 """Cross-robot eval speed: a git ref's `rtcn eval` against the working tree's, same data, same machine, one run.
 
-    python benchmarks/eval_speed.py --root DATASET --policy CKPT --episodes 0 1 [--ref REF] [--targets ROBOT ...]
+    python benchmarks/eval_speed.py --root DATASET --policy CKPT --episodes 0 1 [--ref REF] [--targets ROBOT ...] \
+        [--workers 1 2]
 
 The ref is checked out with `git worktree` into a temporary folder and its `rtcn eval` runs with PYTHONPATH
-pointing there (the same venv); then the working tree's, with the same arguments. Each is timed from process
-start to exit. The table gives pairs (episode x target) per minute of both, the speed-up, and whether every
-number the two metrics.json share is identical (paths and the config aside).
+pointing there (the same venv); then the working tree's, with the same arguments, once per `--workers` value
+(the ref runs in one process: older code has no such flag). Each is timed from process start to exit. The table
+gives pairs (episode x target) per minute of each, the speed-up over the ref, and whether every number its
+metrics.json shares with the ref's is identical (paths and the config aside).
 """
 
 import argparse
@@ -24,10 +26,11 @@ TITLE = "Eval speed: previous code vs this tree"
 IGNORED = {"config", "outputs", "dataset", "policy", "baseline_policy"}  # paths and settings, not measurements
 
 
-def run_eval(code: Path, args: argparse.Namespace, out: Path) -> float:
-    """Wall seconds of one `rtcn eval` from the code at `code` (process start to exit)."""
+def run_eval(code: Path, args: argparse.Namespace, out: Path, workers: int | None = None) -> float:
+    """Wall seconds of one `rtcn eval` from the code at `code` (process start to exit); `--workers` if given."""
     cmd = [sys.executable, "-m", "rtcn.cli.main", "eval", "--policy", str(args.policy), "--root", str(args.root)]
     cmd += ["--out", str(out), "--episodes", *map(str, args.episodes), "--targets", *args.targets]
+    cmd += [] if workers is None else ["--workers", str(workers)]
     env = os.environ | {"PYTHONPATH": str(code), "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
     start = time.perf_counter()
     subprocess.run(cmd, cwd=code, env=env, check=True, stdout=subprocess.DEVNULL)
@@ -54,6 +57,9 @@ def main() -> None:
     # The four arms every rtcn version knows, so an older --ref accepts the default too.
     parser.add_argument("--targets", nargs="+", default=["Panda", "Sawyer", "IIWA", "Jaco"])
     parser.add_argument("--ref", default="HEAD", help="the git ref of the previous code")
+    parser.add_argument(
+        "--workers", type=int, nargs="+", default=[1], help="this tree's `rtcn eval --workers`, a run each"
+    )
     args = parser.parse_args()
     args.root, args.policy = args.root.resolve(), args.policy.resolve()
     pairs = len(args.episodes) * len(args.targets)
@@ -65,21 +71,35 @@ def main() -> None:
                 ["git", "rev-parse", "--short", args.ref], cwd=REPO, check=True, capture_output=True, text=True
             ).stdout.strip()
             old_s = run_eval(old_code, args, Path(tmp) / "old")
-            new_s = run_eval(REPO, args, Path(tmp) / "new")
-            old, new = (json.loads((Path(tmp) / n / "metrics.json").read_text()) for n in ("old", "new"))
+            old = json.loads((Path(tmp) / "old" / "metrics.json").read_text())
+            runs = {}  # workers -> (wall seconds, metrics.json)
+            for workers in args.workers:
+                out = Path(tmp) / f"new_w{workers}"
+                seconds = run_eval(REPO, args, out, workers)
+                runs[workers] = seconds, json.loads((out / "metrics.json").read_text())
         finally:
             subprocess.run(["git", "worktree", "remove", "--force", str(old_code)], cwd=REPO, check=True)
-    diffs = differences(old, new)
-    rows = [
-        [f"`{args.ref}` ({commit})", f"{old_s:.0f}", f"{pairs / old_s * 60:.2f}", "1.00x"],
-        ["this tree", f"{new_s:.0f}", f"{pairs / new_s * 60:.2f}", f"{old_s / new_s:.2f}x"],
-    ]
-    same = "every shared number identical" if not diffs else f"{len(diffs)} numbers differ: " + "; ".join(diffs[:5])
+    rows = [[f"`{args.ref}` ({commit})", "1", f"{old_s:.0f}", f"{pairs / old_s * 60:.2f}", "1.00x", "(the ref)"]]
+    for workers, (seconds, new) in runs.items():
+        diffs = differences(old, new)
+        same = "identical" if not diffs else f"{len(diffs)} differ: " + "; ".join(diffs[:3])
+        rows.append(
+            ["this tree", workers, f"{seconds:.0f}", f"{pairs / seconds * 60:.2f}", f"{old_s / seconds:.2f}x", same]
+        )
+    # The tree's runs against its first one: any worker count must give the same numbers.
+    (first, (_, base)), *others = runs.items()
+    among = "".join(
+        f"; at {w} workers, {len(differences(base, m)) or 'no'} numbers differ from the tree's run at {first}"
+        for w, (_, m) in others
+    )
     body = (
         f"`rtcn eval` of `{args.policy.name}` on {len(args.episodes)} episodes x {len(args.targets)} targets "
-        f"({pairs} pairs), default settings, one process each, timed from start to exit on this machine "
-        f"({os.cpu_count()} cores). metrics.json: {same}.\n\n"
-        + markdown_table(["code", "wall time (s)", "pairs per minute", "speed-up"], rows)
+        f"({pairs} pairs), default settings but `--workers`, timed from start to exit on this machine "
+        f"({os.cpu_count()} cores). The last column compares every number of the run's metrics.json with the "
+        f"ref's{among}.\n\n"
+        + markdown_table(
+            ["code", "workers", "wall time (s)", "pairs per minute", "speed-up", "numbers vs the ref"], rows
+        )
     )
     command = " ".join(["python benchmarks/eval_speed.py", *sys.argv[1:]])
     write_section(TITLE, body, command=command)

@@ -15,7 +15,7 @@ OUT=${OUT:-outputs/benchmark}
 EPISODES=${EPISODES:-20}        # per arm
 FRAMES=${FRAMES:-60}
 IMAGE_SIZE=${IMAGE_SIZE:-128}
-WORKERS=${WORKERS:-2}
+WORKERS=${WORKERS:-2}           # collection and eval processes
 STEPS=${STEPS:-1200}
 EVAL_SPLIT=0.1                  # rtcn train's split: the last ceil(EPISODES / 10) episodes of each arm are held out
 HOLDOUT=${HOLDOUT:-Jaco}        # the arm left out for leave-one-robot-out
@@ -47,7 +47,7 @@ train tcn train_tcn
 train mv_tcn train_mvtcn
 train "supervised_no_$HOLDOUT" train_supervised "$NO_HOLDOUT"
 
-stage "eval (all runs)" "$RTCN" compare --root "$DATA" --out "$OUT/eval" \
+stage "eval (all runs)" "$RTCN" compare --root "$DATA" --out "$OUT/eval" --workers "$WORKERS" \
   --episodes ${HELDOUT//,/ } \
   --policy "tcn=$OUT/train/tcn" --policy "mv_tcn=$OUT/train/mv_tcn" --policy "supervised=$OUT/train/supervised" \
   --loo "$HOLDOUT=supervised=$OUT/train/supervised_no_$HOLDOUT"

@@ -16,7 +16,7 @@ OUT=${OUT:-outputs/unseen_arm}
 EPISODES=${EPISODES:-16}        # per arm
 FRAMES=${FRAMES:-60}
 IMAGE_SIZE=${IMAGE_SIZE:-128}
-WORKERS=${WORKERS:-2}
+WORKERS=${WORKERS:-2}           # collection and eval processes
 STEPS=${STEPS:-1200}
 FOLDS=${FOLDS:-"UR5e Kinova3 Jaco Panda"}
 EVAL_SPLIT=0.1                  # rtcn train's split: the last ceil(EPISODES / 10) episodes of each arm are held out
@@ -42,10 +42,10 @@ for ARM in $FOLDS; do
   SEEN=$("$RTCN" episodes --root "$DATA" --exclude-robot "$ARM" --held-out "$EVAL_SPLIT")
   [ -f "$OUT/eval/no_$ARM/unseen/metrics.json" ] || stage "eval no_$ARM, $ARM watched" \
     "$RTCN" eval --policy "$RUN" --root "$DATA" --out "$OUT/eval/no_$ARM/unseen" --holdout-robot "$ARM" \
-    --episodes ${UNSEEN//,/ }
+    --workers "$WORKERS" --episodes ${UNSEEN//,/ }
   [ -f "$OUT/eval/no_$ARM/seen/metrics.json" ] || stage "eval no_$ARM, seen arms watched" \
     "$RTCN" eval --policy "$RUN" --root "$DATA" --out "$OUT/eval/no_$ARM/seen" --targets "$ARM" \
-    --episodes ${SEEN//,/ }
+    --workers "$WORKERS" --episodes ${SEEN//,/ }
 done
 
 cat "$TIMES"

@@ -26,8 +26,8 @@ LEAD_HELP = (
 )
 
 WORKERS_HELP = (
-    "processes the source episodes are spread over, each with its own policy copy and simulators (more than "
-    "the episodes: one per episode); the numbers are the same for any count"
+    "processes the source episodes are spread over (at most one per episode), each with its own policy copy and "
+    "simulators; the numbers are the same for any count"
 )
 
 

@@ -356,8 +356,9 @@ def _start_worker(plan: _EvalPlan, floors: dict[str, np.ndarray], pairs_done: Qu
     global _WORKER
     # One torch thread per worker: the workers are the parallelism. torch's default (a thread per core) in
     # each of N workers puts N times as many threads as cores on the policy's convolutions, which then wait
-    # on each other and on the other workers' simulators and renderers. The numbers do not change: these
-    # CPU kernels give the same bits at any thread count (tests/test_eval_workers.py compares 1 and 2 workers).
+    # on each other and on the other workers' simulators and renderers. The numbers do not change: the
+    # policy's CPU kernels give the same bits at 1 thread as at the default (tests/test_eval_workers.py
+    # compares 1 and 2 workers on the shipped policy; a backbone whose kernels did not would fail there).
     torch.set_num_threads(1)
     _WORKER = (_EvalContext.load(plan, FloorCache.holding(floors)), pairs_done)
 
