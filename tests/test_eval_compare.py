@@ -16,6 +16,8 @@ from rtcn.cli.compare import COMPARISON_FILE
 from rtcn.cli.main import main as rtcn_main
 from rtcn.data.episodes import load_episode
 from rtcn.data.index import read_index
+from rtcn.errors import RtcnError
+from rtcn.eval.compare import comparison_table
 from rtcn.eval.cross_robot import METRICS_FILE
 from rtcn.eval.floor_cache import FLOOR_CACHE_FILE, FloorCache, FloorKey
 from rtcn.eval.metrics_schema import EvalMetrics
@@ -110,6 +112,8 @@ def test_compare_replays_each_floor_once_and_shares_it(compared, tiny_dataset):
 
 
 def test_comparison_md_has_one_row_per_run_from_its_metrics(compared):
+    """Each column holds the number its header names, and says which path it measures: the one robot B
+    followed (smoothed at the eval's default 2 Hz) or the raw per-frame prediction (the `unsmoothed` baseline)."""
     out, _ = compared
     lines = (out / COMPARISON_FILE).read_text().splitlines()
     header = [c.strip() for c in lines[0].strip("|").split("|")]
@@ -119,22 +123,39 @@ def test_comparison_md_has_one_row_per_run_from_its_metrics(compared):
     assert list(rows) == list(RUNS)
     for name in RUNS:
         m = EvalMetrics.load(out / name / METRICS_FILE)
+        assert m.config["smoothing_hz"] == 2.0
         overall, emb = m.aggregate.overall, m.aggregate.embedding.source_vs_imitation
+        raw = overall.baselines["unsmoothed"]
         expected = {
             "sources": "Panda",
             "episodes": "1",
-            "prediction median (cm)": f"{overall.prediction_cm.median:.3g}",
-            "prediction mean (cm)": f"{overall.prediction_cm.mean:.3g}",
-            "imitation mean (cm)": f"{overall.imitation_cm.mean:.3g}",
+            "prediction median, smoothed 2 Hz (cm)": f"{overall.prediction_cm.median:.3g}",
+            "prediction mean, smoothed 2 Hz (cm)": f"{overall.prediction_cm.mean:.3g}",
+            "imitation mean, smoothed 2 Hz (cm)": f"{overall.imitation_cm.mean:.3g}",
+            "prediction mean, raw (cm)": f"{raw.prediction_cm.mean:.3g}",
+            "imitation mean, raw (cm)": f"{raw.imitation_cm.mean:.3g}",
             "floor mean (cm)": f"{overall.floor_cm.mean:.3g}",
             "floor at lead 0 (cm)": f"{overall.floor_uncompensated_cm.mean:.3g}",
-            "imitation / floor": f"{overall.imitation_over_floor:.3g}",
+            "imitation / floor, smoothed 2 Hz": f"{overall.imitation_over_floor:.3g}",
             "mean-position prediction (cm)": f"{overall.baselines['mean_position'].prediction_cm.mean:.3g}",
             "alignment error": f"{emb.alignment_error:.3g}",
             "Kendall's tau": f"{emb.kendall_tau:.3g}",
         }
         assert dict(zip(header[1:], rows[name][1:], strict=True)) == expected
+        assert overall.prediction_cm.mean != raw.prediction_cm.mean  # the two columns are two paths
     assert f"`{out / 'early'}/report.md`" in "\n".join(lines)
+
+
+def test_comparison_table_labels_raw_runs_and_refuses_mixed_cutoffs(compared):
+    """A run at `--smoothing-hz 0` hands robot B the raw path: its headline columns say raw, with no second
+    raw column; runs at two cutoffs cannot share one set of labels."""
+    out, _ = compared
+    early, late = (EvalMetrics.load(out / name / METRICS_FILE) for name in RUNS)
+    late.config["smoothing_hz"] = 0.0
+    table = comparison_table({"late": late})
+    assert "prediction mean, raw (cm)" in table and "smoothed" not in table
+    with pytest.raises(RtcnError, match="different --smoothing-hz"):
+        comparison_table({"early": early, "late": late})
 
 
 @pytest.mark.parametrize(

@@ -136,7 +136,8 @@ def test_figures_video_and_report_are_written(eval_out):
 
 def test_lerobot_eval_agrees_with_rtcn_eval(checkpoint, tiny_dataset, tmp_path):
     """The stock evaluator, on the same episode and pair, gives the same mean imitation error as rtcn eval's
-    raw per-frame path (lerobot-eval acts frame by frame, so it cannot smooth the path offline), both without
+    raw per-frame path (lerobot-eval acts frame by frame, so it cannot smooth the path offline): the `unsmoothed`
+    baseline of a default eval, and the headline of an eval at `--smoothing-hz 0` (docs/eval.md), both without
     lag compensation (which each does its own way: offline on the whole path, live by extrapolation)."""
     repo_id, root = tiny_dataset
     m = run_eval(
@@ -179,6 +180,23 @@ def test_lerobot_eval_agrees_with_rtcn_eval(checkpoint, tiny_dataset, tmp_path):
     frames = next(e.frames for e in m.episodes if e.episode == pair.episode)
     assert -sum_reward / frames == pytest.approx(pair.baselines["unsmoothed"].imitation_cm.mean, abs=1e-3)
     assert list((out / "videos").rglob("*.mp4")), "lerobot-eval rendered no video"
+    # The headline imitation follows the smoothed path, so it is not that number; at --smoothing-hz 0 it is.
+    assert -sum_reward / frames != pytest.approx(pair.imitation_cm.mean, abs=1e-3)
+    raw = run_eval(
+        CrossRobotEvalConfig(
+            policy=checkpoint,
+            root=root,
+            out=tmp_path / "eval_raw",
+            repo_id=repo_id,
+            sources=["Panda"],
+            targets=["Sawyer"],
+            lead=0.0,
+            smoothing_hz=0.0,
+        )
+    )
+    (raw_pair,) = raw.pairs
+    assert "unsmoothed" not in raw_pair.baselines
+    assert -sum_reward / frames == pytest.approx(raw_pair.imitation_cm.mean, abs=1e-3)
 
 
 def test_imitation_env_steps_like_rtcn_replay(tiny_dataset):
