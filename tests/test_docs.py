@@ -11,12 +11,16 @@ from pathlib import Path
 import pytest
 
 from rtcn.cli.main import build_parser
+from rtcn.eval.cross_robot import CrossRobotEvalConfig
+from rtcn.eval.metrics_schema import MEAN_POSITION, SUPERVISED, UNSMOOTHED
 from rtcn.policies.tcn.configuration_tcn import TCNConfig
 from rtcn.pretrained import DEFAULT_POLICY
 
 REPO = Path(__file__).resolve().parent.parent
 README = REPO / "README.md"
-RESULTS_DOCS = [REPO / "docs" / "RESULTS.md", REPO / "docs" / "learning.md"]
+EVAL_DOC = REPO / "docs" / "eval.md"
+LEARNING_DOC = REPO / "docs" / "learning.md"
+RESULTS_DOCS = [REPO / "docs" / "RESULTS.md", LEARNING_DOC]
 FLAG = re.compile(r"^--[A-Za-z][\w.-]*")
 
 
@@ -115,6 +119,26 @@ def test_every_readme_policy_flag_is_a_tcn_config_field():
     assert not named - fields, f"README names --policy flags TCNConfig lacks: {sorted(named - fields)}"
 
 
+def test_eval_doc_describes_every_eval_flag_and_baseline():
+    """docs/eval.md's flag table has a row for every `rtcn eval` flag (it lacked `--smoothing-hz`), the
+    smoothing row states the config's default, and the list of what the eval measures names every baseline
+    metrics.json holds (it named two of three) and the fused head (it said per-camera predictions averaged)."""
+    text = EVAL_DOC.read_text()
+    rows = {m[0]: m[1] for m in re.findall(r"^\| (`--[^|]+) \| ([^\n]+) \|$", text, re.M)}
+    documented = {flag for cell in rows for flag in re.findall(r"`(--[\w-]+)`", cell)}
+    parser = _subcommands()["eval"]
+    flags = {s for a in parser._actions for s in a.option_strings if s.startswith("--") and s != "--help"}
+    assert flags - documented == set(), f"rtcn eval flags without a row in docs/eval.md: {sorted(flags - documented)}"
+    assert documented - flags == set(), f"docs/eval.md rows for flags rtcn eval lacks: {sorted(documented - flags)}"
+    assert f"(default {CrossRobotEvalConfig.smoothing_hz:g};" in rows["`--smoothing-hz`"]
+    measures = " ".join(text.split("\n4. scores the embeddings", 1)[0].split())
+    assert "three **baselines**" in measures
+    for name in (MEAN_POSITION, UNSMOOTHED, SUPERVISED):
+        assert f"- `{name}`:" in measures, name
+    assert "predictions averaged" not in measures
+    assert "`--policy.fusion=concat` a single regression head reads every camera's embedding" in measures
+
+
 def sections(markdown: str) -> list[tuple[str, int, int]]:
     """(name, first line, last line) of each `<!-- BEGIN name -->` ... `<!-- END name -->` section."""
     found, open_at = [], None
@@ -159,6 +183,61 @@ def test_unowned_tables_detects_hand_written_rows():
     assert unowned_tables(ok) == []
     with pytest.raises(AssertionError, match="never closed"):
         sections("<!-- BEGIN x -->\n| b |\n")
+
+
+# A measured quantity in prose: a number with a unit of length, time or ratio (`1.5x`, `45 minutes`, `2 cm`).
+MEASURED = re.compile(r"(?<![\w.])(\d+(?:\.\d+)?)(?:-| )?(cm|min|minutes?|s|x|%)(?!\w)")
+# Appeals to run-to-run variance that no table with several seeds backs.
+SEED_APPEAL = re.compile(r"seeds? (?:can )?separates?|seed (?:noise|variance)|within (?:the )?noise", re.I)
+
+
+def prose_outside_sections(markdown: str) -> list[tuple[int, str]]:
+    """(line number, text) of every line outside the marked sections, with code spans and link targets cut."""
+    lines, marked = markdown.splitlines(), sections(markdown)
+    prose = []
+    for number, line in enumerate(lines):
+        if any(lo <= number <= hi for _, lo, hi in marked):
+            continue
+        prose.append((number + 1, re.sub(r"\]\([^)]*\)", "]", re.sub(r"`[^`]*`", "", line))))
+    return prose
+
+
+def unsourced_numbers(markdown: str) -> list[str]:
+    """Measured quantities the prose states that no marked section states too; a clause that names a goal
+    states a target, not a measurement, and may carry its number."""
+    section_text = "\n".join("\n".join(markdown.splitlines()[lo : hi + 1]) for _, lo, hi in sections(markdown))
+    written = {(float(n), unit.rstrip("s") or "s") for n, unit in MEASURED.findall(section_text)}
+    problems = []
+    text = "\n".join(f"\0{number}\0{line}" for number, line in prose_outside_sections(markdown))
+    for clause in re.split(r"[.;:](?:\s|$)", text):
+        if "goal" in clause:
+            continue
+        for match in MEASURED.finditer(clause):
+            if (float(match[1]), match[2].rstrip("s") or "s") not in written:
+                line = re.findall(r"\0(\d+)\0", text[: text.index(clause) + match.end()])[-1]
+                problems.append(f"line {line}: {match[0]!r} is in no script-written section")
+    return problems
+
+
+def test_unsourced_numbers_tells_measurements_from_goals_and_sourced_ones():
+    text = (
+        "<!-- BEGIN x -->\nCommand: `python a.py`\n\n| 3.1 cm | 37.9 min |\n<!-- END x -->\n\n"
+        "It reads 3.1 cm (`--steps 4800 --frames 60`). The run took about 45 minutes.\n"
+        "The goal of 1.5x the floor is missed; imitation is 2.4x the floor.\n"
+    )
+    assert unsourced_numbers(text) == [
+        "line 7: '45 minutes' is in no script-written section",
+        "line 8: '2.4x' is in no script-written section",
+    ]
+
+
+def test_learning_prose_carries_no_number_of_its_own():
+    """docs/learning.md's prose interprets its script-written sections: every measured quantity it states is
+    one a section states (goals excepted), and it appeals to no seed variance, since no table has several seeds."""
+    text = LEARNING_DOC.read_text()
+    assert not unsourced_numbers(text), "\n".join(unsourced_numbers(text))
+    appeals = [f"line {n}: {line.strip()}" for n, line in prose_outside_sections(text) if SEED_APPEAL.search(line)]
+    assert not appeals, "\n".join(appeals)
 
 
 @pytest.mark.parametrize("doc", RESULTS_DOCS, ids=lambda p: p.name)
