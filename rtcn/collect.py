@@ -3,9 +3,11 @@
 Each (robot, episode) pair draws its own path and randomization from a seed derived from the collection
 seed, so results are identical whatever the number of workers, shards or interruptions. Every episode is
 written as its own small LeRobotDataset under `ROOT/.parts/` and moved to its final name only once it is
-complete, so a kill (even SIGKILL) loses at most the episodes being recorded. When every episode of the
-plan is there, the parts are joined in plan order with LeRobot's `aggregate_datasets` into ROOT, checked
-with `rtcn.data.validate`, and `.parts/` is removed. Until then ROOT holds no `meta/info.json`, so neither
+complete, so a kill (even SIGKILL) loses at most the episodes being recorded; each part, and then its new
+name, is fsynced, so a power cut loses no more. When every episode of the plan is there, the parts are
+joined in plan order with LeRobot's `aggregate_datasets` into ROOT, checked with `rtcn.data.validate`,
+flushed and moved into place, and `.parts/` is removed (its plan first: the collection is complete once the
+plan is gone). Until then ROOT holds no `meta/info.json`, so neither
 LeRobot nor rtcn mistakes it for a dataset; `--resume` continues it.
 """
 
@@ -37,6 +39,7 @@ from rtcn.data.merge import aggregate_into, differing_setting, quiet_progress, t
 from rtcn.errors import RtcnError, check_choice, check_positive
 from rtcn.hub_access import check_repo_id
 from rtcn.metrics import error_stats_cm
+from rtcn.output_dir import sync_dir, sync_tree
 from rtcn.robots import ARM_JOINTS, ROBOTS, WORKSPACE, robot_index, robot_task
 from rtcn.sim.cameras import CAMERAS
 from rtcn.sim.env import DEFAULT_KP, ArmSim
@@ -245,7 +248,9 @@ class _Recorder:
             with quiet_progress(self.verbose):
                 self._write(rows, tmp)
             (tmp / EPISODE_FILE).write_text(json.dumps(tracking))
+            sync_tree(tmp)  # on disk before it gets its name: a power cut cannot keep the name of lost data
             os.replace(tmp, self.parts / job.name)  # the episode exists, complete, or not at all
+            sync_dir(self.parts)  # and the new name is on disk too
         except BaseException:
             shutil.rmtree(tmp, ignore_errors=True)
             raise
@@ -485,7 +490,9 @@ def _check_plan(parts: Path, config: CollectConfig) -> None:
         return
     tmp = plan.with_suffix(".tmp")
     tmp.write_text(json.dumps(config.settings(), indent=2))
+    sync_tree(tmp)
     os.replace(tmp, plan)
+    sync_dir(parts)
 
 
 def _check_finished(config: CollectConfig, root: Path) -> None:
@@ -523,6 +530,7 @@ def collect_dataset(
         return root
     if resume and is_dataset(root) and not (parts / PLAN_FILE).is_file():
         _check_finished(config, root)
+        shutil.rmtree(parts, ignore_errors=True)  # the parts of a run killed after it completed (below)
         print(f"{root} is already complete; nothing to collect", file=sys.stderr)
         return root
     parts.mkdir(parents=True, exist_ok=True)
@@ -534,7 +542,11 @@ def collect_dataset(
         finished = _record_jobs(config, jobs, parts, _finished_parts(parts, jobs), show_progress, verbose)
         tracking = [finished[job] for job in jobs]
         meta = _collection_meta(config, tracking)
-        aggregate_into([parts / job.name for job in jobs], config.repo_id, root, meta, verbose)  # validated
+        aggregate_into([parts / job.name for job in jobs], config.repo_id, root, meta, verbose)  # validated, synced
+        # The collection is complete the moment its plan is gone; the parts left after a kill here are
+        # deleted by a resume, which finds a finished dataset.
+        (parts / PLAN_FILE).unlink()
+        sync_dir(parts)
     shutil.rmtree(parts)
     return root
 

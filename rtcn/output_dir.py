@@ -4,8 +4,13 @@
 old one waits beside it (renamed, so nothing in it is rewritten); when the command fails, Ctrl-C included,
 its partial output is deleted and the old folder is renamed back, so a failing run leaves an existing `--out`
 as it was.
+
+`sync_tree` and `sync_dir` make a folder survive a power cut: a rename is atomic for running processes, but
+after a crash the kernel may have kept the rename and lost the renamed files' data unless both were flushed
+(fsync of every file and folder, then of the folder that holds the new name).
 """
 
+import os
 import shutil
 import tempfile
 from collections.abc import Iterator
@@ -32,3 +37,28 @@ def replacing(out: Path) -> Iterator[Path]:
         raise
     if holder is not None:
         shutil.rmtree(holder)
+
+
+def sync_dir(path: Path) -> None:
+    """fsync a folder, so the names created, renamed or removed in it are on disk."""
+    fd = os.open(path, os.O_RDONLY | os.O_DIRECTORY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def sync_tree(root: Path) -> None:
+    """fsync `root` and, for a folder, every file and folder under it: the content is on disk, not only in
+    the page cache."""
+    if not Path(root).is_dir():
+        fd = os.open(root, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+        return
+    for folder, _, files in os.walk(root):
+        for name in files:
+            sync_tree(Path(folder, name))
+        sync_dir(Path(folder))

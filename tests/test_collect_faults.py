@@ -267,6 +267,60 @@ def test_worker_killed_mid_episode_is_replaced_and_its_episode_retried(tmp_path,
     assert_same_dataset(root, reference)
 
 
+def test_every_finished_part_and_the_final_dataset_are_on_disk_before_their_rename(tmp_path, monkeypatch):
+    """What makes "power cut" true (docs/collection.md): a rename can reach the disk before the renamed
+    files' data, so every file and folder of a finished episode part is fsynced before the part gets its
+    name, the parts folder after it; the joined dataset likewise before and after it moves into ROOT; and
+    the plan, whose absence marks a complete collection, is removed only after that. The fsync and rename
+    calls are recorded in order from a real one-worker collection (its writer thread is in this process)."""
+    events: list[tuple[str, str, str]] = []
+    fsync, replace, unlink = os.fsync, os.replace, Path.unlink
+
+    def record_fsync(fd):
+        events.append(("fsync", os.readlink(f"/proc/self/fd/{fd}"), ""))
+        fsync(fd)
+
+    def record_replace(src, dst):
+        events.append(("rename", str(Path(src).resolve()), str(Path(dst).resolve())))
+        replace(src, dst)
+
+    def record_unlink(path, *args, **kwargs):
+        events.append(("unlink", str(Path(path).resolve()), ""))
+        unlink(path, *args, **kwargs)
+
+    monkeypatch.setattr(os, "fsync", record_fsync)
+    monkeypatch.setattr(os, "replace", record_replace)
+    monkeypatch.setattr(Path, "unlink", record_unlink)
+    root = (tmp_path / "ds").resolve()
+    assert collect(root, "--workers", "1").returncode == 0
+    parts = root / PARTS_DIR
+
+    def synced_before(i: int, tree: str) -> set[str]:
+        return {
+            path for kind, path, _ in events[:i] if kind == "fsync" and (path == tree or path.startswith(tree + "/"))
+        }
+
+    renames = [(i, src, dst) for i, (kind, src, dst) in enumerate(events) if kind == "rename"]
+    episode_renames = [(i, src, dst) for i, src, dst in renames if Path(dst).parent == parts and "/ep_" in dst]
+    assert len(episode_renames) == N_EPISODES
+    for i, src, _ in episode_renames:
+        synced = synced_before(i, src)
+        assert src in synced, f"{src} itself was not fsynced before its rename"
+        assert any(path.endswith("/meta/info.json") for path in synced), synced
+        assert any(path.endswith(".mp4") for path in synced) and any(path.endswith(".parquet") for path in synced)
+        assert ("fsync", str(parts), "") in events[i + 1 :], "the parts folder was not fsynced after the rename"
+    moves = [(i, src, dst) for i, src, dst in renames if Path(dst).parent == root]
+    assert [Path(dst).name for _, _, dst in moves] == ["data", "videos", "meta"]
+    first_move, last_move = moves[0][0], moves[-1][0]
+    staged = synced_before(first_move, str(Path(moves[0][1]).parent))
+    for path in (p for p in root.rglob("*") if p.is_file() and PARTS_DIR not in p.parts):
+        staged_name = str(Path(moves[0][1]).parent / path.relative_to(root))
+        assert staged_name in staged, f"{path.relative_to(root)} was moved into place before it was on disk"
+    plan_removed = events.index(("unlink", str(parts / "plan.json"), ""))
+    assert ("fsync", str(root), "") in events[last_move + 1 : plan_removed], "ROOT not fsynced before the plan went"
+    assert is_dataset(root) and not parts.exists()
+
+
 def test_shards_merge_into_the_one_machine_dataset(tmp_path, reference):
     shards = [tmp_path / f"shard{i}" for i in range(2)]
     for i, root in enumerate(shards):

@@ -18,6 +18,7 @@ import numpy as np
 from rtcn.data.locate import COLLECTION_PATH, read_collection, require_dataset
 from rtcn.data.validate import Report, check_readable, validate_dataset
 from rtcn.errors import RtcnError
+from rtcn.output_dir import sync_dir, sync_tree
 
 MERGING_DIR = ".merging"
 DATASET_DIRS = ("data", "videos", "meta")  # moved in this order: meta/ (with info.json) comes last
@@ -79,7 +80,8 @@ def aggregate_into(
 ) -> Report:
     """Join the datasets at `roots`, in order, into `dest` (which may hold hidden folders, no dataset).
 
-    The join is validated (rtcn.data.validate) before it is moved into place; returns that report.
+    The join is validated (rtcn.data.validate) and flushed to disk before it is moved into place; returns that
+    report.
     """
     from lerobot.datasets.aggregate import aggregate_datasets
 
@@ -100,8 +102,10 @@ def aggregate_into(
         raise RtcnError(
             f"the joined dataset failed validation, so {dest} was left without it: {'; '.join(report.problems[:3])}"
         )
+    sync_tree(staging)  # on disk before it is moved into place (a power cut keeps all of it or none)
     for name in DATASET_DIRS:
         os.replace(staging / name, dest / name)
+    sync_dir(dest)
     shutil.rmtree(staging)
     report.root = dest
     return report
