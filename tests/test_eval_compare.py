@@ -129,19 +129,25 @@ def test_comparison_md_has_one_row_per_run_from_its_metrics(compared):
         expected = {
             "sources": "Panda",
             "episodes": "1",
-            "prediction median, smoothed 2 Hz (cm)": f"{overall.prediction_cm.median:.3g}",
-            "prediction mean, smoothed 2 Hz (cm)": f"{overall.prediction_cm.mean:.3g}",
-            "imitation mean, smoothed 2 Hz (cm)": f"{overall.imitation_cm.mean:.3g}",
-            "prediction mean, raw (cm)": f"{raw.prediction_cm.mean:.3g}",
-            "imitation mean, raw (cm)": f"{raw.imitation_cm.mean:.3g}",
-            "floor mean (cm)": f"{overall.floor_cm.mean:.3g}",
-            "floor at lead 0 (cm)": f"{overall.floor_uncompensated_cm.mean:.3g}",
-            "imitation / floor, smoothed 2 Hz": f"{overall.imitation_over_floor:.3g}",
-            "mean-position prediction (cm)": f"{overall.baselines['mean_position'].prediction_cm.mean:.3g}",
-            "alignment error": f"{emb.alignment_error:.3g}",
-            "Kendall's tau": f"{emb.kendall_tau:.3g}",
+            "prediction median, smoothed 2 Hz (cm)": overall.prediction_cm.median,
+            "prediction mean, smoothed 2 Hz (cm)": overall.prediction_cm.mean,
+            "imitation mean, smoothed 2 Hz (cm)": overall.imitation_cm.mean,
+            "prediction mean, raw (cm)": raw.prediction_cm.mean,
+            "imitation mean, raw (cm)": raw.imitation_cm.mean,
+            "floor mean (cm)": overall.floor_cm.mean,
+            "floor at lead 0 (cm)": overall.floor_uncompensated_cm.mean,
+            "imitation / floor, smoothed 2 Hz": overall.imitation_over_floor,
+            "mean-position prediction (cm)": overall.baselines["mean_position"].prediction_cm.mean,
+            "alignment error": emb.alignment_error,
+            "Kendall's tau": emb.kendall_tau,
         }
-        assert dict(zip(header[1:], rows[name][1:], strict=True)) == expected
+        shown = dict(zip(header[1:], rows[name][1:], strict=True))
+        assert list(shown) == list(expected)
+        for column, value in expected.items():
+            if isinstance(value, str):
+                assert shown[column] == value, column
+            else:  # the table rounds to 3 significant digits: within half a unit of the third one
+                assert float(shown[column]) == pytest.approx(value, rel=5e-3), column
         assert overall.prediction_cm.mean != raw.prediction_cm.mean  # the two columns are two paths
     assert f"`{out / 'early'}/report.md`" in "\n".join(lines)
 

@@ -47,7 +47,8 @@ def test_constant_matching_gives_tau_zero_not_nan():
     a = _curve(10)
     b = np.stack([a[3]] * 5)
     assert nn_kendall_tau(a, b) == 0.0
-    assert set(alignment_stats(a, b)) == {"alignment_error", "kendall_tau"}
+    # Every frame of `a` matches b's first frame (all tie): t/(T-1) - 0 averages to one half.
+    assert alignment_stats(a, b) == {"alignment_error": pytest.approx(0.5), "kendall_tau": 0.0}
 
 
 def test_shape_mismatch_is_rejected():

@@ -2,6 +2,7 @@
 and the refusal of files of another (or no) schema version."""
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -24,6 +25,8 @@ from rtcn.eval.metrics_schema import (
     PolicyRecord,
 )
 from rtcn.hub.policy_card import ErrorRow, evaluation_summary
+
+REPO = Path(__file__).resolve().parent.parent
 
 
 def _metrics() -> EvalMetrics:
@@ -104,7 +107,9 @@ def test_json_keeps_the_keys_readers_use_and_round_trips(tmp_path: Path):
         "aggregate",
         "outputs",
     ]  # no `holdout` key without --holdout-robot, as before the schema
-    assert raw["schema_version"] == SCHEMA_VERSION
+    # The version written is the one docs/eval.md tells readers to expect ("now **N**").
+    documented = re.search(r"now \*\*(\d+)\*\*", (REPO / "docs" / "eval.md").read_text())
+    assert raw["schema_version"] == SCHEMA_VERSION == int(documented[1])
     assert "embedding" not in raw["episodes"][0]  # one camera: no cross-view alignment
     assert raw["pairs"][0]["baselines"][MEAN_POSITION]["imitation_cm"]["mean"] == pytest.approx(
         metrics.pairs[0].baselines[MEAN_POSITION].imitation_cm.mean

@@ -1,6 +1,7 @@
 """Replay of recorded world-frame paths, on the same arm and across arms."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -8,19 +9,47 @@ import pytest
 from rtcn.cli.main import main
 from rtcn.cli.replay import replay_episode
 from rtcn.data.episodes import load_episode
+from rtcn.data.index import read_index
 from rtcn.metrics import error_stats_cm
 from rtcn.sim.env import ArmSim
 from rtcn.sim.lead import CONTROLLER_LEAD_FRAMES
 from rtcn.sim.replay import SimPool, replay_trajectory, settle
 
+RESULTS = Path(__file__).resolve().parent.parent / "docs" / "RESULTS.md"
+# The documented figures are of 400-frame paths through the whole workspace box (benchmarks/controller_lag.py);
+# a 20-frame tiny episode starts right after the settle move and is too short to average the same way, so it
+# may track up to this many times worse and still agree with them.
+MEAN_MARGIN, P95_MARGIN = 3.0, 2.0
 
-def test_replay_on_own_robot_tracks_within_a_few_cm(tiny_dataset, tmp_path):
-    _, root = tiny_dataset
+
+def documented_tracking_cm() -> dict[str, tuple[float, float]]:
+    """robot -> (mean, p95) tracking error in cm at its lead, from docs/RESULTS.md's "Controller lag" table,
+    the figures the leads in rtcn.sim.lead were measured with."""
+    section = RESULTS.read_text().split("<!-- BEGIN results Controller lag -->", 1)[1].split("<!-- END", 1)[0]
+    rows = [[c.strip() for c in line.strip("|").split("|")] for line in section.splitlines() if line.startswith("|")]
+    header, body = rows[0], rows[2:]
+    mean, p95 = header.index("mean (cm), lead tau"), header.index("p95 (cm), lead tau")
+    return {row[0]: (float(row[mean]), float(row[p95])) for row in body}
+
+
+def test_replay_on_own_robot_tracks_as_results_md_documents(tiny_dataset, tmp_path):
+    """Every arm replaying its own recorded path at its default lead tracks it as docs/RESULTS.md says it
+    does, within the stated margins (the test once allowed 2 cm mean, five to twenty-five times the figures)."""
+    repo_id, root = tiny_dataset
+    documented = documented_tracking_cm()
+    index = read_index(root, repo_id)
+    assert set(index.robots) == set(documented) == set(CONTROLLER_LEAD_FRAMES)
     summary = replay_episode(root, 0, "Panda", tmp_path, show_progress=False)
-    assert summary["source_robot"] == "Panda"
-    assert summary["tracking_error_cm"]["mean"] < 2.0
-    assert summary["tracking_error_cm"]["max"] < 5.0
-    assert (tmp_path / "replay_ep000_Panda_on_Panda.mp4").stat().st_size > 0
+    assert summary["source_robot"] == "Panda" and (tmp_path / "replay_ep000_Panda_on_Panda.mp4").stat().st_size > 0
+    measured = {"Panda": summary["tracking_error_cm"]}
+    for episode, robot in enumerate(index.robots):
+        if robot not in measured:
+            ep = load_episode(root, episode, repo_id=repo_id)
+            result = replay_trajectory(robot, ep.eef_pos, ep.action[:, 3], [], index.image_size, fps=ep.fps)
+            measured[robot] = error_stats_cm(result.achieved, ep.eef_pos)
+    for robot, (mean, p95) in documented.items():
+        got = measured[robot]
+        assert got["mean"] <= MEAN_MARGIN * mean and got["p95"] <= P95_MARGIN * p95, (robot, got, (mean, p95))
 
 
 def test_replay_cli_prints_json_for_another_arm(tiny_dataset, tmp_path, capsys):
@@ -28,7 +57,13 @@ def test_replay_cli_prints_json_for_another_arm(tiny_dataset, tmp_path, capsys):
     assert main(["replay", "--root", str(root), "--episode", "1", "--robot", "Jaco", "--out", str(tmp_path)]) == 0
     summary = json.loads(capsys.readouterr().out)
     assert summary["source_robot"] == "Sawyer" and summary["target_robot"] == "Jaco"
-    assert set(summary["tracking_error_cm"]) == {"mean", "median", "p95", "max"}
+    assert summary == json.loads((tmp_path / "replay_ep001_Sawyer_on_Jaco.json").read_text())
+    # The printed errors are Jaco's achieved path against Sawyer's recorded one (rendering moves no joint, so
+    # the same replay without cameras reproduces them), not against the led path Jaco was commanded.
+    ep = load_episode(root, 1)
+    unrendered = replay_trajectory("Jaco", ep.eef_pos, ep.action[:, 3], [], 64, fps=ep.fps)
+    assert summary["tracking_error_cm"] == pytest.approx(error_stats_cm(unrendered.achieved, ep.eef_pos))
+    assert summary["lead_frames"] == CONTROLLER_LEAD_FRAMES["Jaco"]
 
 
 def test_replay_source_action_replays_the_commands_not_the_achieved_path(tiny_dataset, tmp_path, capsys):
