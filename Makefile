@@ -11,7 +11,7 @@ $(VENV)/.installed: pyproject.toml plugins/lerobot_policy_tcn/pyproject.toml
 	@test -n "$(PYTHON312)" || { echo "Python 3.12 not found: install it (e.g. pyenv install 3.12.1) or set PYTHON312=/path/to/python3.12"; exit 1; }
 	test -x $(VENV)/bin/python || $(PYTHON312) -m venv $(VENV)
 	$(VENV)/bin/python -m pip install --quiet --upgrade pip
-	$(VENV)/bin/python -m pip install --quiet -e ".[dev]"
+	$(VENV)/bin/python -m pip install --quiet -e ".[dev,viz]"
 	# The lerobot_policy_* plugin lets lerobot-train find --policy.type=tcn without the discovery flag.
 	$(VENV)/bin/python -m pip install --quiet --no-deps -e plugins/lerobot_policy_tcn
 	touch $@

@@ -216,3 +216,16 @@ def test_validate_reads_files_only_and_locate_is_not_imported_back():
     loaded = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert "rtcn.data.validate" in loaded
     assert "rtcn.sim" not in loaded and "rtcn.data.locate" not in loaded, loaded
+
+
+def test_lerobot_dataset_viz_reads_an_rtcn_dataset(tiny_dataset, tmp_path):
+    """LeRobot's own viewer after README's set-up (`make` installs the `rtcn[viz]` extra, hence rerun-sdk):
+    `lerobot-dataset-viz --save 1` renders an episode of an rtcn dataset into a rerun recording, no viewer
+    needed. Before the extra it failed at `import rerun`."""
+    repo_id, root = tiny_dataset
+    cmd = [sys.executable, "-m", "lerobot.scripts.lerobot_dataset_viz", "--repo-id", repo_id, "--root", str(root)]
+    cmd += ["--episode-index", "1", "--save", "1", "--output-dir", str(tmp_path), "--num-workers", "0"]
+    run = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stderr[-3000:]
+    (recording,) = tmp_path.glob("*.rrd")
+    assert recording.stat().st_size > 10_000  # frames of both cameras, not an empty recording
