@@ -1,8 +1,10 @@
 """Collection under faults, for real: kill -INT/-TERM/-KILL and --resume, failing episodes, shards + merge.
 
 Every run is a real `rtcn collect` process (robosuite, EGL rendering, LeRobotDataset) on a tiny plan; the
-check is always the same: the result equals one uninterrupted run of the same arguments, file contents and
-decoded video frames included.
+check is always the same: the result equals one uninterrupted run of the same arguments. A resumed or retried
+run is compared file for file, byte for byte (`assert_same_files`; only the worker count in
+meta/rtcn_collection.json and the key order of meta/stats.json differ, by design); merged shards, joined by another path, by what a reader decodes
+(`assert_same_dataset`: tables, video frames, stats, episodes, record).
 """
 
 import contextlib
@@ -30,6 +32,7 @@ from rtcn import collect as collect_module
 from rtcn.cli.main import main
 from rtcn.collect import FAULT_ENV, PARTS_DIR, CollectConfig, collect_dataset
 from rtcn.data.locate import COLLECTION_PATH, is_dataset, locate_dataset
+from rtcn.data.merge import MERGING_DIR
 from rtcn.data.validate import validate_dataset
 from rtcn.errors import RtcnError
 
@@ -122,6 +125,29 @@ def assert_same_dataset(root: Path, reference: Path) -> None:
     assert got["collection"] == want["collection"]
 
 
+# The files of a resumed collection that differ from an uninterrupted run's by design, compared as JSON with
+# these keys left out: the collection record names the worker count of the run that finished it, and
+# meta/stats.json's keys come in an order that varies between runs (its values are equal, exactly). Every
+# other file is byte for byte the same.
+DIFFERS_BY_DESIGN = {COLLECTION_PATH: {"workers"}, "meta/stats.json": set()}
+
+
+def assert_same_files(root: Path, reference: Path) -> None:
+    """The resumed dataset is the uninterrupted one file for file: the same names and the same bytes (the
+    parquet tables, the mp4 files, info.json, ...), apart from DIFFERS_BY_DESIGN."""
+    names = {str(p.relative_to(reference)) for p in reference.rglob("*") if p.is_file()}
+    assert {str(p.relative_to(root)) for p in root.rglob("*") if p.is_file()} == names
+    for name in sorted(names):
+        got, want = (root / name).read_bytes(), (reference / name).read_bytes()
+        if name in DIFFERS_BY_DESIGN:
+            got_json, want_json = json.loads(got), json.loads(want)
+            for key in DIFFERS_BY_DESIGN[name]:
+                got_json.pop(key), want_json.pop(key)
+            assert got_json == want_json, name
+        else:
+            assert got == want, f"{name} differs from the uninterrupted run's"
+
+
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory) -> Path:
     root = tmp_path_factory.mktemp("faults") / "reference"
@@ -147,6 +173,14 @@ def wait_for_parts(root: Path, proc: subprocess.Popen, n: int) -> None:
         time.sleep(0.05)
 
 
+def wait_for_path(path: Path, proc: subprocess.Popen) -> None:
+    deadline = time.time() + TIMEOUT_S
+    while not path.exists():
+        assert proc.poll() is None, proc.communicate()[1]
+        assert time.time() < deadline, f"the collection never reached {path.name}"
+        time.sleep(0.01)
+
+
 def assert_unfinished(root: Path) -> None:
     """Not a dataset to LeRobot's layout check, nor to any rtcn command that reads one."""
     assert not is_dataset(root)
@@ -156,18 +190,31 @@ def assert_unfinished(root: Path) -> None:
 
 
 @pytest.mark.parametrize(
-    "sig, workers, seed",
-    [(signal.SIGINT, 1, 0), (signal.SIGKILL, 1, 1), (signal.SIGKILL, 2, 2), (signal.SIGTERM, 2, 3)],
-    ids=["sigint-1worker", "sigkill-1worker", "sigkill-2workers", "sigterm-2workers"],
+    "sig, workers, seed, stage",
+    [
+        (signal.SIGINT, 1, 0, "episodes"),
+        (signal.SIGKILL, 1, 1, "episodes"),
+        (signal.SIGKILL, 2, 2, "episodes"),
+        (signal.SIGTERM, 2, 3, "episodes"),
+        (signal.SIGKILL, 2, 4, "aggregate"),
+    ],
+    ids=["sigint-1worker", "sigkill-1worker", "sigkill-2workers", "sigterm-2workers", "sigkill-in-aggregate"],
 )
-def test_kill_then_resume_equals_an_uninterrupted_run(tmp_path, reference, sig, workers, seed):
+def test_kill_then_resume_equals_an_uninterrupted_run(tmp_path, reference, sig, workers, seed, stage):
+    """Kill points spread over the run: while episodes are recorded (after a random number of them, at a
+    random moment of the next), and inside the final join of the parts (`aggregate_into`: LeRobot's
+    aggregate into ROOT/.merging, its validation, the moves into ROOT)."""
     rng = random.Random(seed)
     root = tmp_path / "ds"
     proc = rtcn("collect", "--root", str(root), *PLAN, "--workers", str(workers))
-    # At least two episodes still to record when the signal comes, so a fast machine cannot finish them
-    # inside the pause (a Ctrl-C after the last episode rightly completes the dataset and exits 0).
-    wait_for_parts(root, proc, rng.randint(1, N_EPISODES - 2))
-    time.sleep(rng.uniform(0, 0.2))  # somewhere inside the next episode(s)
+    if stage == "episodes":
+        # At least two episodes still to record when the signal comes, so a fast machine cannot finish them
+        # inside the pause (a Ctrl-C after the last episode rightly completes the dataset and exits 0).
+        wait_for_parts(root, proc, rng.randint(1, N_EPISODES - 2))
+        time.sleep(rng.uniform(0, 0.2))  # somewhere inside the next episode(s)
+    else:
+        wait_for_path(root / MERGING_DIR, proc)
+        time.sleep(rng.uniform(0, 0.3))  # somewhere inside the join (on 2 idle cores it takes seconds)
     children = psutil.Process(proc.pid).children(recursive=True)
     assert proc.poll() is None, "the run finished before it could be interrupted"
     proc.send_signal(sig)
@@ -177,15 +224,18 @@ def test_kill_then_resume_equals_an_uninterrupted_run(tmp_path, reference, sig, 
         assert "--resume" in err  # the way on is printed
     psutil.wait_procs(children, timeout=20)  # no worker outlives the run, even after SIGKILL
     assert not any(c.is_running() and c.status() != psutil.STATUS_ZOMBIE for c in children)
-    assert_unfinished(root)
+    with pytest.raises(RtcnError, match="unfinished collection"):
+        locate_dataset(root)  # even when the join had moved meta/ into ROOT: the plan is still there
+    if stage == "episodes":
+        assert_unfinished(root)
     kept = finished_parts(root)
-    assert 1 <= len(kept) < N_EPISODES
+    assert 1 <= len(kept) < N_EPISODES if stage == "episodes" else len(kept) == N_EPISODES
     # Finished episodes are kept, not recorded again: recording any of them on resume would fail.
     faults = ",".join(f"{name.split('_')[1]}:{int(name.split('_')[2])}:2" for name in kept)
     resumed = collect(root, "--resume", "--workers", str(3 - workers), env={FAULT_ENV: faults})
     assert resumed.returncode == 0, resumed.stderr
-    assert not (root / PARTS_DIR).exists()
-    assert_same_dataset(root, reference)
+    assert not (root / PARTS_DIR).exists() and not (root / MERGING_DIR).exists()
+    assert_same_files(root, reference)
 
 
 def test_failing_episode_is_retried_once_then_the_run_stops_resumably(tmp_path, reference):
@@ -212,7 +262,7 @@ def test_failing_episode_is_retried_once_then_the_run_stops_resumably(tmp_path, 
     assert finished_parts(root) == ["ep_Panda_00000", "ep_Panda_00001"]
     resumed = collect(root, "--resume")
     assert resumed.returncode == 0, resumed.stderr
-    assert_same_dataset(root, reference)
+    assert_same_files(root, reference)
     again = collect(root, "--resume")
     assert again.returncode == 0 and "already complete" in again.stderr
 
