@@ -325,3 +325,14 @@ def install_hub_standin(monkeypatch: pytest.MonkeyPatch, folder: Path) -> HubSta
 @pytest.fixture
 def hub(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> HubStandIn:
     return install_hub_standin(monkeypatch, tmp_path / "hub")
+
+
+@pytest.fixture
+def lerobot_home(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> Path:
+    """A fresh HF_LEROBOT_HOME, set where LeRobot and rtcn read it (they resolve it at import), so a dataset
+    loaded by repo id is downloaded (from the `hub` stand-in) into an empty cache, never found in the user's."""
+    home = tmp_path / "lerobot_home"
+    monkeypatch.setattr("lerobot.datasets.dataset_metadata.HF_LEROBOT_HOME", home)
+    for module in ("lerobot.datasets.dataset_metadata", "lerobot.datasets.lerobot_dataset", "rtcn.data.locate"):
+        monkeypatch.setattr(f"{module}.HF_LEROBOT_HUB_CACHE", home / "hub")
+    return home

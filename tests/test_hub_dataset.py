@@ -10,6 +10,7 @@ import json
 import shutil
 from pathlib import Path
 
+import gymnasium as gym
 import httpx
 import numpy as np
 import pytest
@@ -19,21 +20,12 @@ from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
 from rtcn.cli.main import main
 from rtcn.data.locate import locate_dataset
+from rtcn.envs.configuration import RtcnImitationEnvConfig
 from rtcn.errors import RtcnError
 from rtcn.hub import CardConfig, PushConfig, push_dataset, write_dataset_card
 from rtcn.robots import robot_from_task
 
 REPO_ID = "alice/rtcn_tiny"
-
-
-@pytest.fixture
-def lerobot_home(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> Path:
-    """A fresh HF_LEROBOT_HOME, set where LeRobot and rtcn read it (they resolve it at import)."""
-    home = tmp_path / "lerobot_home"
-    monkeypatch.setattr("lerobot.datasets.dataset_metadata.HF_LEROBOT_HOME", home)
-    for module in ("lerobot.datasets.dataset_metadata", "lerobot.datasets.lerobot_dataset", "rtcn.data.locate"):
-        monkeypatch.setattr(f"{module}.HF_LEROBOT_HUB_CACHE", home / "hub")
-    return home
 
 
 def copy_dataset(root: Path, tmp_path: Path) -> Path:
@@ -127,6 +119,54 @@ def test_replay_by_repo_id_after_push(hub, tiny_dataset, lerobot_home: Path, tmp
     assert summary["source_robot"] == robot_from_task(episode["tasks"][0])
     assert summary["frames"] == episode["length"]
     assert hub.called("snapshot_download") and Path(summary["video"]).is_file()
+
+
+def test_dataset_readers_take_a_repo_id(hub, tiny_dataset, lerobot_home: Path, tmp_path, capsys) -> None:
+    """`rtcn episodes`, `rtcn card`, `rtcn validate` and the env's `--env.repo_id`, given a repo id and no root
+    (as their --help and docs/hub.md offer): each reads the pushed dataset through LeRobot's download, here
+    from the stand-in into an empty cache, and reports on it."""
+    root = tiny_dataset[1]
+    push_dataset(PushConfig(root=root, repo_id=REPO_ID))
+    source = LeRobotDataset("local/src", root=root).meta
+    _, downloaded = locate_dataset(None, REPO_ID)
+    assert downloaded.is_relative_to(lerobot_home / "hub")
+
+    assert main(["episodes", "--repo-id", REPO_ID]) == 0
+    assert capsys.readouterr().out.strip() == ",".join(map(str, range(source.total_episodes)))
+
+    # The card of a dataset named by repo id alone is the one `rtcn push` uploaded.
+    out = tmp_path / "card.md"
+    assert main(["card", "--repo-id", REPO_ID, "--output", str(out)]) == 0
+    assert out.read_text() == (hub.repo_dir(REPO_ID, "dataset") / "README.md").read_text()
+    capsys.readouterr()
+
+    assert main(["validate", "--repo-id", REPO_ID]) == 0
+    report = capsys.readouterr().out
+    assert report.startswith(f"{downloaded}: {source.total_episodes} episodes, {source.total_frames} frames"), report
+
+    # `--env.repo_id=USER/NAME` (lerobot-eval's flag, here the config it parses into): the env's features and
+    # its first rollout come from the downloaded episodes.
+    robot = robot_from_task(source.episodes["tasks"][0][0])
+    config = RtcnImitationEnvConfig(repo_id=REPO_ID, source_robot=robot, target_robot="Sawyer")
+    assert config.features["pixels/front"].shape == (64, 64, 3)
+    env = gym.make(config.gym_id, **config.gym_kwargs)
+    observation, info = env.reset(seed=0)
+    assert info["episode_index"] == 0 and observation["pixels"]["front"].shape == (64, 64, 3)
+    env.close()
+    assert {call["repo_id"] for call in hub.called("snapshot_download")} == {REPO_ID}
+
+
+def test_train_takes_a_repo_id(hub, tiny_dataset, lerobot_home: Path, tmp_path) -> None:
+    """`rtcn train --repo-id USER/NAME` without --root: lerobot-train runs on the downloaded copy, under the
+    repo id, so the checkpoint records where its data came from."""
+    push_dataset(PushConfig(root=tiny_dataset[1], repo_id=REPO_ID))
+    out = tmp_path / "run"
+    argv = ["train", "--repo-id", REPO_ID, "--out", str(out), "--steps", "1", "--batch-size", "2"]
+    assert main([*argv, "--eval-split", "0", "--num-workers", "0"]) == 0
+    dataset = json.loads((out / "checkpoints/last/pretrained_model/train_config.json").read_text())["dataset"]
+    assert dataset["repo_id"] == REPO_ID
+    assert Path(dataset["root"]) == locate_dataset(None, REPO_ID)[1]
+    assert Path(dataset["root"]).is_relative_to(lerobot_home / "hub")
 
 
 def test_a_local_root_is_read_in_place(tiny_dataset, tmp_path: Path) -> None:

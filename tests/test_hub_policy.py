@@ -17,7 +17,7 @@ from huggingface_hub import ModelCard
 from rtcn.cli.main import main
 from rtcn.errors import RtcnError
 from rtcn.eval.metrics_schema import EvalMetrics
-from rtcn.hub import PolicyPushConfig, push_policy
+from rtcn.hub import PolicyPushConfig, PushConfig, push_dataset, push_policy
 from rtcn.hub.policy_card import TCN_TAG
 from rtcn.policies.tcn import TCNPolicy
 from rtcn.policies.tcn.inference import load_tcn
@@ -25,6 +25,7 @@ from rtcn.runs.checkpoint import resolve_checkpoint
 from rtcn.runs.train import run_training
 
 REPO_ID = "alice/rtcn_tcn"
+DATASET_ID = "alice/rtcn_tiny"
 STEPS = 2
 
 
@@ -168,3 +169,40 @@ def test_policy_push_errors(hub, run_dir: Path, monkeypatch, tmp_path: Path, cap
     with pytest.raises(RtcnError, match="hf auth login"):
         push_policy(PolicyPushConfig(checkpoint=run_dir, repo_id=REPO_ID))
     assert not [name for name, _ in hub.calls if name != "hf_hub_download"]
+
+
+def test_eval_and_compare_read_the_dataset_by_repo_id(
+    hub, run_dir: Path, tiny_dataset, lerobot_home: Path, tmp_path: Path
+) -> None:
+    """`rtcn eval --repo-id` and `rtcn compare --repo-id` without --root: the dataset pushed through the Hub
+    stand-in is downloaded into an empty cache and evaluated. The download is the policy's training data by
+    content, so the episode counts as seen in training though its root and name differ."""
+    push_dataset(PushConfig(root=tiny_dataset[1], repo_id=DATASET_ID))
+    out = tmp_path / "eval"
+    argv = ["--repo-id", DATASET_ID, "--episodes", "0", "--targets", "Panda"]
+    assert main(["eval", "--policy", str(run_dir), "--out", str(out), *argv]) == 0
+    metrics = EvalMetrics.load(out / "metrics.json")
+    assert metrics.dataset.repo_id == DATASET_ID
+    assert Path(metrics.dataset.root).is_relative_to(lerobot_home / "hub")
+    assert metrics.evaluated_episodes == [0] and metrics.episodes_seen_in_training == [0]
+
+    out = tmp_path / "compare"
+    assert main(["compare", "--policy", f"tcn={run_dir}", "--out", str(out), *argv]) == 0
+    compared = EvalMetrics.load(out / "tcn" / "metrics.json")
+    assert (compared.dataset.repo_id, compared.dataset.root) == (DATASET_ID, metrics.dataset.root)
+    assert compared.aggregate.overall.prediction_cm == metrics.aggregate.overall.prediction_cm
+    assert {call["repo_id"] for call in hub.called("snapshot_download")} == {DATASET_ID}
+
+
+def test_push_policy_takes_a_hub_checkpoint(hub, run_dir: Path) -> None:
+    """`rtcn push-policy --checkpoint USER/NAME` (its --help and docs/hub.md): a policy already on the Hub is
+    downloaded, loaded and pushed again under another name, the same files with its own card."""
+    push_policy(PolicyPushConfig(checkpoint=run_dir, repo_id=REPO_ID))
+    copy = "bob/rtcn_tcn"
+    assert main(["push-policy", "--checkpoint", REPO_ID, "--repo-id", copy]) == 0
+    assert {call["repo_id"] for call in hub.called("snapshot_download")} == {REPO_ID}
+    original, pushed = hub.repo_dir(REPO_ID), hub.repo_dir(copy)
+    assert sorted(p.name for p in pushed.iterdir()) == sorted(p.name for p in original.iterdir())
+    for name in ("config.json", "model.safetensors", "train_config.json"):
+        assert (pushed / name).read_bytes() == (original / name).read_bytes(), name
+    assert f'load_tcn(snapshot_download("{copy}"))' in ModelCard.load(pushed / "README.md").text
