@@ -63,7 +63,11 @@ def read_collection(root: Path) -> dict[str, Any]:
     """meta/rtcn_collection.json, checked to hold every key the card states."""
     collection = read_collection_file(root)
     if collection is None:
-        raise RtcnError(f"{root} has no {COLLECTION_PATH}: only datasets written by `rtcn collect` can be pushed")
+        raise RtcnError(
+            f"{root} has no {COLLECTION_PATH} (lerobot-edit-dataset does not copy it), which rtcn's card is "
+            "written from: only datasets `rtcn collect` or `rtcn merge` wrote get it; publish another with "
+            f"LeRobot's own `LeRobotDataset(REPO_ID, root='{root}').push_to_hub()`"
+        )
     missing = [key for key in COLLECTION_KEYS if key not in collection]
     if missing:
         raise RtcnError(f"{root / COLLECTION_PATH} lacks {', '.join(missing)}; {RECOLLECT}")

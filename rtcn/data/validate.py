@@ -3,8 +3,9 @@
 Metadata against files (totals, episode ranges, every referenced parquet and mp4 present and readable),
 every episode's frames in every video (count and size), the documented features and shapes, the cameras
 the collection recorded (meta/rtcn_collection.json, when there is one), one robot per episode agreeing with
-its task, no NaN or Inf, actions inside the workspace box, gripper state in [0, 1]. Each problem is one line
-naming the file or episode; `collect` runs this before it calls a collection finished, `push` before upload.
+its task, no NaN or Inf, actions inside the workspace box, gripper state in [0, 1], meta/stats.json agreeing
+with the data once it passed (`Report.stats`). Each problem is one line naming the file or episode;
+`collect` runs this before it calls a collection finished, `push` before upload.
 A leaf of `rtcn.data` but for `layout`: it reads files only, never the simulator.
 """
 
@@ -25,6 +26,10 @@ from rtcn.robots import ROBOTS, WORKSPACE, robot_from_task
 INFO = "meta/info.json"
 EPISODES_DIR = "meta/episodes"
 TASKS = "meta/tasks.parquet"
+STATS = "meta/stats.json"
+# meta/stats.json against the data: float32 stats, aggregated from per-episode ones (see `stat_agrees`).
+STATS_RTOL, STATS_ATOL = 1e-4, 1e-6
+VARIANCE_RTOL = 1e-5  # of the second moment mean^2 + std^2
 # The first frames carry the arm from its home pose into the box; targets stay within this margin (m).
 ACTION_MARGIN = 0.15
 MAX_LISTED = 20  # problems listed in a report; the count covers all
@@ -38,6 +43,9 @@ class Report:
     videos: int = 0  # mp4 files decoded
     problems: list[str] = field(default_factory=list)
     documented: set[str] = field(default_factory=set)  # features present with their documented dtype and shape
+    # count/min/max/mean/std of each documented non-video feature over every frame, from the data files: what
+    # meta/stats.json (LeRobot's stats, which the policy's normalizer copies) must agree with.
+    stats: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
 
     @property
     def ok(self) -> bool:
@@ -168,6 +176,7 @@ def _file_groups(episodes: pd.DataFrame, prefix: str) -> dict[tuple[int, int], p
 
 
 def _check_data(root: Path, info: dict[str, Any], episodes: pd.DataFrame, report: Report) -> None:
+    values: dict[str, list[np.ndarray]] = {}
     tasks = _read_parquet(root, TASKS, report)
     task_names = (
         {} if tasks is None else {int(i): str(t) for t, i in zip(tasks.index, tasks["task_index"], strict=True)}
@@ -187,6 +196,59 @@ def _check_data(root: Path, info: dict[str, Any], episodes: pd.DataFrame, report
             if list(rows["frame_index"]) != list(range(length)):
                 report.problems.append(f"{where}: frame_index is not 0..{length - 1}")
             _check_episode_values(rows, where, task_names, report)
+            for key in report.documented & set(rows.columns):
+                values.setdefault(key, []).append(np.stack(rows[key].to_numpy()).reshape(len(rows), -1))
+    if report.ok:  # bad values have no meaningful stats (an Inf makes the std NaN)
+        report.stats = {key: _stats(np.concatenate(parts)) for key, parts in values.items()}
+
+
+def _stats(values: np.ndarray) -> dict[str, np.ndarray]:
+    """The stats LeRobot keeps per feature (population std), from every frame's values."""
+    values = values.astype(np.float64)
+    return {
+        "count": np.array([len(values)]),
+        "min": values.min(axis=0),
+        "max": values.max(axis=0),
+        "mean": values.mean(axis=0),
+        "std": values.std(axis=0),
+    }
+
+
+def stat_agrees(name: str, stored: np.ndarray, computed: dict[str, np.ndarray]) -> bool:
+    """Whether the stored stat `name` is the data's (`computed`, from `_stats`) to float32 rounding.
+
+    LeRobot aggregates the std of several episodes from their means and variances in float32 (E[x^2] - mean^2),
+    which keeps the variance only to a few float32 steps of the second moment: a quaternion component of mean
+    0.7 and std 0.001 comes out 0.4% off. So a std is compared as a variance, relative to that moment."""
+    if name == "std":
+        moment = computed["mean"] ** 2 + computed["std"] ** 2
+        return bool(np.all(np.abs(stored**2 - computed["std"] ** 2) <= VARIANCE_RTOL * moment + STATS_ATOL**2))
+    return bool(np.allclose(stored, computed[name], rtol=STATS_RTOL, atol=STATS_ATOL))
+
+
+def _check_stats(root: Path, report: Report) -> None:
+    """meta/stats.json agrees with the data (`stat_agrees`): LeRobot aggregates it from per-episode stats, at
+    collection and when lerobot-edit-dataset deletes, splits or merges episodes."""
+    path = root / STATS
+    if not path.is_file():
+        report.problems.append(f"{STATS} is missing")
+        return
+    try:
+        recorded = json.loads(path.read_text())
+    except json.JSONDecodeError as err:
+        report.problems.append(f"{STATS} is not valid JSON ({err})")
+        return
+    for key, computed in report.stats.items():
+        for name, value in computed.items():
+            stored = recorded.get(key, {}).get(name)
+            if stored is None:
+                report.problems.append(f"{STATS} lacks {key} {name}")
+            elif not stat_agrees(name, np.ravel(stored), computed):
+                report.problems.append(
+                    f"{STATS}: {key} {name} is {np.round(np.ravel(stored), 6).tolist()}, the data's is "
+                    f"{np.round(value, 6).tolist()} (recompute it: lerobot-edit-dataset --operation.type "
+                    "recompute_stats)"
+                )
 
 
 def _check_episode_values(rows: pd.DataFrame, where: str, task_names: dict[int, str], report: Report) -> None:
@@ -274,6 +336,8 @@ def validate_dataset(root: Path, decode_videos: bool = True) -> Report:
         keys, size = _check_features(root, info, report)
         episodes = _read_episodes(root, info, report)
         _check_data(root, info, episodes, report)
+        if report.ok:  # stats of bad values would disagree too: each bad value is one problem, as itself
+            _check_stats(root, report)
         if decode_videos:
             _check_videos(root, info, episodes, keys, size, report)
     except _Stop as stop:

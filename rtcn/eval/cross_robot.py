@@ -18,7 +18,7 @@ from tqdm import tqdm
 
 from rtcn.data.episodes import Episode, load_episode
 from rtcn.data.features import EEF_POS
-from rtcn.data.index import DatasetIndex, check_robots, read_index, read_stats
+from rtcn.data.index import DatasetIndex, check_robots, read_index
 from rtcn.errors import RtcnError
 from rtcn.eval.artifacts import write_artifacts
 from rtcn.eval.embedding_metrics import alignment_stats
@@ -52,7 +52,7 @@ from rtcn.eval.smoothing import check_cutoff, smooth_path
 from rtcn.metrics import error_stats_cm
 from rtcn.policies.tcn.inference import TCNRunner
 from rtcn.robots import ROBOTS
-from rtcn.runs.checkpoint import Checkpoint, load_checkpoint, same_dataset, training_episodes
+from rtcn.runs.checkpoint import Checkpoint, episodes_seen_in_training, load_checkpoint
 from rtcn.sim.lead import resolve_lead
 from rtcn.sim.replay import ReplayResult, SimPool, replay_trajectory
 
@@ -280,12 +280,10 @@ def _prepare(
     baseline, baseline_runner = (
         load_checkpoint(cfg.baseline_policy, cfg.device) if cfg.baseline_policy else (None, None)
     )
-    # Episodes seen in training count only on the dataset the policy trained on, told by content (a shipped
-    # checkpoint evaluated on freshly collected episodes, or on a re-collection under its dataset's repo id,
-    # has seen none of them).
-    trained_on = main.train_config.get("dataset", {}) if main.train_config else {}
-    same = bool(trained_on) and same_dataset(runner.training_stats, read_stats(index))
-    trained = training_episodes(trained_on, index) if same else set()
+    # Episodes seen in training, told by content (a shipped checkpoint evaluated on freshly collected
+    # episodes, or on a re-collection under its dataset's repo id, has seen none of them; an edited copy of
+    # its training data, the ones it kept).
+    trained = episodes_seen_in_training(main.train_config, runner.training_stats, index)
     episodes = choose_episodes(cfg, index, trained)
     cameras = [cam for cam in runner.cameras if cam in index.cameras]
     if not cameras:

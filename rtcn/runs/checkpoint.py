@@ -15,10 +15,13 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pandas as pd
 from huggingface_hub import snapshot_download
+from lerobot.datasets.utils import EPISODES_DIR
 
 from rtcn.data.features import ACTION, EEF_POS, STATE
-from rtcn.data.index import DatasetIndex, read_index
+from rtcn.data.index import DatasetIndex, read_index, read_stats
+from rtcn.data.locate import is_dataset
 from rtcn.errors import RtcnError
 from rtcn.hub_access import check_repo_id, hub_error, is_offline
 from rtcn.policies.tcn.inference import CONFIG_FILE, TCNRunner, load_tcn
@@ -189,6 +192,49 @@ def same_dataset(trained: dict[str, dict[str, Any]], evaluated: dict[str, dict[s
             if a is None or b is None or not np.array_equal(a, b):
                 return False
     return True
+
+
+def episode_fingerprints(index: DatasetIndex) -> list[bytes]:
+    """Each episode's content, by episode index: the float32 bytes of the per-episode stats LeRobot keeps in
+    meta/episodes (the `FINGERPRINT_STATS` of the `FINGERPRINT_FEATURES`). lerobot-edit-dataset carries them
+    over unchanged when it deletes, splits or merges episodes, so an episode keeps its fingerprint. Read from
+    the parquet files: LeRobotDatasetMetadata.episodes leaves the stats columns out."""
+    paths = sorted((Path(index.root) / EPISODES_DIR).glob("*/*.parquet"))
+    episodes = pd.concat([pd.read_parquet(path) for path in paths]).sort_values("episode_index")
+    columns = [f"stats/{feature}/{stat}" for feature in FINGERPRINT_FEATURES for stat in FINGERPRINT_STATS]
+    missing = [column for column in columns if column not in episodes.columns]
+    if missing:
+        raise RtcnError(f"{index.root}/{EPISODES_DIR} lacks the per-episode stats {', '.join(missing)}")
+    return [
+        b"".join(np.asarray(value, dtype=np.float32).tobytes() for value in row)
+        for row in episodes[columns].itertuples(index=False)
+    ]
+
+
+def episodes_seen_in_training(
+    train_config: dict[str, Any], training_stats: dict[str, dict[str, Any]], index: DatasetIndex
+) -> set[int]:
+    """Episodes of the dataset `index` that a checkpoint learned from, told by content, never by name.
+
+    The dataset it trained on (`same_dataset` against the stats its normalizer saved): the episodes its
+    saved split trained on. Another dataset, such as an edited copy (lerobot-edit-dataset delete_episodes,
+    split, merge): each episode whose fingerprint (`episode_fingerprints`) is one of the trained episodes',
+    when the training dataset is still at the root lerobot-train read (else none can be told apart: empty).
+    """
+    trained_on = train_config.get("dataset") or {}
+    if not trained_on:
+        return set()
+    if same_dataset(training_stats, read_stats(index)):
+        return training_episodes(trained_on, index)
+    root = trained_on.get("root")
+    if root is None or not is_dataset(Path(root)):
+        return set()
+    source = read_index(Path(root), trained_on["repo_id"])
+    if not same_dataset(training_stats, read_stats(source)):
+        return set()  # the training root has since been collected again or edited
+    fingerprints = episode_fingerprints(source)
+    trained = {fingerprints[ep] for ep in training_episodes(trained_on, source)}
+    return {ep for ep, fingerprint in enumerate(episode_fingerprints(index)) if fingerprint in trained}
 
 
 def held_out_episodes(train_config: dict) -> list[int]:
