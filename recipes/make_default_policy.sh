@@ -20,13 +20,13 @@ ARMS="Panda Sawyer IIWA Jaco Kinova3 UR5e"
 # evaluation every 900 steps.
 "$RTCN" train --root "$DATA" --out "$WORK/train" --loss supervised --steps 7200 --eval-every 900
 "$RTCN" best-checkpoint --run-dir "$WORK/train"
-"$RTCN" eval --policy "$WORK/train" --root "$DATA" --out "$WORK/eval"
+"$RTCN" eval --policy "$WORK/train" --root "$DATA" --out "$WORK/eval" --workers 2
 # Fresh episodes (another seed: new motions and randomization) of every arm, watched by the selected checkpoint;
 # the card's per-arm table comes from the held-out eval above; this is the check on new data (prediction is
 # per source arm, so two targets suffice for it).
 # shellcheck disable=SC2086
 "$RTCN" collect --robots $ARMS --episodes 2 --frames 60 --image-size 128 --seed 1007 --workers 2 \
   --root "$WORK/fresh" --repo-id local/rtcn_fresh
-"$RTCN" eval --policy "$WORK/train" --root "$WORK/fresh" --out "$WORK/eval_fresh" --targets Panda UR5e
+"$RTCN" eval --policy "$WORK/train" --root "$WORK/fresh" --out "$WORK/eval_fresh" --targets Panda UR5e --workers 2
 "$RTCN" export-policy --checkpoint "$WORK/train" --metrics "$WORK/eval/metrics.json" --repo-id rtcn/tcn_6arms \
   --recipe "bash recipes/make_default_policy.sh" --out rtcn/pretrained/tcn_6arms
