@@ -13,28 +13,24 @@ metrics.json shares with the ref's is identical (paths and the config aside).
 import argparse
 import json
 import os
-import subprocess
+import re
 import sys
 import tempfile
-import time
+from collections import Counter
 from pathlib import Path
 
+from git_ref import REPO, checkout, timed_rtcn
 from results import markdown_table, write_section
 
-REPO = Path(__file__).resolve().parents[1]
 TITLE = "Eval speed: previous code vs this tree"
 IGNORED = {"config", "outputs", "dataset", "policy", "baseline_policy"}  # paths and settings, not measurements
 
 
 def run_eval(code: Path, args: argparse.Namespace, out: Path, workers: int | None = None) -> float:
     """Wall seconds of one `rtcn eval` from the code at `code` (process start to exit); `--workers` if given."""
-    cmd = [sys.executable, "-m", "rtcn.cli.main", "eval", "--policy", str(args.policy), "--root", str(args.root)]
-    cmd += ["--out", str(out), "--episodes", *map(str, args.episodes), "--targets", *args.targets]
-    cmd += [] if workers is None else ["--workers", str(workers)]
-    env = os.environ | {"PYTHONPATH": str(code), "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
-    start = time.perf_counter()
-    subprocess.run(cmd, cwd=code, env=env, check=True, stdout=subprocess.DEVNULL)
-    return time.perf_counter() - start
+    cmd = ["eval", "--policy", str(args.policy), "--root", str(args.root), "--out", str(out)]
+    cmd += ["--episodes", *map(str, args.episodes), "--targets", *args.targets]
+    return timed_rtcn(code, cmd + ([] if workers is None else ["--workers", str(workers)]))
 
 
 def differences(old: object, new: object, where: str = "") -> list[str]:
@@ -47,6 +43,12 @@ def differences(old: object, new: object, where: str = "") -> list[str]:
             return [f"{where} (length {len(old)} vs {len(new)})"]
         return [d for i, (a, b) in enumerate(zip(old, new, strict=True)) for d in differences(a, b, f"{where}[{i}]")]
     return [] if old == new else [f"{where}: {old} vs {new}"]
+
+
+def changed_fields(diffs: list[str]) -> str:
+    """The differing numbers grouped by field (episode, pair and list indices dropped), most frequent first."""
+    fields = Counter(re.sub(r"\[\d+\]", "[]", d.split(":")[0].split(" (")[0]) for d in diffs)
+    return ", ".join(f"`{name}` ({n})" for name, n in fields.most_common()) or "none"
 
 
 def main() -> None:
@@ -63,22 +65,15 @@ def main() -> None:
     args = parser.parse_args()
     args.root, args.policy = args.root.resolve(), args.policy.resolve()
     pairs = len(args.episodes) * len(args.targets)
-    with tempfile.TemporaryDirectory(prefix="rtcn_eval_speed_") as tmp:
-        old_code = Path(tmp) / "ref"
-        subprocess.run(["git", "worktree", "add", "--detach", str(old_code), args.ref], cwd=REPO, check=True)
-        try:
-            commit = subprocess.run(
-                ["git", "rev-parse", "--short", args.ref], cwd=REPO, check=True, capture_output=True, text=True
-            ).stdout.strip()
-            old_s = run_eval(old_code, args, Path(tmp) / "old")
-            old = json.loads((Path(tmp) / "old" / "metrics.json").read_text())
-            runs = {}  # workers -> (wall seconds, metrics.json)
-            for workers in args.workers:
-                out = Path(tmp) / f"new_w{workers}"
-                seconds = run_eval(REPO, args, out, workers)
-                runs[workers] = seconds, json.loads((out / "metrics.json").read_text())
-        finally:
-            subprocess.run(["git", "worktree", "remove", "--force", str(old_code)], cwd=REPO, check=True)
+    with tempfile.TemporaryDirectory(prefix="rtcn_eval_speed_") as tmp, checkout(args.ref) as (old_code, commit):
+        old_s = run_eval(old_code, args, Path(tmp) / "old")
+        old = json.loads((Path(tmp) / "old" / "metrics.json").read_text())
+        runs = {}  # workers -> (wall seconds, metrics.json)
+        for workers in args.workers:
+            out = Path(tmp) / f"new_w{workers}"
+            seconds = run_eval(REPO, args, out, workers)
+            runs[workers] = seconds, json.loads((out / "metrics.json").read_text())
+    differing = changed_fields(differences(old, runs[args.workers[0]][1]))
     rows = [[f"`{args.ref}` ({commit})", "1", f"{old_s:.0f}", f"{pairs / old_s * 60:.2f}", "1.00x", "(the ref)"]]
     for workers, (seconds, new) in runs.items():
         diffs = differences(old, new)
@@ -100,6 +95,7 @@ def main() -> None:
         + markdown_table(
             ["code", "workers", "wall time (s)", "pairs per minute", "speed-up", "numbers vs the ref"], rows
         )
+        + f"\n\nThe numbers that differ from the ref's, by field (count): {differing}."
     )
     command = " ".join(["python benchmarks/eval_speed.py", *sys.argv[1:]])
     write_section(TITLE, body, command=command)

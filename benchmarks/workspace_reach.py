@@ -3,7 +3,8 @@
     python benchmarks/workspace_reach.py [--frames 400] [--baseline-kp 500]
 
 Static error: each of the box's 8 corners approached over 1.5 s, then held 1.5 s. Tracking error: a random
-min-jerk path through the box (rtcn's collector motion), at rtcn's kp and at a baseline kp, in the same run.
+min-jerk path through the box (rtcn's collector motion), at rtcn's kp and at a baseline kp, in the same run, and
+at rtcn's kp once more commanded each arm's controller lead ahead (rtcn.sim.lead, as replays are by default).
 """
 
 import argparse
@@ -15,6 +16,7 @@ from results import markdown_table, write_section
 from rtcn.metrics import error_stats_cm
 from rtcn.robots import ROBOTS, WORKSPACE
 from rtcn.sim.env import DEFAULT_KP, ArmSim
+from rtcn.sim.lead import controller_lead, lead_path
 from rtcn.sim.trajectory import min_jerk, random_path
 
 
@@ -30,10 +32,12 @@ def corner_errors_cm(sim: ArmSim, fps: int) -> list[float]:
     return errors
 
 
-def path_error_cm(sim: ArmSim, frames: int, fps: int, seed: int) -> dict[str, float]:
+def path_error_cm(sim: ArmSim, frames: int, fps: int, seed: int, lead: float = 0.0) -> dict[str, float]:
+    """Tracking error of a random path, the arm commanded `lead` frames ahead on it (0: as drawn)."""
     start = sim.reset().eef_pos
     targets, gripper = random_path(start, frames, fps, WORKSPACE, np.random.default_rng(seed))
-    achieved = np.array([sim.step(targets[t], gripper[t]).eef_pos for t in range(frames)])
+    commanded = lead_path(targets, lead)
+    achieved = np.array([sim.step(commanded[t], gripper[t]).eef_pos for t in range(frames)])
     return error_stats_cm(achieved, targets)
 
 
@@ -49,10 +53,13 @@ def main() -> None:
         with ArmSim(robot, [], 64, args.fps, kp=DEFAULT_KP, render=False) as sim:
             corners = corner_errors_cm(sim, args.fps)
             ours = path_error_cm(sim, args.frames, args.fps, seed=1)
+            lead = controller_lead(robot, args.fps)
+            compensated = path_error_cm(sim, args.frames, args.fps, seed=1, lead=lead)
         with ArmSim(robot, [], 64, args.fps, kp=args.baseline_kp, render=False) as sim:
             base = path_error_cm(sim, args.frames, args.fps, seed=1)
         row += [f"{max(corners):.2f}", f"{ours['mean']:.2f}", f"{ours['p95']:.2f}", f"{base['mean']:.2f}"]
-        row += [f"{base['mean'] / ours['mean']:.1f}x"]
+        row += [f"{base['mean'] / ours['mean']:.1f}x", f"{lead:.2f}", f"{compensated['mean']:.2f}"]
+        row += [f"{compensated['p95']:.2f}"]
         rows.append(row)
         print(row, flush=True)
     header = [
@@ -62,6 +69,9 @@ def main() -> None:
         f"path p95 (cm), kp {DEFAULT_KP:g}",
         f"path mean (cm), kp {args.baseline_kp:g}",
         "improvement",
+        "lead (frames)",
+        f"path mean (cm), kp {DEFAULT_KP:g}, at the lead",
+        f"path p95 (cm), kp {DEFAULT_KP:g}, at the lead",
     ]
     body = (
         f"Workspace box (world frame, m): low {WORKSPACE.low}, high {WORKSPACE.high}; absolute world-frame OSC_POSE, "

@@ -46,7 +46,8 @@ def collect_tiny(root: Path, repo_id: str = TINY_REPO_ID, **overrides) -> tuple[
 
 @pytest.fixture(scope="session")
 def tiny_dataset(tmp_path_factory) -> tuple[str, Path]:
-    """4 robots x 1 episode x 20 frames, 64 px, cameras front + side, randomized every frame."""
+    """Every arm (rtcn.robots.ROBOTS, six) x 1 episode x 20 frames, 64 px, cameras front + side, randomized every
+    frame."""
     return collect_tiny(tmp_path_factory.mktemp("tiny") / "dataset")
 
 

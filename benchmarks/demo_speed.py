@@ -1,0 +1,54 @@
+"""`make demo`'s wall time: a git ref's `rtcn demo` against the working tree's, same machine, one run.
+
+    python benchmarks/demo_speed.py [--ref REF]
+
+Each runs `rtcn demo` with its own defaults (what `make demo` runs at that commit) into a temporary folder,
+timed from process start to exit: the ref first (checked out with `git worktree`, same venv), then this tree.
+The table goes into docs/RESULTS.md with what each demo collected and evaluated, read from its outputs.
+"""
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+from git_ref import REPO, checkout, timed_rtcn
+from results import markdown_table, write_section
+
+TITLE = "Demo speed: previous code vs this tree"
+
+
+def what_it_ran(out: Path) -> str:
+    """Episodes collected and pairs the demo's evals replayed, from the files it wrote."""
+    info = json.loads((out / "dataset" / "meta" / "info.json").read_text())
+    pairs = [
+        len(json.loads((out / name / "metrics.json").read_text())["pairs"]) for name in ("eval_pretrained", "eval")
+    ]
+    return f"{info['total_episodes']} episodes x {info['total_frames'] // info['total_episodes']} frames; eval pairs {pairs[0]} + {pairs[1]}"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--ref", default="HEAD", help="the git ref of the previous code")
+    args = parser.parse_args()
+    with tempfile.TemporaryDirectory(prefix="rtcn_demo_speed_") as tmp, checkout(args.ref) as (old_code, commit):
+        old_out, new_out = Path(tmp) / "old", Path(tmp) / "new"
+        old_s = timed_rtcn(old_code, ["demo", "--out", str(old_out)])
+        new_s = timed_rtcn(REPO, ["demo", "--out", str(new_out)])
+        rows = [
+            [f"`{args.ref}` ({commit})", f"{old_s / 60:.1f}", "1.00", what_it_ran(old_out)],
+            ["this tree", f"{new_s / 60:.1f}", f"{new_s / old_s:.2f}", what_it_ran(new_out)],
+        ]
+    body = (
+        f"`rtcn demo` with each commit's defaults (what `make demo` runs), timed from process start to exit on "
+        f"this machine ({os.cpu_count()} cores), one after the other. Goal: at most a third of the ref's time.\n\n"
+        + markdown_table(["code", "wall time (min)", "time / ref's", "what it ran"], rows)
+    )
+    write_section(TITLE, body, command=" ".join(["python benchmarks/demo_speed.py", *sys.argv[1:]]))
+    print(body)
+
+
+if __name__ == "__main__":
+    main()

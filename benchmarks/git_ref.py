@@ -1,0 +1,40 @@
+"""A git ref of this repository checked out beside the working tree, for ref-vs-tree timings in one run.
+
+Benchmark code: the ref runs from the same venv with PYTHONPATH pointing at its checkout.
+"""
+
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@contextmanager
+def checkout(ref: str) -> Iterator[tuple[Path, str]]:
+    """(folder, short commit) of `ref` in a temporary `git worktree`, removed on exit."""
+    with tempfile.TemporaryDirectory(prefix="rtcn_ref_") as tmp:
+        code = Path(tmp) / "ref"
+        subprocess.run(["git", "worktree", "add", "--detach", str(code), ref], cwd=REPO, check=True)
+        try:
+            commit = subprocess.run(
+                ["git", "rev-parse", "--short", ref], cwd=REPO, check=True, capture_output=True, text=True
+            ).stdout.strip()
+            yield code, commit
+        finally:
+            subprocess.run(["git", "worktree", "remove", "--force", str(code)], cwd=REPO, check=True)
+
+
+def timed_rtcn(code: Path, args: list[str]) -> float:
+    """Wall seconds of one `rtcn ARGS` from the code at `code`, process start to exit."""
+    env = os.environ | {"PYTHONPATH": str(code), "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    start = time.perf_counter()
+    subprocess.run(
+        [sys.executable, "-m", "rtcn.cli.main", *args], cwd=code, env=env, check=True, stdout=subprocess.DEVNULL
+    )
+    return time.perf_counter() - start
