@@ -20,13 +20,18 @@ from results import markdown_table, write_section
 TITLE = "Demo speed: previous code vs this tree"
 
 
-def what_it_ran(out: Path) -> str:
-    """Episodes collected and pairs the demo's evals replayed, from the files it wrote."""
+def what_it_ran(out: Path) -> list[str]:
+    """Episodes collected, pairs the demo's evals replayed, and the shipped policy's imitation and floor means
+    (cm), from the files the demo wrote."""
     info = json.loads((out / "dataset" / "meta" / "info.json").read_text())
-    pairs = [
-        len(json.loads((out / name / "metrics.json").read_text())["pairs"]) for name in ("eval_pretrained", "eval")
+    shipped, smoke = (json.loads((out / name / "metrics.json").read_text()) for name in ("eval_pretrained", "eval"))
+    overall = shipped["aggregate"]["overall"]
+    return [
+        f"{info['total_episodes']} x {info['total_frames'] // info['total_episodes']} frames",
+        f"{len(shipped['pairs'])} + {len(smoke['pairs'])}",
+        f"{overall['imitation_cm']['mean']:.2f}",
+        f"{overall['floor_cm']['mean']:.2f}",
     ]
-    return f"{info['total_episodes']} episodes x {info['total_frames'] // info['total_episodes']} frames; eval pairs {pairs[0]} + {pairs[1]}"
 
 
 def main() -> None:
@@ -38,13 +43,25 @@ def main() -> None:
         old_s = timed_rtcn(old_code, ["demo", "--out", str(old_out)])
         new_s = timed_rtcn(REPO, ["demo", "--out", str(new_out)])
         rows = [
-            [f"`{args.ref}` ({commit})", f"{old_s / 60:.1f}", "1.00", what_it_ran(old_out)],
-            ["this tree", f"{new_s / 60:.1f}", f"{new_s / old_s:.2f}", what_it_ran(new_out)],
+            [f"`{args.ref}` ({commit})", f"{old_s / 60:.1f}", "1.00", *what_it_ran(old_out)],
+            ["this tree", f"{new_s / 60:.1f}", f"{new_s / old_s:.2f}", *what_it_ran(new_out)],
         ]
     body = (
         f"`rtcn demo` with each commit's defaults (what `make demo` runs), timed from process start to exit on "
         f"this machine ({os.cpu_count()} cores), one after the other. Goal: at most a third of the ref's time.\n\n"
-        + markdown_table(["code", "wall time (min)", "time / ref's", "what it ran"], rows)
+        + markdown_table(
+            [
+                "code",
+                "wall time (min)",
+                "time / ref's",
+                "episodes collected",
+                "eval pairs (shipped + smoke)",
+                "shipped policy: imitation mean (cm)",
+                "floor mean (cm)",
+            ],
+            rows,
+        )
+        + "\n\nEach demo's own shipped policy and defaults; imitation and floor are its `eval_pretrained` numbers."
     )
     write_section(TITLE, body, command=" ".join(["python benchmarks/demo_speed.py", *sys.argv[1:]]))
     print(body)

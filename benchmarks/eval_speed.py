@@ -46,8 +46,13 @@ def differences(old: object, new: object, where: str = "") -> list[str]:
 
 
 def changed_fields(diffs: list[str]) -> str:
-    """The differing numbers grouped by field (episode, pair and list indices dropped), most frequent first."""
-    fields = Counter(re.sub(r"\[\d+\]", "[]", d.split(":")[0].split(" (")[0]) for d in diffs)
+    """The differing numbers grouped by quantity: list indices, the pair and source keys and the statistic
+    (mean, median, p95, max) dropped, most frequent first."""
+    fields = Counter()
+    for diff in diffs:
+        path = re.sub(r"\[\d+\]", "[]", diff.split(":")[0].split(" (")[0])
+        path = re.sub(r"/(by_pair|by_source)/[^/]+", r"/\1/*", path)
+        fields[re.sub(r"/(mean|median|p95|max)$", "", path)] += 1
     return ", ".join(f"`{name}` ({n})" for name, n in fields.most_common()) or "none"
 
 

@@ -55,8 +55,8 @@ def test_card_of_the_shipped_policy_says_what_it_is(tmp_path):
     _, runner = load_checkpoint(str(DEFAULT_POLICY))
     config = runner.policy.config
     assert config.tcn_weight == 0  # the shipped policy is the regression-only run
-    out = tmp_path / "pretrained" / "tcn_4arms"
-    export_policy(PolicyExportConfig(checkpoint=str(DEFAULT_POLICY), out=out, repo_id="rtcn/tcn_4arms"))
+    out = tmp_path / "pretrained" / "tcn_6arms"
+    export_policy(PolicyExportConfig(checkpoint=str(DEFAULT_POLICY), out=out, repo_id="rtcn/tcn_6arms"))
     card = ModelCard.load(out / "README.md")
     assert TCN_TAG not in card.data.tags and "tcn" in card.data.tags
     assert "It trained on the regression term alone" in card.text and "Time-contrastive term | not used" in card.text
@@ -66,7 +66,7 @@ def test_card_of_the_shipped_policy_says_what_it_is(tmp_path):
     assert f"resizes every frame to {config.image_size}x{config.image_size}" in card.text
     assert recorded != config.image_size  # the card must not give the recorded size as the model's input
     assert card.data.datasets is None and "huggingface.co/datasets" not in card.text  # trained on a local root
-    assert "snapshot_download" not in card.text and 'from_pretrained("rtcn/tcn_4arms")' not in card.text
+    assert "snapshot_download" not in card.text and 'from_pretrained("rtcn/tcn_6arms")' not in card.text
 
     frames = np.random.default_rng(0).integers(0, 256, (4, 32, 32, 3), dtype=np.uint8)
     scope = {f"{cam}_frames": frames for cam in runner.cameras}  # what the snippet names each camera's frames
@@ -75,9 +75,9 @@ def test_card_of_the_shipped_policy_says_what_it_is(tmp_path):
 
 
 def test_card_of_an_in_package_folder_loads_it_from_the_package():
-    location = load_location(PolicyCardConfig(repo_id="rtcn/tcn_4arms", folder=DEFAULT_POLICY))
-    assert location["path"] == 'PRETRAINED_DIR / "tcn_4arms"'
-    assert "`rtcn/pretrained/tcn_4arms`" in location["where"]
+    location = load_location(PolicyCardConfig(repo_id="rtcn/tcn_6arms", folder=DEFAULT_POLICY))
+    assert location["path"] == 'PRETRAINED_DIR / "tcn_6arms"'
+    assert "`rtcn/pretrained/tcn_6arms`" in location["where"]
     assert eval(location["path"], {"PRETRAINED_DIR": PRETRAINED_DIR}) == DEFAULT_POLICY
 
 

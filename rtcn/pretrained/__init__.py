@@ -7,4 +7,4 @@
 from pathlib import Path
 
 PRETRAINED_DIR = Path(__file__).parent  # exported policies shipped with the package, one folder each
-DEFAULT_POLICY = PRETRAINED_DIR / "tcn_4arms"
+DEFAULT_POLICY = PRETRAINED_DIR / "tcn_6arms"
