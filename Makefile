@@ -1,8 +1,6 @@
 # Two entry points: `make demo` (the whole job on a tiny default) and `make test`.
 # Both create .venv with Python 3.12 when it is missing and install rtcn into it.
 VENV ?= .venv
-# pytest-xdist processes for `make test`: two keep a 2-core machine busy while a test waits on its subprocesses
-TEST_WORKERS ?= 2
 PYTHON312 ?= $(shell command -v python3.12 2>/dev/null || ls $$HOME/.pyenv/versions/3.12*/bin/python3.12 2>/dev/null | head -n 1)
 export MUJOCO_GL ?= egl
 export PYOPENGL_PLATFORM ?= egl
@@ -24,7 +22,7 @@ demo: $(VENV)/.installed
 	$(VENV)/bin/rtcn demo
 
 test: $(VENV)/.installed
-	$(VENV)/bin/python -m pytest -q -n $(TEST_WORKERS) tests
+	$(VENV)/bin/python -m pytest -q tests
 
 lint: $(VENV)/.installed
 	$(VENV)/bin/ruff check . && $(VENV)/bin/ruff format --check .

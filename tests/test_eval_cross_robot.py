@@ -1,6 +1,7 @@
 """End to end: a few-step lerobot-train checkpoint on the tiny dataset, evaluated by `rtcn eval` and by
 `lerobot-eval --env.type=rtcn_imitation`, plus the clear errors for bad input."""
 
+import dataclasses
 import json
 import os
 import shutil
@@ -140,17 +141,14 @@ def test_lerobot_eval_agrees_with_rtcn_eval(checkpoint, tiny_dataset, tmp_path):
     baseline of a default eval, and the headline of an eval at `--smoothing-hz 0` (docs/eval.md), both without
     lag compensation (which each does its own way: offline on the whole path, live by extrapolation)."""
     repo_id, root = tiny_dataset
-    m = run_eval(
-        CrossRobotEvalConfig(
-            policy=checkpoint,
-            root=root,
-            out=tmp_path / "eval",
-            repo_id=repo_id,
-            sources=["Panda"],
-            targets=["Sawyer"],
-            lead=0.0,
+
+    def panda_on_sawyer(out: str, **settings) -> EvalMetrics:
+        config = CrossRobotEvalConfig(
+            policy=checkpoint, root=root, out=tmp_path / out, repo_id=repo_id, sources=["Panda"], targets=["Sawyer"]
         )
-    )
+        return run_eval(dataclasses.replace(config, lead=0.0, **settings))
+
+    m = panda_on_sawyer("eval")
     assert m.lead_frames == {"Sawyer": 0.0}
     (pair,) = m.pairs
     assert pair.floor_cm == pair.floor_uncompensated_cm  # at lead 0 the two floors are one replay
@@ -182,19 +180,7 @@ def test_lerobot_eval_agrees_with_rtcn_eval(checkpoint, tiny_dataset, tmp_path):
     assert list((out / "videos").rglob("*.mp4")), "lerobot-eval rendered no video"
     # The headline imitation follows the smoothed path, so it is not that number; at --smoothing-hz 0 it is.
     assert -sum_reward / frames != pytest.approx(pair.imitation_cm.mean, abs=1e-3)
-    raw = run_eval(
-        CrossRobotEvalConfig(
-            policy=checkpoint,
-            root=root,
-            out=tmp_path / "eval_raw",
-            repo_id=repo_id,
-            sources=["Panda"],
-            targets=["Sawyer"],
-            lead=0.0,
-            smoothing_hz=0.0,
-        )
-    )
-    (raw_pair,) = raw.pairs
+    (raw_pair,) = panda_on_sawyer("eval_raw", smoothing_hz=0.0).pairs
     assert "unsmoothed" not in raw_pair.baselines
     assert -sum_reward / frames == pytest.approx(raw_pair.imitation_cm.mean, abs=1e-3)
 
