@@ -42,7 +42,7 @@ from rtcn.metrics import error_stats_cm
 from rtcn.output_dir import sync_dir, sync_tree
 from rtcn.robots import ARM_JOINTS, ROBOTS, WORKSPACE, robot_index, robot_task
 from rtcn.sim.cameras import CAMERAS
-from rtcn.sim.env import DEFAULT_KP, ArmSim
+from rtcn.sim.env import DEFAULT_KP, ROBOT_APPEARANCES, ArmSim
 from rtcn.sim.randomization import DEFAULT_PARTS, DomainRandomizer, RandomizeSchedule, check_parts
 from rtcn.sim.trajectory import MotionConfig, random_path
 
@@ -71,6 +71,7 @@ class CollectConfig:
     image_size: int = 128
     randomize: str = "every-frame"
     randomize_parts: list[str] = field(default_factory=lambda: list(DEFAULT_PARTS))  # what each randomization redraws
+    robot_appearance: str = "rendered"  # or "silhouette": the arm drawn as its mask (rtcn.sim.env)
     seed: int = 0
     workers: int = 1
     fps: int = 20
@@ -109,6 +110,7 @@ class CollectConfig:
             )
         RandomizeSchedule.parse(self.randomize)
         check_parts(self.randomize_parts)
+        check_choice("--robot-appearance", self.robot_appearance, ROBOT_APPEARANCES)
         check_repo_id(self.repo_id)
         if check_root:
             self._check_root(resume)
@@ -229,7 +231,14 @@ class _Recorder:
             _injected_fault(job, attempt)
             if self.sim is None or self.sim.robot != job.robot:
                 self.close()
-                self.sim = ArmSim(job.robot, config.cameras, config.image_size, config.fps, kp=config.kp)
+                self.sim = ArmSim(
+                    job.robot,
+                    config.cameras,
+                    config.image_size,
+                    config.fps,
+                    kp=config.kp,
+                    appearance=config.robot_appearance,
+                )
             rows, err = record_episode(self.sim, job, config)
         except BaseException:
             self.close()  # a failed episode may leave the simulator in any state: start the next one fresh

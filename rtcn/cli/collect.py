@@ -8,6 +8,7 @@ from rtcn.collect import CollectConfig, collect_dataset
 from rtcn.data.merge import merge_datasets
 from rtcn.robots import ROBOTS
 from rtcn.sim.cameras import CAMERAS
+from rtcn.sim.env import ROBOT_APPEARANCES
 from rtcn.sim.randomization import PARTS
 
 
@@ -32,7 +33,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "image_size": "square image side in pixels",
             "randomize": "domain randomization schedule: every-frame, every:N or none",
             "randomize_parts": f"what each randomization redraws: {', '.join(PARTS)} (colours-per-camera: "
-            "every camera its own colour draw, instead of colours)",
+            "every camera its own colour draw, instead of colours; textures: procedural textures on the scene's "
+            "surfaces and random material properties)",
+            "robot_appearance": f"how the arm looks: {', '.join(ROBOT_APPEARANCES)} (silhouette: its segmentation "
+            "mask in one flat colour, hiding which arm it is)",
             "seed": "collection seed (same seed, same dataset)",
             "workers": "parallel collection processes",
             "fps": "control frequency = dataset fps",

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("PYOPENGL_PLATFORM", os.environ["MUJOCO_GL"])
 
+import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 import robosuite  # noqa: E402
 import robosuite.macros  # noqa: E402
@@ -34,6 +35,13 @@ robosuite.macros.IMAGE_CONVENTION = "opencv"
 DEFAULT_KP = 1500.0
 TABLE_FULL_SIZE = (0.8, 0.8, 0.05)
 TABLE_OFFSET = (0.0, 0.0, 0.8)
+# How the arm looks in the images: as rendered, or as its segmentation mask composited in one flat colour
+# (robot, gripper and mount), the Shadow way of hiding an arm's appearance (../shared/ANCHORS.md).
+ROBOT_APPEARANCES = ("rendered", "silhouette")
+SILHOUETTE_RGB = (255, 255, 255)
+ROBOT_BODY_PREFIXES = ("robot0_", "gripper0_", "fixed_mount0_")  # robosuite's names for the arm's parts
+# Procedural textures for the `textures` randomization part, built into every scene (unused otherwise).
+TEXTURE_BUILTINS = ("checker", "gradient", "flat")
 
 
 class RtcnTable(ManipulationEnv):
@@ -69,6 +77,12 @@ class RtcnTable(ManipulationEnv):
             visual.append(quality)
         quality.set("offsamples", "0")
         quality.set("shadowsize", "0")
+        asset = self.model.root.find("asset")
+        for i, builtin in enumerate(TEXTURE_BUILTINS):
+            tex = {"name": f"rtcn_tex{i}", "type": "2d", "builtin": builtin, "width": "64", "height": "64"}
+            tex |= {"rgb1": "1 1 1", "rgb2": "0.15 0.15 0.15", "mark": "random", "random": "0.05", "markrgb": "0 0 0"}
+            asset.append(asset.makeelement("texture", tex))
+            asset.append(asset.makeelement("material", {"name": f"rtcn_mat{i}", "texture": f"rtcn_tex{i}"}))
 
     def _check_success(self) -> bool:
         return False
@@ -84,6 +98,12 @@ class Frame:
     eef_quat: np.ndarray  # (4,) world frame, (x, y, z, w)
 
 
+def robot_geom_mask(model: mujoco.MjModel) -> np.ndarray:
+    """(ngeom,) bool: the geoms of the arm, its gripper and its mount (by robosuite's body-name prefixes)."""
+    bodies = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or "" for b in model.geom_bodyid]
+    return np.array([name.startswith(ROBOT_BODY_PREFIXES) for name in bodies])
+
+
 class ArmSim:
     """One robosuite arm under absolute world-frame OSC_POSE, rendering the given cameras each step."""
 
@@ -95,8 +115,10 @@ class ArmSim:
         control_freq: int = 20,
         kp: float = DEFAULT_KP,
         render: bool = True,
+        appearance: str = "rendered",
     ):
         check_choice("robot", robot, ROBOTS)
+        check_choice("robot appearance", appearance, ROBOT_APPEARANCES)
         for cam in cameras:
             check_choice("camera", cam, list(CAMERAS))
         check_positive("image size", image_size)
@@ -138,6 +160,7 @@ class ArmSim:
         self._grip_qpos_idx = np.asarray([model.jnt_qposadr[i] for i in ids])
         self._grip_range = model.jnt_range[ids].astype(np.float64)
         self.hold_rotvec = self._current_rotvec()
+        self._robot_geoms = robot_geom_mask(model._model) if appearance == "silhouette" else None
 
     @property
     def sim(self):
@@ -220,6 +243,9 @@ class ArmSim:
         qpos = data.qpos
         grip = (qpos[self._grip_qpos_idx] - self._grip_range[:, 0]) / np.maximum(np.ptp(self._grip_range, axis=1), 1e-9)
         images = {cam: np.ascontiguousarray(self._obs[f"{cam}_image"]) for cam in self.cameras} if self.render else {}
+        if self._robot_geoms is not None:
+            for cam, image in images.items():
+                image[self._robot_pixels(cam)] = SILHOUETTE_RGB
         joints = np.zeros(N_ARM_JOINTS)
         joints[: len(self._arm_qpos_idx)] = qpos[self._arm_qpos_idx]
         quat = Rotation.from_matrix(data.site_xmat[self._eef_site].reshape(3, 3)).as_quat()
@@ -229,6 +255,13 @@ class ArmSim:
             eef_pos=np.array(data.site_xpos[self._eef_site], dtype=np.float32),
             eef_quat=quat.astype(np.float32),
         )
+
+    def _robot_pixels(self, camera: str) -> np.ndarray:
+        """(H, W) bool: where `camera` sees a geom of the arm, from MuJoCo's segmentation render of the same
+        camera and state (rows flipped to the images' upright convention)."""
+        size = self.image_size
+        seg = self.sim.render(camera_name=camera, width=size, height=size, depth=False, segmentation=True)[::-1]
+        return (seg[..., 0] == mujoco.mjtObj.mjOBJ_GEOM) & self._robot_geoms[np.maximum(seg[..., 1], 0)]
 
     def _current_rotvec(self) -> np.ndarray:
         xmat = self.sim.data.site_xmat[self._eef_site].reshape(3, 3)

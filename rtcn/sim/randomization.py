@@ -1,4 +1,4 @@
-"""Domain randomization applied between control steps: colours, lighting, small camera-pose jitter.
+"""Domain randomization applied between control steps: colours, lighting, small camera-pose jitter, textures.
 
 Colours are drawn once per frame for the whole scene (`colours`), or once per camera (`colours-per-camera`):
 then each camera sees its own draw, so two views of one instant share the pose but not the colours, and a
@@ -8,14 +8,21 @@ robosuite 1.5.1's TextureModder (behind `DomainRandomizationWrapper(randomize_co
 unless mujoco is exactly 3.1.1, and the project pins mujoco >=3.2.3,<3.3, so colours are drawn straight into the
 model's `geom_rgba` and `mat_rgba`; the next render shows them. Lighting and camera use robosuite's modders,
 which perturb around the nominal values saved at construction.
+
+`textures` gives every surface of the scene (table, floor, walls) one of the procedural textures each scene
+carries (rtcn.sim.env.TEXTURE_BUILTINS) at a random scale, and every material, the arm's included, random
+specular, shininess and emission. robosuite's arm meshes have no texture coordinates, so a texture on them
+would render as its mean colour: the arm gets the material draws, not the patterns.
 """
 
 from dataclasses import dataclass
 
+import mujoco
 import numpy as np
 from robosuite.utils.mjmod import CameraModder, LightingModder
 
 from rtcn.errors import RtcnError
+from rtcn.sim.env import TEXTURE_BUILTINS, robot_geom_mask
 
 
 @dataclass(frozen=True)
@@ -45,7 +52,8 @@ class RandomizeSchedule:
 
 
 DEFAULT_PARTS = ("colours", "lighting", "camera")
-PARTS = (*DEFAULT_PARTS, "colours-per-camera")  # what `DomainRandomizer` can perturb
+PARTS = (*DEFAULT_PARTS, "colours-per-camera", "textures")  # what `DomainRandomizer` can perturb
+MATERIAL_RANGES = {"mat_specular": (0.0, 1.0), "mat_shininess": (0.0, 1.0), "mat_emission": (0.0, 0.3)}
 
 
 def check_parts(parts: list[str]) -> list[str]:
@@ -72,6 +80,15 @@ class DomainRandomizer:
         model = sim.model._model
         self._geom_rgba = model.geom_rgba.copy()
         self._mat_rgba = model.mat_rgba.copy()
+        self._geom_matid = model.geom_matid.copy()
+        self._materials = {name: getattr(model, name).copy() for name in (*MATERIAL_RANGES, "mat_texrepeat")}
+        self._textured = np.array(
+            [
+                mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_MATERIAL, f"rtcn_mat{i}")
+                for i in range(len(TEXTURE_BUILTINS))
+            ]
+        )
+        self._surfaces = np.flatnonzero(~robot_geom_mask(model) & (model.geom_rgba[:, 3] > 0))
         self.lighting = LightingModder(sim, random_state=self.rng, randomize_active=False)
         self.camera = CameraModder(
             sim,
@@ -100,6 +117,15 @@ class DomainRandomizer:
             self.lighting.randomize()
         if "camera" in self.parts:
             self.camera.randomize()
+        if "textures" in self.parts:
+            self._texture()
+
+    def _texture(self) -> None:
+        model = self.sim.model._model
+        model.geom_matid[self._surfaces] = self.rng.choice(self._textured, size=len(self._surfaces))
+        model.mat_texrepeat[self._textured] = self.rng.uniform(1.0, 8.0, size=(len(self._textured), 2))
+        for name, (low, high) in MATERIAL_RANGES.items():
+            getattr(model, name)[:] = self.rng.uniform(low, high, size=model.nmat)
 
     def show(self, camera: str) -> None:
         """Paint `camera`'s own colour draw into the scene; call it right before that camera renders."""
@@ -110,5 +136,8 @@ class DomainRandomizer:
         model = self.sim.model._model
         model.geom_rgba[:] = self._geom_rgba
         model.mat_rgba[:] = self._mat_rgba
+        model.geom_matid[:] = self._geom_matid
+        for name, values in self._materials.items():
+            getattr(model, name)[:] = values
         self.lighting.restore_defaults()
         self.camera.restore_defaults()

@@ -61,6 +61,10 @@ class TCNConfig(PreTrainedConfig):
     # (batch norm trains several times faster than none at equal steps; "group" for batch-size-1 training).
     conv_channels: int = 32
     conv_norm: str = "batch"
+    # Keypoints per camera: the maps of the last conv layer, each read out as one (x, y) by the soft-argmax
+    # (0: 2 * conv_channels). A few force the head to locate a few salient parts (the gripper) rather than
+    # the layout of every link, which is what an arm it never saw would change.
+    conv_keypoints: int = 0
     # Square side the frames are resized to before the encoder (0: as recorded). Lets one dataset serve
     # several encoder resolutions; 64 px costs a quarter of 128 px per step.
     image_size: int = 64
@@ -122,6 +126,8 @@ class TCNConfig(PreTrainedConfig):
         for name in ("embedding_dim", "conv_channels", "head_hidden_dim", "pos_window", "neg_window"):
             check_positive(f"policy.{name}", getattr(self, name))
         check_positive("policy.n_negative_offsets", self.n_negative_offsets)
+        if self.conv_keypoints < 0:
+            raise RtcnError(f"policy.conv_keypoints must be 0 (2 * conv_channels) or >= 1, got {self.conv_keypoints}")
         check_positive("policy.npairs_temperature", self.npairs_temperature)
         if self.pos_window >= self.neg_window:
             raise RtcnError(

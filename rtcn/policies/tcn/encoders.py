@@ -47,13 +47,13 @@ def _norm(kind: str, channels: int) -> nn.Module:
 class ConvSoftArgmaxEncoder(nn.Module):
     """Small conv net + spatial soft-argmax + linear: the CPU default (about 0.1M parameters).
 
-    Widths c, c, 2c, 2c, the first layer at stride 2; each conv but the last is followed by `norm` and a
-    ReLU. The last layer's maps go straight to the soft-argmax, one keypoint per channel.
+    Widths c, c, 2c, `keypoints` (0: 2c), the first layer at stride 2; each conv but the last is followed by
+    `norm` and a ReLU. The last layer's maps go straight to the soft-argmax, one keypoint per channel.
     """
 
-    def __init__(self, channels: int, embedding_dim: int, norm: str = "batch") -> None:
+    def __init__(self, channels: int, embedding_dim: int, norm: str = "batch", keypoints: int = 0) -> None:
         super().__init__()
-        widths = [channels, channels, 2 * channels, 2 * channels]
+        widths = [channels, channels, 2 * channels, keypoints or 2 * channels]
         layers: list[nn.Module] = []
         c_in = 3
         for i, c_out in enumerate(widths):
@@ -102,4 +102,4 @@ def make_encoder(config: TCNConfig, load_backbone_weights: bool) -> nn.Module:
     if config.backbone == "resnet18":
         weights = config.pretrained_backbone_path if load_backbone_weights else None
         return ResNet18Encoder(config.embedding_dim, weights)
-    return ConvSoftArgmaxEncoder(config.conv_channels, config.embedding_dim, config.conv_norm)
+    return ConvSoftArgmaxEncoder(config.conv_channels, config.embedding_dim, config.conv_norm, config.conv_keypoints)
