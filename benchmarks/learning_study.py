@@ -30,6 +30,7 @@ under --results-dir as they finish, so an interrupted study resumes where it sto
 """
 
 import argparse
+import hashlib
 import json
 import math
 import os
@@ -213,6 +214,63 @@ UNSEEN_ARM = [  # most telling first: the baseline, then the TCN verdict's pair,
         f"multi-view n-pairs at 0.4, colour channels shuffled per image, {UNSEEN}'s videos unlabelled",
         NPAIRS_SHUFFLED,
         unlabelled_robot=UNSEEN,
+    ),
+    Variant(
+        "five-arms-per-camera",
+        "appearance",
+        "regression only on the five other arms, each camera its own colour draw "
+        "(--randomize-parts colours-per-camera lighting camera)",
+        SUPERVISED,
+        exclude_robot=UNSEEN,
+        own_dataset=True,
+    ),
+    Variant(
+        "npairs-per-camera-unlabelled",
+        "tcn on unlabelled video",
+        f"multi-view n-pairs at 0.4, each camera its own colour draw, {UNSEEN}'s videos unlabelled",
+        NPAIRS_SEED,
+        unlabelled_robot=UNSEEN,
+        own_dataset=True,
+    ),
+    Variant(
+        "npairs-per-camera-unlabelled-w0.1",
+        "tcn on unlabelled video",
+        f"the same at weight 0.1, {UNSEEN}'s videos unlabelled",
+        TUNED_WEIGHT | {"tcn_loss": "npairs"},
+        unlabelled_robot=UNSEEN,
+        own_dataset=True,
+    ),
+    Variant(
+        "five-arms-textures",
+        "appearance",
+        "regression only on the five other arms, textures and materials randomized too "
+        "(--randomize-parts colours lighting camera textures)",
+        SUPERVISED,
+        exclude_robot=UNSEEN,
+        own_dataset=True,
+    ),
+    Variant(
+        "five-arms-silhouette",
+        "appearance",
+        "regression only on the five other arms, every arm drawn as its segmentation mask "
+        "(--robot-appearance silhouette)",
+        SUPERVISED,
+        exclude_robot=UNSEEN,
+        own_dataset=True,
+    ),
+    Variant(
+        "five-arms-keypoints-4",
+        "keypoints",
+        "regression only on the five other arms, 4 soft-argmax keypoints per camera instead of 64",
+        SUPERVISED | {"conv_keypoints": 4},
+        exclude_robot=UNSEEN,
+    ),
+    Variant(
+        "five-arms-keypoints-16",
+        "keypoints",
+        "regression only on the five other arms, 16 soft-argmax keypoints per camera instead of 64",
+        SUPERVISED | {"conv_keypoints": 16},
+        exclude_robot=UNSEEN,
     ),
 ]
 STAGES = {
@@ -534,7 +592,8 @@ def main() -> None:
         default=[],
         metavar="NAME=DIR",
         help="the datasets of the variants that bring their own (stage randomization: none, colours, colours+lighting; "
-        "stage colours-per-camera: supervised-per-camera, npairs-per-camera)",
+        "stage colours-per-camera: supervised-per-camera, npairs-per-camera; stage unseen-arm: five-arms-per-camera, "
+        "npairs-per-camera-unlabelled, npairs-per-camera-unlabelled-w0.1, five-arms-textures, five-arms-silhouette)",
     )
     parser.add_argument("--stage", choices=list(STAGES), required=True)
     parser.add_argument("--budget-s", type=float, default=150.0, help="optimisation seconds per variant")
@@ -559,7 +618,9 @@ def main() -> None:
         parser.error(f"stage {args.stage} needs --variant-roots NAME=DIR for {', '.join(missing) or 'each entry'}")
 
     def study_data(root: Path) -> StudyData:
-        return load_study_data(root, args.results_dir / f"{root.name}_frames.npz", args.exclude)
+        # Keyed by the whole path: the recipes name every dataset folder `dataset`.
+        key = hashlib.sha1(str(root.resolve()).encode()).hexdigest()[:8]
+        return load_study_data(root, args.results_dir / f"{root.name}-{key}_frames.npz", args.exclude)
 
     data = study_data(args.root)
     out = args.results_dir / args.stage

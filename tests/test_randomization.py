@@ -8,8 +8,10 @@ import pytest
 from rtcn.collect import CollectConfig, EpisodeJob, record_episode
 from rtcn.data.features import image_key
 from rtcn.errors import RtcnError
-from rtcn.sim.env import ArmSim
-from rtcn.sim.randomization import DEFAULT_PARTS, DomainRandomizer
+from rtcn.sim.env import TEXTURE_BUILTINS, ArmSim, robot_geom_mask
+from rtcn.sim.randomization import DEFAULT_PARTS, MATERIAL_RANGES, DomainRandomizer
+
+STATE_PARTS = (*DEFAULT_PARTS, "textures")
 
 
 def _scene_state(sim) -> dict[str, np.ndarray]:
@@ -19,6 +21,9 @@ def _scene_state(sim) -> dict[str, np.ndarray]:
         "colours": np.concatenate([model.geom_rgba.ravel(), model.mat_rgba.ravel()]).copy(),
         "lighting": np.concatenate([model.light_pos.ravel(), model.light_diffuse.ravel()]).copy(),
         "camera": np.concatenate([cam.pos, cam.quat, cam.fovy]).copy(),
+        "textures": np.concatenate(
+            [model.geom_matid, model.mat_texrepeat.ravel(), *(getattr(model, name) for name in MATERIAL_RANGES)]
+        ).copy(),
     }
 
 
@@ -29,24 +34,27 @@ def arm():
         yield sim
 
 
-@pytest.mark.parametrize("parts", [["colours"], ["lighting"], ["camera"], ["colours", "lighting"], list(DEFAULT_PARTS)])
+@pytest.mark.parametrize(
+    "parts",
+    [["colours"], ["lighting"], ["camera"], ["textures"], ["colours", "lighting"], [*DEFAULT_PARTS, "textures"]],
+)
 def test_each_part_changes_only_its_own_state(arm, parts):
     before = _scene_state(arm.sim)
     randomizer = DomainRandomizer(arm.sim, ["front"], seed=3, parts=parts)
     randomizer.randomize()
     after = _scene_state(arm.sim)
-    changed = {name for name in DEFAULT_PARTS if not np.array_equal(before[name], after[name])}
+    changed = {name for name in STATE_PARTS if not np.array_equal(before[name], after[name])}
     assert changed == set(parts)
     randomizer.restore()
     restored = _scene_state(arm.sim)
-    for name in DEFAULT_PARTS:
+    for name in STATE_PARTS:
         np.testing.assert_allclose(restored[name], before[name])
 
 
 def test_unknown_part_names_the_valid_ones(arm):
     with pytest.raises(RtcnError) as err:
         DomainRandomizer(arm.sim, ["front"], seed=0, parts=["colors"])
-    assert "'colors'" in str(err.value) and "colours, lighting, camera, colours-per-camera" in str(err.value)
+    assert "'colors'" in str(err.value) and "colours, lighting, camera, colours-per-camera, textures" in str(err.value)
     with pytest.raises(RtcnError, match="colours and colours-per-camera exclude each other"):
         DomainRandomizer(arm.sim, ["front"], seed=0, parts=["colours", "colours-per-camera"])
 
@@ -107,3 +115,22 @@ def test_collector_paints_per_camera_colours_reproducibly(tmp_path):
         assert not np.array_equal(plain, per_camera)
         np.testing.assert_array_equal(images(["colours-per-camera"]), per_camera)
         np.testing.assert_array_equal(images([]), plain)
+
+
+def test_textures_pattern_the_scene_and_leave_the_arm_its_materials():
+    """Rendered for real: the table, floor and walls get the procedural textures, the arm's geoms keep their
+    own materials (their meshes have no texture coordinates), and the images change."""
+    with ArmSim("Panda", ["front"], 32) as sim:
+        frame = sim.reset()
+        model = sim.sim.model._model
+        before, plain = model.geom_matid.copy(), sim.step(frame.eef_pos, -1.0).images["front"]
+        randomizer = DomainRandomizer(sim.sim, ["front"], seed=1, parts=["textures"])
+        randomizer.randomize()
+        textured = sim.step(frame.eef_pos, -1.0).images["front"]
+        robot = robot_geom_mask(model)
+        np.testing.assert_array_equal(model.geom_matid[robot], before[robot])
+        names = {model.material(i).name for i in model.geom_matid[~robot & (model.geom_rgba[:, 3] > 0)]}
+        assert names and names <= {f"rtcn_mat{i}" for i in range(len(TEXTURE_BUILTINS))}
+        assert np.abs(textured.astype(int) - plain).mean() > 5
+        randomizer.restore()
+        np.testing.assert_array_equal(model.geom_matid, before)

@@ -117,6 +117,7 @@ def test_save_load_gives_identical_outputs(tmp_path):
         ({"scheduler": "step"}, "unknown scheduler 'step'.*cosine, constant"),
         ({"image_size": 8}, "image_size must be 0 .* or >= 16 pixels, got 8"),
         ({"view_dropout": 1.0}, r"view_dropout must be in \[0, 1\), got 1.0"),
+        ({"conv_keypoints": -1}, r"conv_keypoints must be 0 \(2 \* conv_channels\) or >= 1, got -1"),
     ],
 )
 def test_bad_config_fails_with_clear_message(overrides, message):
@@ -231,3 +232,12 @@ def test_frames_are_resized_to_the_encoder_size():
     resized = torch.nn.functional.interpolate(large, size=(16, 16), mode="bilinear", antialias=True)
     torch.testing.assert_close(same, policy.predict_targets({image_key(cam): resized for cam in CAMERAS}))
     assert small.shape == same.shape == (2, 3)
+
+
+def test_conv_keypoints_sets_the_soft_argmax_maps_and_still_trains():
+    policy = make_policy(conv_channels=8, conv_keypoints=3)
+    assert policy.encoder.convs[-1].out_channels == 3 and policy.encoder.project.in_features == 6
+    assert make_policy(conv_channels=8).encoder.convs[-1].out_channels == 16  # 0: 2 * conv_channels
+    loss, _ = policy.forward(training_batch(policy))
+    loss.backward()
+    assert torch.isfinite(loss) and policy.encoder.convs[-1].weight.grad.abs().sum() > 0
