@@ -15,7 +15,10 @@ from rtcn.sim.env import SILHOUETTE_RGB, ArmSim
 def test_silhouette_paints_exactly_the_arms_pixels(robot):
     """Two simulators of one arm stepped alike: the silhouette image equals the rendered one off the arm and
     is the flat colour on it, and the arm covers a plausible share of the view."""
-    with ArmSim(robot, ["front", "side"], 48) as plain, ArmSim(robot, ["front", "side"], 48, appearance="silhouette") as sil:
+    with (
+        ArmSim(robot, ["front", "side"], 48) as plain,
+        ArmSim(robot, ["front", "side"], 48, appearance="silhouette") as sil,
+    ):
         start = plain.reset().eef_pos
         sil.reset()
         a, b = plain.step(start + 0.03, -1.0), sil.step(start + 0.03, -1.0)
