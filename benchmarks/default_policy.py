@@ -39,10 +39,7 @@ def _cells(table: ErrorTable) -> list[str]:
 def arm_rows(held_out: EvalMetrics, fresh: EvalMetrics) -> tuple[list[list[str]], list[str]]:
     """The table's rows (one per arm, then all arms) and the arms that miss the fresh-episode bar."""
     rows, missed = [], []
-    counts = {
-        name: {r: sum(ep.robot == r for ep in m.episodes) for r in m.aggregate.by_source}
-        for name, m in (("held_out", held_out), ("fresh", fresh))
-    }
+    counts = {"held_out": held_out.episodes_per_source(), "fresh": fresh.episodes_per_source()}
     for robot, table in held_out.aggregate.by_source.items():
         fresh_table = fresh.aggregate.by_source[robot]
         if fresh_table.prediction_cm.median > GOAL_FRESH_MEDIAN_CM:

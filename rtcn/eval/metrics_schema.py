@@ -423,6 +423,10 @@ class EvalMetrics(Record):
     holdout: Holdout | None = None  # with --holdout-robot
     outputs: dict[str, str] = field(default_factory=dict)  # figure, video and report files, relative to OUT
 
+    def episodes_per_source(self) -> dict[str, int]:
+        """Source arm -> how many of its episodes the eval watched, in `aggregate.by_source`'s order."""
+        return {robot: sum(ep.robot == robot for ep in self.episodes) for robot in self.aggregate.by_source}
+
     def save(self, path: Path) -> Path:
         data = self.to_json()
         if self.holdout is None:

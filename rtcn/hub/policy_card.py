@@ -127,7 +127,7 @@ class SourceRow:
 
 def source_rows(metrics: EvalMetrics) -> list[SourceRow]:
     """A row per source arm the eval watched, in the order it reported them."""
-    counts = {robot: sum(ep.robot == robot for ep in metrics.episodes) for robot in metrics.aggregate.by_source}
+    counts = metrics.episodes_per_source()
     rows = []
     for robot, table in metrics.aggregate.by_source.items():
         raw = table.baselines.get(UNSMOOTHED)
