@@ -8,6 +8,7 @@ from rtcn.collect import CollectConfig
 from rtcn.data.episodes import load_episode
 from rtcn.data.locate import read_collection
 from rtcn.errors import RtcnError
+from rtcn.hub.dataset_card import CardConfig, write_dataset_card
 from rtcn.sim.env import SILHOUETTE_RGB, ArmSim
 
 
@@ -30,9 +31,13 @@ def test_silhouette_paints_exactly_the_arms_pixels(robot):
             np.testing.assert_array_equal(b.images[cam][~mask], a.images[cam][~mask])
 
 
-def test_collect_records_the_appearance_and_writes_silhouettes(tmp_path):
+def test_collect_records_the_appearance_and_writes_silhouettes(tmp_path, tiny_dataset):
     _, root = collect_tiny(tmp_path / "sil", robots=["Jaco"], frames=3, robot_appearance="silhouette")
     assert read_collection(root)["robot_appearance"] == "silhouette"
+    card = write_dataset_card(root, CardConfig(repo_id="USER/sil"), output=tmp_path / "README.md").read_text()
+    assert "| Robot appearance | silhouette" in card
+    plain = write_dataset_card(tiny_dataset[1], CardConfig(repo_id="USER/x"), output=tmp_path / "plain.md")
+    assert "Robot appearance" not in plain.read_text()
     images = load_episode(root, 0).images["front"].reshape(-1, 3)
     # Video coding blurs the mask's edge; the inside stays the flat colour.
     assert (np.abs(images.astype(int) - SILHOUETTE_RGB).max(axis=1) < 8).mean() > 0.02

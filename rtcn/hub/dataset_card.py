@@ -107,6 +107,7 @@ def describe(summary: DatasetSummary, config: CardConfig) -> str:
         image_width=summary.image_shape[1],
         video_codec=summary.video_codec,
         randomize=randomization(collection),
+        robot_appearance=collection.get("robot_appearance", "rendered"),  # recorded since silhouettes exist
         workspace_low=collection["workspace"]["low"],
         workspace_high=collection["workspace"]["high"],
         eef_low=summary.eef_pos_range[0],
