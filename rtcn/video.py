@@ -14,6 +14,14 @@ def tile_views(views: list[np.ndarray]) -> np.ndarray:
     return np.concatenate(views, axis=2)
 
 
+def resize_frames(frames: np.ndarray, size: int) -> np.ndarray:
+    """(T, H, W, 3) uint8 -> (T, size, size, 3): bilinear, unchanged when already that size."""
+    frames = np.asarray(frames, dtype=np.uint8)
+    if frames.shape[1:3] == (size, size):
+        return frames
+    return np.stack([np.asarray(Image.fromarray(f).resize((size, size), Image.BILINEAR)) for f in frames])
+
+
 def write_mp4(path: Path, frames: np.ndarray, fps: int) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -72,7 +72,8 @@ def write_figures(metrics: EvalMetrics, result, out: Path) -> dict:
     frames = video.side_by_side(
         {
             ep.robot: ep.images[cam],
-            f"-> {target}": result.imitations[target].images[cam],
+            # Rendered at the size the policy reads: scaled up to the source's for the side-by-side.
+            f"-> {target}": video.resize_frames(result.imitations[target].images[cam], ep.images[cam].shape[1]),
         }
     )
     drawn["video_mp4"], drawn["video_gif"] = video.write_videos(

@@ -195,6 +195,9 @@ class _EvalPlan:
     mean_position: np.ndarray
     trained: set[int]
     leads: dict[str, float]  # target robot -> the lead its replays are commanded with
+    # Side of the imitation's renders: the size the policy reads them at (its image_size) when that is
+    # smaller than the recording, so no pixel is rendered only to be resized away (docs/eval.md).
+    render_size: int
 
 
 @dataclass
@@ -227,7 +230,7 @@ class _EvalContext(_EvalPlan):
             path,
             gripper,
             cameras,
-            self.index.image_size,
+            self.render_size if render else self.index.image_size,
             fps=self.index.fps,
             lead=self.leads[robot],
             pool=self.sims,
@@ -405,6 +408,12 @@ def _drain(pairs_done: Queue, progress: tqdm) -> None:
         progress.update()
 
 
+def render_size(policy_size: int, recorded_size: int) -> int:
+    """The imitation's render side: the policy's input size (0: it reads frames as recorded), at most the
+    recorded one."""
+    return policy_size if 0 < policy_size < recorded_size else recorded_size
+
+
 def _prepare(
     cfg: CrossRobotEvalConfig, floors: FloorCache
 ) -> tuple[_EvalContext, list[int], Checkpoint, Checkpoint | None]:
@@ -438,6 +447,7 @@ def _prepare(
         mean_position=runner.training_mean_eef,
         trained=trained,
         leads=leads,
+        render_size=render_size(runner.policy.config.image_size, index.image_size),
         runner=runner,
         baseline_runner=baseline_runner,
         floors=floors,
