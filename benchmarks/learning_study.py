@@ -272,6 +272,20 @@ UNSEEN_ARM = [  # most telling first: the baseline, then the TCN verdict's pair,
         SUPERVISED | {"conv_keypoints": 16},
         exclude_robot=UNSEEN,
     ),
+    Variant(
+        "five-arms-keypoints-16-shuffled",
+        "combined",
+        "regression only on the five other arms, 16 keypoints, colour channels shuffled per image",
+        SUPERVISED | {"conv_keypoints": 16, "shuffle_channels": True},
+        exclude_robot=UNSEEN,
+    ),
+    Variant(
+        "npairs-shuffled-unlabelled-keypoints-16",
+        "combined",
+        f"multi-view n-pairs at 0.4, 16 keypoints, colour channels shuffled per image, {UNSEEN}'s videos unlabelled",
+        NPAIRS_SHUFFLED | {"conv_keypoints": 16},
+        unlabelled_robot=UNSEEN,
+    ),
 ]
 STAGES = {
     "screen": SCREEN,
