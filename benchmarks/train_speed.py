@@ -1,7 +1,7 @@
 """What the lerobot-train loop costs on top of the bare tcn model: samples/s of both, same process.
 
     python benchmarks/train_speed.py [--root DATASET] [--steps 40] [--batch-size 8] [--workers 0 1 2] \\
-        [--backends pyav torchcodec] [--threads N] [--results docs/RESULTS.md]
+        [--backends pyav torchcodec] [--vcodecs libsvtav1 h264] [--threads N] [--results docs/RESULTS.md]
 
 Each row is one fresh Python process (this script with --child) that, on `--threads` torch threads:
 
@@ -16,7 +16,8 @@ Each row is one fresh Python process (this script with --child) that, on `--thre
 
 Loop cost = bare samples/s / loop samples/s - 1: the extra time per sample the loop spends on data
 (decoding, sampling, normalisation not hidden by the workers) and on sharing the CPU with its workers.
-Without --root a small dataset (4 arms x 2 episodes x 60 frames, 64 px) is collected first. The section
+Without --root a small dataset (every arm x 2 episodes x 60 frames, 64 px) is collected first, once per
+`--vcodecs` codec (same plan and seed), and every row is run on each. The section
 goes to `--results` (docs/RESULTS.md by default, between its markers); point it elsewhere for a trial run.
 """
 
@@ -122,6 +123,12 @@ def measure_row(argv: list[str], threads: int, bare_steps: int) -> tuple[str, fl
     return out, bare[-1]
 
 
+def dataset_codec(root: Path) -> str:
+    """The codec of a dataset's first camera video, as LeRobot's info.json records it."""
+    info = json.loads((root / "meta" / "info.json").read_text())
+    return next(ft["info"]["video.codec"] for ft in info["features"].values() if ft["dtype"] == "video")
+
+
 def measure(args: argparse.Namespace, work: Path) -> str:
     """Every (backend, workers) row; return the Markdown section body."""
     from results import markdown_table
@@ -132,24 +139,28 @@ def measure(args: argparse.Namespace, work: Path) -> str:
     from rtcn.robots import ROBOTS
     from rtcn.runs.train import train_command
 
-    root = args.root
-    if root is None:
-        root = work / "dataset"
+    datasets = {}  # video codec -> (repo id, root)
+    if args.root is not None:
+        repo_id, root = locate_dataset(args.root)
+        datasets[dataset_codec(root)] = (repo_id, root)
+    for vcodec in [] if args.root is not None else args.vcodecs:
         config = CollectConfig(
-            root=root,
-            repo_id="local/train_speed",
+            root=work / f"dataset_{vcodec}",
+            repo_id=f"local/train_speed_{vcodec}",
             robots=args.robots or list(ROBOTS),
             episodes=args.episodes,
             frames=args.frames,
             image_size=64,
             seed=0,
+            vcodec=vcodec,
         )
         collect_dataset(config, show_progress=False)
-    repo_id, root = locate_dataset(root)
+        datasets[vcodec] = locate_dataset(config.root)
     bare_steps = max(1, args.steps - args.log_freq)
     rows = []
-    for n, (backend, workers) in enumerate(itertools.product(args.backends, args.workers)):
-        out = work / f"run{n}_{backend}_{workers}"
+    runs = itertools.product(datasets.items(), args.backends, args.workers)
+    for n, ((vcodec, (repo_id, root)), backend, workers) in enumerate(runs):
+        out = work / f"run{n}_{vcodec}_{backend}_{workers}"
         overrides = [
             f"--dataset.video_backend={backend}",
             f"--num_workers={workers}",
@@ -162,6 +173,7 @@ def measure(args: argparse.Namespace, work: Path) -> str:
         loop_sps, bare_sps = args.batch_size / (update + data), args.batch_size / bare_s
         rows.append(
             [
+                vcodec,
                 used,
                 workers,
                 f"{bare_sps:.1f}",
@@ -175,6 +187,7 @@ def measure(args: argparse.Namespace, work: Path) -> str:
         print(rows[-1], flush=True)
     policy = TCNConfig(device="cpu")
     header = [
+        "video codec",
         "video backend",
         "loader workers",
         "bare model samples/s",
@@ -193,7 +206,7 @@ def measure(args: argparse.Namespace, work: Path) -> str:
         "its own per-step timings. Bare model = the same policy, preprocessor, optimizer and scheduler stepped "
         f"{bare_steps} times by lerobot-train's `update_policy` (forward, backward, clipping, optimizer and "
         "scheduler) on preprocessed batches of the same dataset and size held in memory. Loop cost = bare "
-        "samples/s / lerobot-train samples/s - 1 (goal: at most +30%). updt_s above the bare update is the CPU "
+        "samples/s / lerobot-train samples/s - 1 (goal: at most +15%). updt_s above the bare update is the CPU "
         "the loader's workers take from the model; data_s is the loading the workers do not hide.\n\n"
         + markdown_table(header, rows)
     )
@@ -210,6 +223,9 @@ def main() -> None:
     parser.add_argument("--batch-size", type=int, default=8, help="samples per step")
     parser.add_argument("--workers", type=int, nargs="+", default=[0, 1, 2], help="DataLoader workers to try")
     parser.add_argument("--backends", nargs="+", default=["pyav", "torchcodec"], help="video backends to try")
+    parser.add_argument(
+        "--vcodecs", nargs="+", default=["libsvtav1", "h264"], help="codecs of the collected datasets (not with --root)"
+    )
     parser.add_argument("--threads", type=int, default=torch.get_num_threads(), help="torch threads of each row")
     parser.add_argument("--results", type=Path, default=None, help="Markdown file for the section (default: RESULTS)")
     parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)

@@ -56,6 +56,7 @@ RUN_ONLY = ("workers",)
 FAULT_ENV = "RTCN_COLLECT_FAULTS"
 # LeRobot's video encoder (libsvtav1) dies with SIGFPE on frames under 25 px; 32 is the smallest size rtcn takes.
 MIN_IMAGE_SIZE = 32
+VIDEO_CODECS = ("libsvtav1", "h264", "hevc")  # LeRobot's software encoders
 
 
 @dataclass
@@ -72,6 +73,7 @@ class CollectConfig:
     randomize: str = "every-frame"
     randomize_parts: list[str] = field(default_factory=lambda: list(DEFAULT_PARTS))  # what each randomization redraws
     robot_appearance: str = "rendered"  # or "silhouette": the arm drawn as its mask (rtcn.sim.env)
+    vcodec: str = "libsvtav1"  # LeRobot's default AV1; h264 decodes faster on a CPU (benchmarks/train_speed.py)
     seed: int = 0
     workers: int = 1
     fps: int = 20
@@ -111,6 +113,7 @@ class CollectConfig:
         RandomizeSchedule.parse(self.randomize)
         check_parts(self.randomize_parts)
         check_choice("--robot-appearance", self.robot_appearance, ROBOT_APPEARANCES)
+        check_choice("--vcodec", self.vcodec, VIDEO_CODECS)
         check_repo_id(self.repo_id)
         if check_root:
             self._check_root(resume)
@@ -266,6 +269,7 @@ class _Recorder:
         return tracking
 
     def _write(self, rows: list[dict], tmp: Path) -> None:
+        from lerobot.configs.video import RGBEncoderConfig
         from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
         config = self.config
@@ -276,6 +280,7 @@ class _Recorder:
             root=tmp,
             robot_type="robosuite",
             use_videos=True,
+            rgb_encoder=RGBEncoderConfig(vcodec=config.vcodec),
             # Encode frames as they arrive instead of writing PNGs and encoding at save_episode.
             streaming_encoding=True,
             # LeRobot drops a frame (with a warning) when the encoder's queue is full, e.g. on a loaded

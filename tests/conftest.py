@@ -14,6 +14,11 @@ import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
+# `make test` runs two pytest-xdist workers on two cores: each worker, and every process it starts
+# (lerobot-train, collection and eval workers), computes on one thread. With torch's default of one thread
+# per core in both, two lerobot-train runs side by side took four times as long as one after the other.
+if os.environ.get("PYTEST_XDIST_WORKER"):
+    os.environ["OMP_NUM_THREADS"] = os.environ["MKL_NUM_THREADS"] = "1"
 
 import json  # noqa: E402
 import shutil  # noqa: E402

@@ -140,3 +140,22 @@ def test_fps_sets_the_dataset_rate_and_the_path_timing(tiny_dataset, tmp_path):
     for ten, twenty in ((slow.action[:, :3], fast.action[:, :3]), (slow.eef_pos, fast.eef_pos)):
         assert np.linalg.norm(ten - twenty[1::2], axis=1).max() < 0.01
         assert np.linalg.norm(ten - twenty[:10], axis=1).max() > 0.03
+
+
+def test_h264_collection_reads_back_like_the_default_codec(tmp_path, tiny_dataset):
+    """`--vcodec h264`: LeRobot records the codec, and the frames decode to the same scene as AV1's."""
+    _, root = collect_tiny(tmp_path / "h264", robots=["Panda"], vcodec="h264")
+    info = json.loads((root / "meta" / "info.json").read_text())
+    assert {ft["info"]["video.codec"] for ft in info["features"].values() if ft["dtype"] == "video"} == {"h264"}
+    h264, av1 = load_episode(root, 0), load_episode(tiny_dataset[1], ROBOTS.index("Panda"))
+    np.testing.assert_array_equal(h264.action, av1.action)
+    # Two lossy codecs of the same rendered frames: close, not equal.
+    assert np.abs(h264.images["front"].astype(float) - av1.images["front"]).mean() < 8
+
+
+def test_unknown_vcodec_names_the_valid_ones(tmp_path):
+    from rtcn.collect import CollectConfig
+    from rtcn.errors import RtcnError
+
+    with pytest.raises(RtcnError, match="'vp9'.*libsvtav1, h264, hevc"):
+        CollectConfig(root=tmp_path / "x", repo_id="local/x", vcodec="vp9").validate()

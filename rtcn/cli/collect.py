@@ -37,6 +37,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "surfaces and random material properties)",
             "robot_appearance": f"how the arm looks: {', '.join(ROBOT_APPEARANCES)} (silhouette: its segmentation "
             "mask in one flat colour, hiding which arm it is)",
+            "vcodec": "video codec of the cameras: libsvtav1 (LeRobot's default AV1), h264 or hevc",
             "seed": "collection seed (same seed, same dataset)",
             "workers": "parallel collection processes",
             "fps": "control frequency = dataset fps",
