@@ -40,7 +40,7 @@ from rtcn.errors import RtcnError, check_choice, check_positive
 from rtcn.hub_access import check_repo_id
 from rtcn.metrics import error_stats_cm
 from rtcn.output_dir import sync_dir, sync_tree
-from rtcn.robots import ARM_JOINTS, ROBOTS, WORKSPACE, robot_index, robot_task
+from rtcn.robots import ARM_JOINTS, GRIPPERS, OWN_GRIPPERS, ROBOTS, WORKSPACE, robot_index, robot_task
 from rtcn.sim.cameras import CAMERAS
 from rtcn.sim.env import DEFAULT_KP, ROBOT_APPEARANCES, ArmSim
 from rtcn.sim.randomization import DEFAULT_PARTS, DomainRandomizer, RandomizeSchedule, check_parts
@@ -57,6 +57,7 @@ FAULT_ENV = "RTCN_COLLECT_FAULTS"
 # LeRobot's video encoder (libsvtav1) dies with SIGFPE on frames under 25 px; 32 is the smallest size rtcn takes.
 MIN_IMAGE_SIZE = 32
 VIDEO_CODECS = ("libsvtav1", "h264", "hevc")  # LeRobot's software encoders
+GRIPPER_CHOICES = ("own", "mixed")
 
 
 @dataclass
@@ -73,6 +74,7 @@ class CollectConfig:
     randomize: str = "every-frame"
     randomize_parts: list[str] = field(default_factory=lambda: list(DEFAULT_PARTS))  # what each randomization redraws
     robot_appearance: str = "rendered"  # or "silhouette": the arm drawn as its mask (rtcn.sim.env)
+    grippers: str = "own"  # or "mixed": each episode's gripper drawn from every arm's own (rtcn.robots.GRIPPERS)
     vcodec: str = "libsvtav1"  # LeRobot's default AV1; h264 decodes faster on a CPU (benchmarks/train_speed.py)
     seed: int = 0
     workers: int = 1
@@ -114,6 +116,7 @@ class CollectConfig:
         check_parts(self.randomize_parts)
         check_choice("--robot-appearance", self.robot_appearance, ROBOT_APPEARANCES)
         check_choice("--vcodec", self.vcodec, VIDEO_CODECS)
+        check_choice("--grippers", self.grippers, GRIPPER_CHOICES)
         check_repo_id(self.repo_id)
         if check_root:
             self._check_root(resume)
@@ -150,6 +153,13 @@ class EpisodeJob:
         """Per-episode seed: independent of worker count and of which other robots are collected."""
         seq = np.random.SeedSequence([collection_seed, robot_index(self.robot), self.episode])
         return int(seq.generate_state(1)[0])
+
+    def gripper(self, config: "CollectConfig") -> str:
+        """The episode's gripper: the arm's own, or with `--grippers mixed` one drawn from its seed."""
+        if config.grippers == "own":
+            return OWN_GRIPPERS[self.robot]
+        seq = np.random.SeedSequence([config.seed, robot_index(self.robot), self.episode, 1])
+        return GRIPPERS[np.random.default_rng(seq).integers(len(GRIPPERS))]
 
     @property
     def name(self) -> str:
@@ -232,7 +242,8 @@ class _Recorder:
         config = self.config
         try:
             _injected_fault(job, attempt)
-            if self.sim is None or self.sim.robot != job.robot:
+            gripper = job.gripper(config)
+            if self.sim is None or (self.sim.robot, self.sim.gripper) != (job.robot, gripper):
                 self.close()
                 self.sim = ArmSim(
                     job.robot,
@@ -241,12 +252,13 @@ class _Recorder:
                     config.fps,
                     kp=config.kp,
                     appearance=config.robot_appearance,
+                    gripper=gripper,
                 )
             rows, err = record_episode(self.sim, job, config)
         except BaseException:
             self.close()  # a failed episode may leave the simulator in any state: start the next one fresh
             raise
-        return rows, {"robot": job.robot, "episode": job.episode} | err
+        return rows, {"robot": job.robot, "episode": job.episode, "gripper": self.sim.gripper} | err
 
     def save(self, job: EpisodeJob, rows: list[dict], tracking: dict[str, Any]) -> dict[str, Any]:
         """Write `rows` as the dataset `parts/<job.name>`; on any failure nothing of it is left behind.

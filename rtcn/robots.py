@@ -14,6 +14,18 @@ ROBOTS: tuple[str, ...] = ("Panda", "Sawyer", "IIWA", "Jaco", "Kinova3", "UR5e")
 # meta/rtcn_collection.json records these counts, so a reader knows which slots are real.
 ARM_JOINTS: dict[str, int] = {"Panda": 7, "Sawyer": 7, "IIWA": 7, "Jaco": 7, "Kinova3": 7, "UR5e": 6}
 
+# Each arm's own robosuite gripper; `rtcn collect --grippers mixed` gives every episode one of these at random,
+# so which gripper is seen stops telling which arm carries it.
+OWN_GRIPPERS: dict[str, str] = {
+    "Panda": "PandaGripper",
+    "Sawyer": "RethinkGripper",
+    "IIWA": "Robotiq140Gripper",
+    "Jaco": "JacoThreeFingerGripper",
+    "Kinova3": "Robotiq85Gripper",
+    "UR5e": "Robotiq85Gripper",
+}
+GRIPPERS: tuple[str, ...] = tuple(sorted(set(OWN_GRIPPERS.values())))
+
 
 def robot_index(name: str) -> int:
     """Stable integer id of a robot: its position in ROBOTS (stored as `observation.robot_index`)."""

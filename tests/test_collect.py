@@ -159,3 +159,25 @@ def test_unknown_vcodec_names_the_valid_ones(tmp_path):
 
     with pytest.raises(RtcnError, match="'vp9'.*libsvtav1, h264, hevc"):
         CollectConfig(root=tmp_path / "x", repo_id="local/x", vcodec="vp9").validate()
+
+
+def test_mixed_grippers_put_other_arms_grippers_on_an_arm(tmp_path):
+    """`--grippers mixed`: the per-episode draw follows the seed, is recorded per episode, and the arm really
+    carries that gripper (its grip site drives the recorded end-effector position)."""
+    from rtcn.collect import CollectConfig, EpisodeJob
+    from rtcn.data.locate import read_collection
+    from rtcn.robots import GRIPPERS, OWN_GRIPPERS
+
+    config = CollectConfig(root=tmp_path / "mixed", repo_id="local/x", robots=["Panda"], episodes=6, grippers="mixed")
+    drawn = [EpisodeJob("Panda", ep).gripper(config) for ep in range(6)]
+    assert drawn == [EpisodeJob("Panda", ep).gripper(config) for ep in range(6)]
+    assert set(drawn) <= set(GRIPPERS) and len(set(drawn)) > 1
+    ep = next(i for i, g in enumerate(drawn) if g != OWN_GRIPPERS["Panda"])
+    _, root = collect_tiny(tmp_path / "one", robots=["Panda"], episodes=ep + 1, frames=3, grippers="mixed")
+    records = read_collection(root)["episode_tracking_cm"]
+    assert [r["gripper"] for r in records] == drawn[: ep + 1]
+    own = load_episode(collect_tiny(tmp_path / "own", robots=["Panda"], episodes=ep + 1, frames=3)[1], ep)
+    other = load_episode(root, ep)
+    np.testing.assert_array_equal(own.action[:, 3], other.action[:, 3])  # the same plan's gripper commands
+    # Another gripper, another grip site: the path starts from another home position.
+    assert np.linalg.norm(own.eef_pos[0] - other.eef_pos[0]) > 0.01

@@ -17,12 +17,18 @@ STATE_PARTS = (*DEFAULT_PARTS, "textures")
 def _scene_state(sim) -> dict[str, np.ndarray]:
     model = sim.model._model
     cam = model.camera(sim.model.camera_name2id("front"))
+    own = model.nmat - len(TEXTURE_BUILTINS)  # the texture part's materials come last
     return {
-        "colours": np.concatenate([model.geom_rgba.ravel(), model.mat_rgba.ravel()]).copy(),
+        "colours": np.concatenate([model.geom_rgba.ravel(), model.mat_rgba[:own].ravel()]).copy(),
         "lighting": np.concatenate([model.light_pos.ravel(), model.light_diffuse.ravel()]).copy(),
         "camera": np.concatenate([cam.pos, cam.quat, cam.fovy]).copy(),
         "textures": np.concatenate(
-            [model.geom_matid, model.mat_texrepeat.ravel(), *(getattr(model, name) for name in MATERIAL_RANGES)]
+            [
+                model.geom_matid,
+                model.mat_texrepeat.ravel(),
+                model.mat_rgba[own:].ravel(),
+                *(getattr(model, name) for name in MATERIAL_RANGES),
+            ]
         ).copy(),
     }
 

@@ -37,6 +37,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "surfaces and random material properties)",
             "robot_appearance": f"how the arm looks: {', '.join(ROBOT_APPEARANCES)} (silhouette: its segmentation "
             "mask in one flat colour, hiding which arm it is)",
+            "grippers": "each arm with its own gripper (own), or every episode with one drawn from all six arms' own "
+            "grippers (mixed)",
             "vcodec": "video codec of the cameras: libsvtav1 (LeRobot's default AV1), h264 or hevc",
             "seed": "collection seed (same seed, same dataset)",
             "workers": "parallel collection processes",

@@ -25,7 +25,7 @@ from scipy.spatial.transform import Rotation  # noqa: E402
 
 from rtcn.data.features import N_ARM_JOINTS  # noqa: E402
 from rtcn.errors import RtcnError, check_choice, check_positive  # noqa: E402
-from rtcn.robots import ARM_JOINTS, ROBOTS  # noqa: E402
+from rtcn.robots import ARM_JOINTS, GRIPPERS, OWN_GRIPPERS, ROBOTS  # noqa: E402
 from rtcn.sim.cameras import CAMERAS, camera_pose  # noqa: E402
 
 # Images upright (OpenCV convention) instead of OpenGL's bottom-up rows.
@@ -116,9 +116,11 @@ class ArmSim:
         kp: float = DEFAULT_KP,
         render: bool = True,
         appearance: str = "rendered",
+        gripper: str | None = None,
     ):
         check_choice("robot", robot, ROBOTS)
         check_choice("robot appearance", appearance, ROBOT_APPEARANCES)
+        self.gripper = OWN_GRIPPERS[robot] if gripper is None else check_choice("gripper", gripper, GRIPPERS)
         for cam in cameras:
             check_choice("camera", cam, list(CAMERAS))
         check_positive("image size", image_size)
@@ -133,6 +135,7 @@ class ArmSim:
         arm.update(input_type="absolute", input_ref_frame="world", kp=kp, kp_limits=[0, max(1000, kp)])
         self.env = RtcnTable(
             robots=robot,
+            gripper_types=self.gripper,
             controller_configs=config,
             has_renderer=False,
             has_offscreen_renderer=self.render,

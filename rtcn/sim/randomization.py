@@ -101,12 +101,15 @@ class DomainRandomizer:
 
     def _draw_colours(self) -> tuple[np.ndarray, np.ndarray]:
         model = self.sim.model._model
-        return self.rng.uniform(0.05, 1.0, size=(model.ngeom, 3)), self.rng.uniform(0.05, 1.0, size=(model.nmat, 3))
+        # The scene's own materials only, not the texture part's (the last ones): the draws, and so a seed's
+        # colours, stay what they were before that part existed.
+        n_own = model.nmat - len(self._textured)
+        return self.rng.uniform(0.05, 1.0, size=(model.ngeom, 3)), self.rng.uniform(0.05, 1.0, size=(n_own, 3))
 
     def _paint(self, colours: tuple[np.ndarray, np.ndarray]) -> None:
         model = self.sim.model._model
         # Keep alpha: invisible and transparent geoms stay so.
-        model.geom_rgba[:, :3], model.mat_rgba[:, :3] = colours
+        model.geom_rgba[:, :3], model.mat_rgba[: len(colours[1]), :3] = colours
 
     def randomize(self) -> None:
         if "colours" in self.parts:
@@ -124,6 +127,7 @@ class DomainRandomizer:
         model = self.sim.model._model
         model.geom_matid[self._surfaces] = self.rng.choice(self._textured, size=len(self._surfaces))
         model.mat_texrepeat[self._textured] = self.rng.uniform(1.0, 8.0, size=(len(self._textured), 2))
+        model.mat_rgba[self._textured, :3] = self.rng.uniform(0.05, 1.0, size=(len(self._textured), 3))
         for name, (low, high) in MATERIAL_RANGES.items():
             getattr(model, name)[:] = self.rng.uniform(low, high, size=model.nmat)
 
