@@ -259,6 +259,15 @@ UNSEEN_ARM = [  # most telling first: the baseline, then the TCN verdict's pair,
         own_dataset=True,
     ),
     Variant(
+        "five-arms-mixed-grippers",
+        "arms",
+        "regression only on the five other arms, every episode with a gripper drawn from the six arms' own "
+        "(--grippers mixed)",
+        SUPERVISED,
+        exclude_robot=UNSEEN,
+        own_dataset=True,
+    ),
+    Variant(
         "five-arms-keypoints-4",
         "keypoints",
         "regression only on the five other arms, 4 soft-argmax keypoints per camera instead of 64",
@@ -607,7 +616,8 @@ def main() -> None:
         metavar="NAME=DIR",
         help="the datasets of the variants that bring their own (stage randomization: none, colours, colours+lighting; "
         "stage colours-per-camera: supervised-per-camera, npairs-per-camera; stage unseen-arm: five-arms-per-camera, "
-        "npairs-per-camera-unlabelled, npairs-per-camera-unlabelled-w0.1, five-arms-textures, five-arms-silhouette)",
+        "npairs-per-camera-unlabelled, npairs-per-camera-unlabelled-w0.1, five-arms-textures, five-arms-silhouette, "
+        "five-arms-mixed-grippers)",
     )
     parser.add_argument("--stage", choices=list(STAGES), required=True)
     parser.add_argument("--budget-s", type=float, default=150.0, help="optimisation seconds per variant")
