@@ -11,6 +11,7 @@ every arm.
 
 import argparse
 import json
+import re
 from pathlib import Path
 
 from results import markdown_table, write_section
@@ -18,6 +19,17 @@ from results import markdown_table, write_section
 from rtcn.eval.metrics_schema import MEAN_POSITION, UNSMOOTHED, ErrorStats, ErrorTable, EvalMetrics
 
 GOAL_FRESH_MEDIAN_CM = 1.5  # issue 16: at most 1.5 cm smoothed median on fresh episodes of each arm
+# lerobot-train's finished progress bar, e.g. "Training: 100%|####| 7200/7200 [1:11:42<00:00, 2.06step/s]".
+_TRAINED = re.compile(r"Training: 100%\|[^|]*\| (\d+)/\1 \[(?:(\d+):)?(\d+):(\d+)<")
+
+
+def training_time(log: Path) -> tuple[int, float] | None:
+    """(steps, minutes) of the recipe's lerobot-train run, from its own progress bar; None if it did not finish."""
+    found = _TRAINED.findall(log.read_text(errors="replace")) if log.is_file() else []
+    if not found:
+        return None
+    steps, hours, minutes, seconds = found[-1]
+    return int(steps), int(hours or 0) * 60 + int(minutes) + int(seconds) / 60
 
 
 def _cells(table: ErrorTable) -> list[str]:
@@ -88,6 +100,12 @@ def main() -> None:
         "frame by frame; the mean-position baseline is the policy's training mean.\n\n"
         f"{markdown_table(header, rows)}\n\n{verdict}"
     )
+    trained = training_time(args.work / "train.log")
+    if trained is not None:
+        body += (
+            f"\n\nTraining time of the recipe: {trained[0]} steps in {trained[1]:.1f} min on this machine's CPU "
+            "(lerobot-train's own progress bar in WORK/train.log)."
+        )
     print(body)
     print(f"wrote {write_section(args.title, body)}")
 
