@@ -105,7 +105,11 @@ def robot_geom_mask(model: mujoco.MjModel) -> np.ndarray:
 
 
 class ArmSim:
-    """One robosuite arm under absolute world-frame OSC_POSE, rendering the given cameras each step."""
+    """One robosuite arm under absolute world-frame OSC_POSE, rendering the given cameras each step.
+
+    `appearance="silhouette"` draws the arm as its segmentation mask in one flat colour (ROBOT_APPEARANCES);
+    `gripper` puts another of rtcn.robots.GRIPPERS on the arm (None: its own), as `collect --grippers mixed` does.
+    """
 
     def __init__(
         self,
