@@ -614,10 +614,13 @@ def main() -> None:
         nargs="+",
         default=[],
         metavar="NAME=DIR",
-        help="the datasets of the variants that bring their own (stage randomization: none, colours, colours+lighting; "
-        "stage colours-per-camera: supervised-per-camera, npairs-per-camera; stage unseen-arm: five-arms-per-camera, "
-        "npairs-per-camera-unlabelled, npairs-per-camera-unlabelled-w0.1, five-arms-textures, five-arms-silhouette, "
-        "five-arms-mixed-grippers)",
+        help="the datasets of the variants that bring their own ("
+        + "; ".join(
+            f"stage {stage}: {', '.join(v.name for v in variants if v.own_dataset)}"
+            for stage, variants in STAGES.items()
+            if any(v.own_dataset for v in variants)
+        )
+        + ")",
     )
     parser.add_argument("--stage", choices=list(STAGES), required=True)
     parser.add_argument("--budget-s", type=float, default=150.0, help="optimisation seconds per variant")

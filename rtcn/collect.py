@@ -75,7 +75,7 @@ class CollectConfig:
     randomize_parts: list[str] = field(default_factory=lambda: list(DEFAULT_PARTS))  # what each randomization redraws
     robot_appearance: str = "rendered"  # or "silhouette": the arm drawn as its mask (rtcn.sim.env)
     grippers: str = "own"  # or "mixed": each episode's gripper drawn from every arm's own (rtcn.robots.GRIPPERS)
-    vcodec: str = "libsvtav1"  # LeRobot's default AV1; h264 decodes faster on a CPU (benchmarks/train_speed.py)
+    vcodec: str = "libsvtav1"  # LeRobot's default AV1, or h264/hevc (training speed per codec: train_speed.py)
     seed: int = 0
     workers: int = 1
     fps: int = 20
