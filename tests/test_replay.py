@@ -172,3 +172,17 @@ def test_pooled_simulator_replays_bit_for_bit_like_a_new_one():
         assert len(pool) == 2  # the third replay reused the first one's simulator
     assert np.array_equal(pooled.achieved, fresh.achieved)
     assert np.array_equal(pooled.images["front"], fresh.images["front"])
+
+
+def test_sawyer_turns_its_base_joint():
+    """Sawyer's joint 0 turns when the target is sideways: its link 0 rested on its base's collision mesh,
+    and the friction of that contact held the joint still under full torque (rtcn.sim.env's
+    exclude_base_contacts). Commanded 20 cm to the side, it gets there on joint 0, not by folding the others."""
+    with ArmSim("Sawyer", [], 32) as sim:
+        home = sim.frame()
+        q0 = sim.sim.data.qpos[sim._arm_qpos_idx[0]]
+        for _ in range(40):
+            frame = sim.step(home.eef_pos + np.array([0.0, -0.2, 0.0]), -1.0)
+        turned = abs(sim.sim.data.qpos[sim._arm_qpos_idx[0]] - q0)
+    assert turned > 0.1, f"Sawyer's joint 0 turned {turned:.4f} rad"
+    assert np.linalg.norm(frame.eef_pos - home.eef_pos - [0.0, -0.2, 0.0]) < 0.01

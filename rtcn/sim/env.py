@@ -59,6 +59,7 @@ class RtcnTable(ManipulationEnv):
         super()._load_model()
         robot_model = self.robots[0].robot_model
         robot_model.set_base_xpos(robot_model.base_xpos_offset["table"](self.table_full_size[0]))
+        exclude_base_contacts(robot_model)
         arena = TableArena(table_full_size=self.table_full_size, table_offset=self.table_offset)
         arena.set_origin([0, 0, 0])
         for name in CAMERAS:
@@ -86,6 +87,29 @@ class RtcnTable(ManipulationEnv):
 
     def _check_success(self) -> bool:
         return False
+
+
+def exclude_base_contacts(robot_model) -> list[tuple[str, str]]:
+    """Exclude contacts between the arm's static bodies (base, mount) and its first moving link; the excluded
+    (static, moving) pairs. MuJoCo filters parent-child contacts only between moving bodies, and robosuite's
+    Sawyer link 0 rests on its base's collision mesh: the friction of that contact held joint 0 still under
+    full torque, so Sawyer reached sideways with its other joints and lagged centimetres behind on some
+    paths (robosuite fixed the same for Jaco in ARISE-Initiative/robosuite#235). Arms without such a
+    contact behave exactly as before."""
+    pairs: list[tuple[str, str]] = []
+
+    def walk(body, static: list[str]) -> None:
+        if body.find("joint") is not None:
+            pairs.extend((s, body.get("name")) for s in static)
+            return
+        for child in body.findall("body"):
+            walk(child, [*static, body.get("name")])
+
+    for body in robot_model.worldbody.findall("body"):
+        walk(body, [])
+    for static, moving in pairs:
+        robot_model.contact.append(robot_model.contact.makeelement("exclude", {"body1": static, "body2": moving}))
+    return pairs
 
 
 @dataclass
