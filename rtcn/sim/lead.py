@@ -18,7 +18,7 @@ from rtcn.robots import ROBOTS
 # (docs/RESULTS.md, "Controller lag"); rerun it when an arm, the controller or its gains change.
 CONTROLLER_LEAD_FRAMES: dict[str, float] = {
     "Panda": 0.59,
-    "Sawyer": 0.74,
+    "Sawyer": 0.62,
     "IIWA": 0.59,
     "Jaco": 0.60,
     "Kinova3": 0.61,
