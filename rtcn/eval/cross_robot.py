@@ -208,6 +208,8 @@ class _EvalContext(_EvalPlan):
     baseline_runner: TCNRunner | None
     floors: FloorCache
     sims: SimPool = field(default_factory=SimPool)  # one simulator per target and camera set, reset per replay
+    # (target, point) -> B's unrendered replay of that one point held, at the longest length asked for so far.
+    held: dict[tuple, np.ndarray] = field(default_factory=dict)
 
     @classmethod
     def load(cls, plan: _EvalPlan, floors: FloorCache) -> "_EvalContext":
@@ -222,7 +224,18 @@ class _EvalContext(_EvalPlan):
         return _EvalPlan(**{f.name: getattr(self, f.name) for f in fields(_EvalPlan)})
 
     def replay(self, robot: str, path: np.ndarray, render: bool) -> ReplayResult:
-        """Robot B follows `path` as `rtcn replay` does, at its lead, with the policy's held gripper command."""
+        """Robot B follows `path` as `rtcn replay` does, at its lead, with the policy's held gripper command.
+        An unrendered replay of one point held (the mean-position baseline) runs once per target and point,
+        at the longest length asked for: a reset arm's first T frames under one held command do not depend
+        on the episode or on how many frames follow, so the numbers are those of a replay per pair."""
+        if render or not np.all(path == path[0]):
+            return self._replay(robot, path, render)
+        key = (robot, tuple(np.asarray(path[0], dtype=np.float64)))
+        if key not in self.held or len(self.held[key]) < len(path):
+            self.held[key] = self._replay(robot, path, render=False).achieved
+        return ReplayResult(robot=robot, achieved=self.held[key][: len(path)], lead=self.leads[robot], images={})
+
+    def _replay(self, robot: str, path: np.ndarray, render: bool) -> ReplayResult:
         gripper = np.full(len(path), self.gripper_cmd)
         cameras = self.cameras if render else []
         return replay_trajectory(
