@@ -28,7 +28,7 @@ LEAD_FPS = 20  # the control rate the leads were measured at
 # How many of the last targets the live extrapolation fits its line to (`extrapolate`, in the rtcn_imitation
 # env): a per-frame policy's predictions jitter, and a line through few of them amplifies that jitter by the
 # lead. benchmarks/live_lead.py compares windows (docs/RESULTS.md, "Live vs offline lag compensation").
-LIVE_FIT_FRAMES = 8
+LIVE_FIT_FRAMES = 5
 
 
 def controller_lead(robot: str, fps: int) -> float:
