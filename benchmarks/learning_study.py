@@ -48,7 +48,7 @@ from lerobot.datasets import LeRobotDatasetMetadata
 from lerobot.utils.feature_utils import dataset_to_policy_features
 from tqdm.auto import tqdm
 
-from rtcn.data.episodes import load_episode
+from rtcn.data.episodes import EpisodeReader
 from rtcn.data.features import EEF_POS, image_key
 from rtcn.data.index import read_index
 from rtcn.data.locate import dataset_repo_id, read_collection
@@ -339,8 +339,9 @@ def load_study_data(root: Path, cache: Path, exclude: list[int] = ()) -> StudyDa
         arrays = dict(np.load(cache))
     else:
         parts: dict[str, list[np.ndarray]] = {}
+        reader = EpisodeReader(root)
         for ep in tqdm(episodes, desc="decode episodes", unit="ep"):
-            episode = load_episode(root, ep)
+            episode = reader.read(ep)
             for cam, frames in episode.images.items():
                 parts.setdefault(cam, []).append(frames)
             parts.setdefault("eef", []).append(episode.eef_pos.astype(np.float32))

@@ -22,7 +22,7 @@ import numpy as np
 from results import markdown_table, write_section
 
 import rtcn.envs  # noqa: F401  (registers the gym id)
-from rtcn.data.episodes import load_episode
+from rtcn.data.episodes import EpisodeReader
 from rtcn.data.index import read_index
 from rtcn.data.locate import read_collection
 from rtcn.envs.configuration import GYM_NAMESPACE, GYM_TASK
@@ -78,6 +78,7 @@ def main() -> None:
     args = parser.parse_args()
     index = read_index(args.root, None)
     runner = load_tcn(args.policy)
+    reader = EpisodeReader(index.root, index.repo_id)
     gripper = float(runner.policy.config.held_gripper)
     episodes = args.episodes or list(range(len(index.robots)))
     offline_label = f"offline, as `rtcn eval`: the whole predicted path smoothed at {SMOOTHING_HZ:g} Hz, led tau"
@@ -92,7 +93,7 @@ def main() -> None:
     runs: dict[str, list[np.ndarray]] = {name: [] for name in [offline_label, unsmoothed_label, *live]}
     trues = []
     for episode in episodes:
-        ep = load_episode(index.root, episode, repo_id=index.repo_id)
+        ep = reader.read(episode)
         true = np.asarray(ep.eef_pos, dtype=np.float64)
         predicted = runner.predict_eef({cam: ep.images[cam] for cam in runner.cameras if cam in ep.images})
         for target in args.targets:

@@ -15,7 +15,7 @@ import numpy as np
 from rtcn.cli.flags import add_command, add_config_flags, config_from_args
 from rtcn.cli.replay import replay_episode
 from rtcn.collect import CollectConfig, collect_dataset
-from rtcn.data.episodes import load_episode
+from rtcn.data.episodes import EpisodeReader
 from rtcn.data.index import check_robots, read_index
 from rtcn.data.locate import read_collection
 from rtcn.errors import RtcnError, check_positive
@@ -49,11 +49,12 @@ def contact_sheet(root: Path, out: Path, frames_per_robot: int = 4) -> Path:
     firsts: dict[str, int] = {}
     for ep, robot in enumerate(read_index(root).robots):
         firsts.setdefault(robot, ep)
+    reader = EpisodeReader(root)
     rows = []
     for robot in ROBOTS:
         if robot not in firsts:
             continue
-        ep = load_episode(root, firsts[robot])
+        ep = reader.read(firsts[robot])
         picks = np.linspace(0, len(ep) - 1, frames_per_robot).round().astype(int)
         rows.append(
             np.concatenate([np.concatenate([ep.images[c][t] for c in ep.cameras], axis=1) for t in picks], axis=1)

@@ -28,27 +28,42 @@ class Episode:
         return list(self.images)
 
 
-def load_episode(root: Path | None, episode_index: int, repo_id: str | None = None) -> Episode:
-    """Decode every frame of one episode (all cameras) into memory."""
-    from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
+class EpisodeReader:
+    """Reads episodes of one dataset, loading LeRobot's metadata and parquet files once: each load costs
+    about as long as decoding a 60-frame episode's videos, and an eval or a live rollout reads many episodes."""
 
-    repo_id, root = locate_dataset(root, repo_id)
-    meta = LeRobotDatasetMetadata(repo_id, root=root)
-    require_features(root, meta.features, (EEF_POS, ACTION, STATE))
-    check_episode(episode_index, meta.total_episodes)
-    dataset = LeRobotDataset(repo_id, root=root, episodes=[episode_index])
-    items = [dataset[i] for i in range(len(dataset))]
-    cams = [k for k in meta.features if k.startswith(IMAGE_KEY_PREFIX)]
-    images = {
-        camera_from_key(k): (np.stack([it[k].permute(1, 2, 0).numpy() for it in items]) * 255).round().astype(np.uint8)
-        for k in cams
-    }
-    return Episode(
-        index=episode_index,
-        robot=episode_robots(meta)[episode_index],
-        images=images,
-        eef_pos=np.stack([it[EEF_POS].numpy() for it in items]),
-        action=np.stack([it[ACTION].numpy() for it in items]),
-        state=np.stack([it[STATE].numpy() for it in items]),
-        fps=meta.fps,
-    )
+    def __init__(self, root: Path | None, repo_id: str | None = None):
+        from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+        repo_id, root = locate_dataset(root, repo_id)
+        self.dataset = LeRobotDataset(repo_id, root=root)
+        require_features(root, self.dataset.meta.features, (EEF_POS, ACTION, STATE))
+        self._robots = episode_robots(self.dataset.meta)
+
+    def read(self, episode_index: int) -> Episode:
+        """Decode every frame of one episode (all cameras) into memory."""
+        meta = self.dataset.meta
+        check_episode(episode_index, meta.total_episodes)
+        start, end = (int(meta.episodes[k][episode_index]) for k in ("dataset_from_index", "dataset_to_index"))
+        items = [self.dataset[i] for i in range(start, end)]
+        cams = [k for k in meta.features if k.startswith(IMAGE_KEY_PREFIX)]
+        images = {
+            camera_from_key(k): (np.stack([it[k].permute(1, 2, 0).numpy() for it in items]) * 255)
+            .round()
+            .astype(np.uint8)
+            for k in cams
+        }
+        return Episode(
+            index=episode_index,
+            robot=self._robots[episode_index],
+            images=images,
+            eef_pos=np.stack([it[EEF_POS].numpy() for it in items]),
+            action=np.stack([it[ACTION].numpy() for it in items]),
+            state=np.stack([it[STATE].numpy() for it in items]),
+            fps=meta.fps,
+        )
+
+
+def load_episode(root: Path | None, episode_index: int, repo_id: str | None = None) -> Episode:
+    """Decode every frame of one episode (all cameras) into memory; an `EpisodeReader` for several."""
+    return EpisodeReader(root, repo_id).read(episode_index)

@@ -17,7 +17,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
-from rtcn.data.episodes import Episode, load_episode
+from rtcn.data.episodes import Episode, EpisodeReader
 from rtcn.data.features import ACTION_NAMES, STATE_NAMES
 from rtcn.data.index import check_robots, read_index
 from rtcn.errors import RtcnError, check_positive
@@ -79,6 +79,7 @@ class CrossRobotImitationEnv(gym.Env):
         self.action_space = gym.spaces.Box(-np.inf, np.inf, (len(ACTION_NAMES),), np.float32)
         # The target is rendered from the first camera only, for `render()` (lerobot-eval's videos).
         self.sim = ArmSim(target_robot, cameras=[self.index.cameras[0]], image_size=size, control_freq=self.index.fps)
+        self._reader = EpisodeReader(self.index.root, self.index.repo_id)
         self._episode: Episode | None = None
         self._slot = 0
 
@@ -92,7 +93,7 @@ class CrossRobotImitationEnv(gym.Env):
         if seed is not None:
             self._slot = seed % len(self.episodes)
         if self._episode is None or self._episode.index != self.episode_index:
-            self._episode = load_episode(self.index.root, self.episode_index, repo_id=self.index.repo_id)
+            self._episode = self._reader.read(self.episode_index)
         self._t, self._distances_cm, self._targets = 0, [], []
         self._frame = self.sim.reset()
         return self._observation(), {"episode_index": self.episode_index}

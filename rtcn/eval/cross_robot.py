@@ -26,7 +26,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from rtcn.data.episodes import Episode, load_episode
+from rtcn.data.episodes import Episode, EpisodeReader
 from rtcn.data.features import EEF_POS
 from rtcn.data.index import DatasetIndex, check_robots, read_index
 from rtcn.errors import RtcnError, check_positive
@@ -210,6 +210,12 @@ class _EvalContext(_EvalPlan):
     sims: SimPool = field(default_factory=SimPool)  # one simulator per target and camera set, reset per replay
     # (target, point) -> B's unrendered replay of that one point held, at the longest length asked for so far.
     held: dict[tuple, np.ndarray] = field(default_factory=dict)
+    reader: EpisodeReader | None = None  # this process's reader of the source episodes, made on first use
+
+    def episode(self, ep_index: int) -> Episode:
+        if self.reader is None:
+            self.reader = EpisodeReader(self.index.root, self.index.repo_id)
+        return self.reader.read(ep_index)
 
     @classmethod
     def load(cls, plan: _EvalPlan, floors: FloorCache) -> "_EvalContext":
@@ -269,7 +275,7 @@ class _Episode:
 def _evaluate_episode(ctx: _EvalContext, ep_index: int, tally: _Tally) -> tuple[EpisodeRecord, _Episode]:
     """Predict the episode's path with the policy and the baselines; score the predictions and cross-view."""
     cfg, index, errors = ctx.cfg, ctx.index, tally.errors
-    ep = load_episode(index.root, ep_index, repo_id=index.repo_id)
+    ep = ctx.episode(ep_index)
     source, true = ep.robot, np.asarray(ep.eef_pos, dtype=np.float64)
     images = {cam: ep.images[cam] for cam in ctx.cameras}
     raw = ctx.runner.predict_eef(images)

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from rtcn.data.episodes import Episode, load_episode
+from rtcn.data.episodes import Episode, EpisodeReader
 from rtcn.metrics import error_stats_cm
 from rtcn.policies.tcn.inference import load_tcn
 from rtcn.runs.checkpoint import BEST_FILE, checkpoint_dirs, held_out_episodes, resolve_checkpoint
@@ -34,7 +34,8 @@ def score_checkpoints(run_dir: str | Path, episodes: list[int] | None = None) ->
     if episodes is None:
         episodes = held_out_episodes(train_config)
     dataset = train_config["dataset"]
-    data: list[Episode] = [load_episode(dataset.get("root"), ep, dataset["repo_id"]) for ep in episodes]
+    reader = EpisodeReader(dataset.get("root"), dataset["repo_id"])
+    data: list[Episode] = [reader.read(ep) for ep in episodes]
     scores = []
     for step, path in tqdm(checkpoints, desc="checkpoints", unit="ckpt"):
         runner = load_tcn(path)
