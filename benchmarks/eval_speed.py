@@ -1,7 +1,7 @@
 """Cross-robot eval speed: a git ref's `rtcn eval` against the working tree's, same data, same machine, one run.
 
     python benchmarks/eval_speed.py --root DATASET --policy CKPT --episodes 0 1 [--ref REF] [--targets ROBOT ...] \
-        [--workers 1 2]
+        [--workers 1 2] [--title T]
 
 The ref is checked out with `git worktree` into a temporary folder and its `rtcn eval` runs with PYTHONPATH
 pointing there (the same venv); then the working tree's, with the same arguments, once per `--workers` value
@@ -67,6 +67,7 @@ def main() -> None:
     parser.add_argument(
         "--workers", type=int, nargs="+", default=[1], help="this tree's `rtcn eval --workers`, a run each"
     )
+    parser.add_argument("--title", default=TITLE, help="the docs/RESULTS.md section to write")
     args = parser.parse_args()
     args.root, args.policy = args.root.resolve(), args.policy.resolve()
     pairs = len(args.episodes) * len(args.targets)
@@ -103,7 +104,7 @@ def main() -> None:
         + f"\n\nThe numbers that differ from the ref's, by field (count): {differing}."
     )
     command = " ".join(["python benchmarks/eval_speed.py", *sys.argv[1:]])
-    write_section(TITLE, body, command=command)
+    write_section(args.title, body, command=command)
     print(body)
 
 

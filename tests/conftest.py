@@ -14,9 +14,9 @@ import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
-# Under pytest-xdist (`pytest -n 2 --dist loadfile tests`; `make test` runs serially, since one of its runs saw
-# the two-process accelerate test hang beside another worker) each worker, and every process it starts
-# (lerobot-train, collection and eval workers), computes on one thread. With torch's default of one thread
+# Under pytest-xdist (`make test` runs `pytest -n 2 --dist loadfile`, and the two-process accelerate test after
+# it, alone) each worker, and every process it starts (lerobot-train, collection and eval workers), computes
+# on one thread. With torch's default of one thread
 # per core in both, two lerobot-train runs side by side took four times as long as one after the other.
 if os.environ.get("PYTEST_XDIST_WORKER"):
     os.environ["OMP_NUM_THREADS"] = os.environ["MKL_NUM_THREADS"] = "1"
