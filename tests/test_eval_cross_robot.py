@@ -185,6 +185,22 @@ def test_lerobot_eval_agrees_with_rtcn_eval(checkpoint, tiny_dataset, tmp_path):
     assert -sum_reward / frames == pytest.approx(raw_pair.imitation_cm.mean, abs=1e-3)
 
 
+def test_mean_position_imitation_is_its_own_replay_of_the_held_point(eval_out, checkpoint, tiny_dataset):
+    """The eval replays the held mean position once per target and hands every pair its first T frames; each
+    pair's number is still exactly that of the point replayed for that pair alone, on a new simulator."""
+    m = EvalMetrics.load(eval_out / METRICS_FILE)
+    gripper = PreTrainedConfig.from_pretrained(checkpoint).held_gripper
+    assert len(m.pairs) > 1
+    for pair in m.pairs:
+        true = load_episode(tiny_dataset[1], pair.episode, repo_id=tiny_dataset[0]).eef_pos
+        held = np.tile(m.mean_position_m, (len(true), 1))
+        index = read_index(tiny_dataset[1], tiny_dataset[0])
+        replay = replay_trajectory(
+            pair.target, held, np.full(len(true), gripper), [], fps=index.fps, lead=m.lead_frames[pair.target]
+        )
+        assert pair.baselines["mean_position"].imitation_cm == ErrorStats(**error_stats_cm(replay.achieved, true))
+
+
 def test_imitation_env_steps_like_rtcn_replay(tiny_dataset):
     """The env's reward is minus the cm distance to the source path, on the same physics as the eval (both at
     lead 0: the env's live compensation is not the eval's offline one)."""
