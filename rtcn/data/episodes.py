@@ -39,6 +39,7 @@ class EpisodeReader:
         self.dataset = LeRobotDataset(repo_id, root=root)
         require_features(root, self.dataset.meta.features, (EEF_POS, ACTION, STATE))
         self._robots = episode_robots(self.dataset.meta)
+        self._image_keys = [k for k in self.dataset.meta.features if k.startswith(IMAGE_KEY_PREFIX)]
 
     def read(self, episode_index: int) -> Episode:
         """Decode every frame of one episode (all cameras) into memory."""
@@ -46,12 +47,11 @@ class EpisodeReader:
         check_episode(episode_index, meta.total_episodes)
         start, end = (int(meta.episodes[k][episode_index]) for k in ("dataset_from_index", "dataset_to_index"))
         items = [self.dataset[i] for i in range(start, end)]
-        cams = [k for k in meta.features if k.startswith(IMAGE_KEY_PREFIX)]
         images = {
             camera_from_key(k): (np.stack([it[k].permute(1, 2, 0).numpy() for it in items]) * 255)
             .round()
             .astype(np.uint8)
-            for k in cams
+            for k in self._image_keys
         }
         return Episode(
             index=episode_index,

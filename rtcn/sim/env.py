@@ -89,9 +89,8 @@ class RtcnTable(ManipulationEnv):
         return False
 
 
-def exclude_base_contacts(robot_model) -> list[tuple[str, str]]:
-    """Exclude contacts between the arm's static bodies (base, mount) and its first moving link; the excluded
-    (static, moving) pairs. MuJoCo filters parent-child contacts only between moving bodies, and robosuite's
+def exclude_base_contacts(robot_model) -> None:
+    """Exclude contacts between the arm's static bodies (base, mount) and its first moving link. MuJoCo filters parent-child contacts only between moving bodies, and robosuite's
     Sawyer link 0 rests on its base's collision mesh: the friction of that contact held joint 0 still under
     full torque, so Sawyer reached sideways with its other joints and lagged centimetres behind on some
     paths (robosuite fixed the same for Jaco in ARISE-Initiative/robosuite#235). Arms without such a
@@ -109,7 +108,6 @@ def exclude_base_contacts(robot_model) -> list[tuple[str, str]]:
         walk(body, [])
     for static, moving in pairs:
         robot_model.contact.append(robot_model.contact.makeelement("exclude", {"body1": static, "body2": moving}))
-    return pairs
 
 
 @dataclass
