@@ -71,7 +71,7 @@ class Variant:
     change: str  # what differs from the stage's base, in words
     overrides: dict = field(default_factory=dict)
     batch: int = 32  # moments per step (each with its delta frames, every camera)
-    offsets: list[int] | None = None  # frame offsets per moment; None: the config's observation_delta_indices
+    offsets: list[int] | None = None  # frame offsets per moment; None: the config's frame_offsets
     exclude_robot: str | None = None  # leave-one-robot-out: never trained on (TCN nor regression)
     only_robots: tuple[str, ...] | None = None  # train on these arms' episodes alone (with exclude_robot: held out)
     unlabelled_robot: str | None = None  # in the TCN loss, but never regressed
@@ -463,7 +463,7 @@ def run_variant(data: StudyData, variant: Variant, budget_s: float, n_evals: int
             train, label_episodes = label_episodes, None
     policy = make_policy(data, variant.overrides, label_episodes)
     config = policy.config
-    offsets = variant.offsets or config.observation_delta_indices
+    offsets = variant.offsets or config.frame_offsets
     sample = BatchSampler(data, train, offsets, seed)
     optimizer = config.get_optimizer_preset().build(policy.get_optim_params())
     held_out = data.held_out

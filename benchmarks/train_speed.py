@@ -199,7 +199,7 @@ def measure(args: argparse.Namespace, work: Path) -> str:
     ]
     return (
         f"The tcn policy's default config ({policy.backbone}, tcn_weight {policy.tcn_weight:g}: "
-        f"{len(policy.observation_delta_indices)} frame(s) x every camera per sample), batch {args.batch_size}, "
+        f"{len(policy.frame_offsets)} frame(s) x every camera per sample), batch {args.batch_size}, "
         f"{args.steps} steps per row (the first {args.log_freq}, lerobot-train's first log window, left out), "
         f"{args.threads} torch threads. Each row is one process: lerobot-train's `train()` with `rtcn train`'s "
         "command, then the bare model in the same process. lerobot-train samples/s = batch / (updt_s + data_s), "

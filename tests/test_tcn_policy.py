@@ -26,10 +26,11 @@ def make_policy(cameras=CAMERAS, drop=(), **overrides) -> TCNPolicy:
 
 
 def training_batch(policy: TCNPolicy, batch_size: int = 4) -> dict[str, torch.Tensor]:
-    k = len(policy.config.observation_delta_indices)
-    # Like LeRobot: a video decoded at a single delta index has no frame axis.
-    image_shape = (batch_size, k, 3, 32, 32) if k > 1 else (batch_size, 3, 32, 32)
-    batch = {key: torch.rand(image_shape) for key in policy.config.camera_keys}
+    k = len(policy.config.frame_offsets)
+    if k == 1:  # like LeRobot without delta indices: each sample's own frame, no frame axis, no pad masks
+        batch = {key: torch.rand(batch_size, 3, 32, 32) for key in policy.config.camera_keys}
+        return {**batch, EEF_POS: torch.randn(batch_size, 3), STATE: torch.randn(batch_size, 8)}
+    batch = {key: torch.rand(batch_size, k, 3, 32, 32) for key in policy.config.camera_keys}
     batch[EEF_POS] = torch.randn(batch_size, k, 3)
     batch[STATE] = torch.randn(batch_size, k, 8)
     pad = torch.zeros(batch_size, k, dtype=torch.bool)
@@ -87,9 +88,10 @@ def test_delta_indices_follow_the_loss():
     assert triplet.observation_delta_indices == [0, -1, 1, -2, 2, -5, 5]
     mv_triplet = TCNConfig(device="cpu", tcn_weight=0.4, tcn_loss="mv_triplet", neg_window=5)
     assert mv_triplet.observation_delta_indices == [0, -5, 5]
-    assert TCNConfig(device="cpu", tcn_weight=0.4, tcn_loss="npairs").observation_delta_indices == [0]
-    # Regression only (the default) needs no neighbours: every sample of the batch is an independent moment.
-    assert TCNConfig(device="cpu", tcn_loss="triplet").observation_delta_indices == [0]
+    # n-pairs and regression only (the default) need no neighbours: every sample of the batch is an independent
+    # moment, which LeRobot loads without delta queries.
+    for single in (TCNConfig(device="cpu", tcn_weight=0.4, tcn_loss="npairs"), TCNConfig(device="cpu")):
+        assert single.frame_offsets == [0] and single.observation_delta_indices is None
 
 
 def test_save_load_gives_identical_outputs(tmp_path):
@@ -198,7 +200,7 @@ def test_label_episodes_limit_regression_but_not_the_tcn_loss():
     batch["episode_index"] = torch.tensor([0, 0, 1, 1])
     loss, logs = unlabelled.forward(batch)
     assert logs["reg_loss"] == 0.0 and logs["tcn_loss"] > 0.0 and loss.item() > 0.0
-    batch["episode_index"] = torch.tensor([0, 7, 1, 1])  # row 0 is a clamped frame (see training_batch)
+    batch["episode_index"] = torch.tensor([0, 7, 1, 1])
     assert unlabelled.forward(batch)[1]["reg_loss"] > 0.0
 
 
@@ -206,7 +208,7 @@ def test_non_finite_loss_stops_training_naming_the_step():
     policy = make_policy().train()
     batch = training_batch(policy)
     policy.forward(batch)
-    batch[EEF_POS][1, 0, 0] = float("nan")
+    batch[EEF_POS][1] = float("nan")
     with pytest.raises(RtcnError, match="non-finite training loss .* at step 2"):
         policy.forward(batch)
 

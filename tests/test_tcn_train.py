@@ -28,6 +28,25 @@ REPO = Path(__file__).resolve().parent.parent
 SMALL = ["--policy.conv_channels=16", "--policy.pos_window=1", "--policy.neg_window=5"]
 
 
+def test_single_frame_config_loads_each_sample_without_delta_queries(two_episode_dataset):
+    """The default config (regression alone) names no delta indices: LeRobot then reads each sample's own row
+    and frames, the very values a delta of [0] queries (less its frame axis), at about half the loading cost."""
+    import torch
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    from rtcn.policies.tcn import TCNConfig
+
+    assert TCNConfig(device="cpu").observation_delta_indices is None
+    repo_id, root = two_episode_dataset
+    plain = LeRobotDataset(repo_id, root=root)
+    keys = [key for key in plain.meta.features if key.startswith("observation")]
+    queried = LeRobotDataset(repo_id, root=root, delta_timestamps={key: [0.0] for key in keys})
+    for i in (0, 13, len(plain) - 1):
+        sample, delta = plain[i], queried[i]
+        for key in keys:
+            torch.testing.assert_close(sample[key], delta[key].reshape(sample[key].shape), rtol=0, atol=0)
+
+
 def test_trains_on_four_robots_and_checkpoint_predicts(tiny_dataset, tmp_path):
     repo_id, root = tiny_dataset
     out = run_training(root, repo_id, tmp_path / "run", steps=3, batch_size=4, overrides=[*SMALL, "--log_freq=1"])
@@ -203,12 +222,12 @@ def test_rtcn_train_end_to_end_logs_the_exact_command_it_ran(two_episode_dataset
         "--eval_steps=1",
         "--save_freq=1",
         "--log_freq=1",
-        "--num_workers=1",
+        "--num_workers=2",
     ]
     assert (out / "train.log").read_text().splitlines()[0] == f"$ {shlex.join(expected)}"
     ran = json.loads((out / "checkpoints" / "last" / "pretrained_model" / "train_config.json").read_text())
     assert (ran["steps"], ran["batch_size"], ran["eval_steps"], ran["save_freq"], ran["log_freq"]) == (2, 4, 1, 1, 1)
-    assert (ran["num_workers"], ran["output_dir"], ran["policy"]["device"]) == (1, str(out), "cpu")
+    assert (ran["num_workers"], ran["output_dir"], ran["policy"]["device"]) == (2, str(out), "cpu")
     assert (ran["dataset"]["repo_id"], ran["dataset"]["root"], ran["dataset"]["eval_split"]) == (
         repo_id,
         str(root),

@@ -47,7 +47,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         default=375,
         help="steps between held-out evaluations and checkpoints (for early stopping)",
     )
-    p.add_argument("--num-workers", type=int, default=1, help="lerobot-train data loader processes")
+    p.add_argument("--num-workers", type=int, default=2, help="lerobot-train data loader processes")
     p.add_argument("overrides", nargs="*", help="extra lerobot-train --key=value flags (after --)")
     p.set_defaults(func=handle_train)
 

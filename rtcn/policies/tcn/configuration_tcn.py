@@ -165,9 +165,16 @@ class TCNConfig(PreTrainedConfig):
         return [sign * k * self.neg_window for k in range(1, self.n_negative_offsets + 1) for sign in (-1, 1)]
 
     @property
-    def observation_delta_indices(self) -> list[int]:
+    def frame_offsets(self) -> list[int]:
         """Anchor first, then positives, then negatives: the order `TCNPolicy.forward` relies on."""
         return [0, *self.positive_offsets, *self.negative_offsets]
+
+    @property
+    def observation_delta_indices(self) -> list[int] | None:
+        """`frame_offsets` for LeRobot's loader; None for the anchor alone, so that LeRobot reads each sample's
+        own row and frames without its per-key delta queries (half the loading time of a sample)."""
+        offsets = self.frame_offsets
+        return offsets if len(offsets) > 1 else None
 
     @property
     def action_delta_indices(self) -> None:

@@ -1,7 +1,7 @@
 """The `tcn` policy: per-frame TCN embeddings -> world-frame end-effector position, trained in lerobot-train.
 
-Training batches carry, for every camera, the frames at `config.observation_delta_indices`
-(B, K, 3, H, W) with `<key>_is_pad` masks (B, K). Each frame is embedded on its own; the time-contrastive
+Training batches carry, for every camera, the frames at `config.frame_offsets`
+(B, K, 3, H, W) with `<key>_is_pad` masks (B, K); a single-frame config gets (B, 3, H, W) and no masks. Each frame is embedded on its own; the time-contrastive
 loss compares embeddings and the regression head predicts the (normalised) targets of every real moment
 from the embeddings of the cameras present. At inference a batch holds one frame per camera
 (B, 3, H, W), any subset of the policy's cameras; the prediction is returned in metres.
@@ -150,8 +150,11 @@ class TCNPolicy(PreTrainedPolicy):
         if self.training and cfg.augment:
             flat = augment_images(flat, cfg.shift_pixels, cfg.color_jitter, cfg.shuffle_channels)
         features = self.encoder(flat).unflatten(0, (b, k, v))  # (B, K, V, D)
-        pad = batch[f"{EEF_POS}_is_pad"]
-        real = ~(pad if pad.dim() == 2 else pad[:, None])  # (B, K): the same frame indices for every key
+        pad = batch.get(f"{EEF_POS}_is_pad")  # absent when the anchor is the only frame (no delta indices)
+        if pad is None:
+            real = torch.ones(b, k, dtype=torch.bool, device=features.device)
+        else:
+            real = ~(pad if pad.dim() == 2 else pad[:, None])  # (B, K): the same frame indices for every key
 
         present = self._training_views(b, k, v, features.device)
         outputs = self._head_outputs(features, present)  # (B, K, V', T)
