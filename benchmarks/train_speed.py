@@ -9,8 +9,9 @@ Each row is one fresh Python process (this script with --child) that, on `--thre
    the tcn policy's default config, the row's video backend and DataLoader workers, `--batch-size`);
    the loop's samples/s = batch / (`updt_s` + `data_s`), lerobot-train's own per-step timings, averaged
    over its log windows after the first (start-up);
-2. then, in the same process, times the bare model: the same config's policy, preprocessor, optimizer and
-   scheduler (lerobot's factories, as `train()` builds them) stepped with lerobot-train's own
+2. before and after it, in the same process, times the bare model (the mean of the two is the row's): the
+   same config's policy, preprocessor, optimizer and scheduler (lerobot's factories, as `train()` builds
+   them) stepped with lerobot-train's own
    `update_policy` (forward, backward, gradient clipping, optimizer and scheduler step) on batches of the
    same dataset and batch size, drawn and preprocessed beforehand and held in memory.
 
@@ -105,15 +106,16 @@ def child(threads: int, bare_steps: int, argv: list[str]) -> None:
 
     @parser.wrap()
     def run(cfg: TrainPipelineConfig) -> None:
+        before = bare_update_s(cfg, bare_steps)
         train(cfg)
-        print(f"{_BARE}{json.dumps(bare_update_s(cfg, bare_steps))}", flush=True)
+        print(f"{_BARE}{json.dumps([before, bare_update_s(cfg, bare_steps)])}", flush=True)
 
     sys.argv = ["lerobot-train", *argv]
     run()
 
 
-def measure_row(argv: list[str], threads: int, bare_steps: int) -> tuple[str, float]:
-    """(the child's output, bare seconds per update) of one row run in a fresh process."""
+def measure_row(argv: list[str], threads: int, bare_steps: int) -> tuple[str, list[float]]:
+    """(the child's output, bare seconds per update before and after the loop) of one row run in a fresh process."""
     cmd = [sys.executable, __file__, "--child", "--threads", str(threads), "--bare-steps", str(bare_steps), "--"]
     proc = subprocess.run([*cmd, *argv], capture_output=True, text=True)
     out = proc.stdout + proc.stderr
@@ -167,7 +169,8 @@ def measure(args: argparse.Namespace, work: Path) -> str:
             f"--log_freq={args.log_freq}",
         ]
         argv = train_command(root, repo_id, out, args.steps, args.batch_size, overrides=overrides)[1:]
-        log, bare_s = measure_row(argv, args.threads, bare_steps)
+        log, (before_s, after_s) = measure_row(argv, args.threads, bare_steps)
+        bare_s = (before_s + after_s) / 2
         used = "pyav (fallback)" if backend != "pyav" and "Falling back to 'pyav'" in log else backend
         update, data = loop_timings(log)
         loop_sps, bare_sps = args.batch_size / (update + data), args.batch_size / bare_s
@@ -179,7 +182,7 @@ def measure(args: argparse.Namespace, work: Path) -> str:
                 f"{bare_sps:.1f}",
                 f"{loop_sps:.1f}",
                 f"{bare_sps / loop_sps - 1:+.0%}",
-                f"{bare_s:.3f}",
+                f"{bare_s:.3f} ({before_s:.3f} / {after_s:.3f})",
                 f"{update:.3f}",
                 f"{data:.3f}",
             ]
@@ -193,7 +196,7 @@ def measure(args: argparse.Namespace, work: Path) -> str:
         "bare model samples/s",
         "lerobot-train samples/s",
         "loop cost",
-        "bare update s/step",
+        "bare update s/step (before / after the loop)",
         "loop update s/step (updt_s)",
         "loop data wait s/step (data_s)",
     ]
@@ -202,7 +205,8 @@ def measure(args: argparse.Namespace, work: Path) -> str:
         f"{len(policy.frame_offsets)} frame(s) x every camera per sample), batch {args.batch_size}, "
         f"{args.steps} steps per row (the first {args.log_freq}, lerobot-train's first log window, left out), "
         f"{args.threads} torch threads. Each row is one process: lerobot-train's `train()` with `rtcn train`'s "
-        "command, then the bare model in the same process. lerobot-train samples/s = batch / (updt_s + data_s), "
+        "command, with the bare model timed before and after it in the same process (their mean is the row's: "
+        "the machine's speed drifts within a row). lerobot-train samples/s = batch / (updt_s + data_s), "
         "its own per-step timings. Bare model = the same policy, preprocessor, optimizer and scheduler stepped "
         f"{bare_steps} times by lerobot-train's `update_policy` (forward, backward, clipping, optimizer and "
         "scheduler) on preprocessed batches of the same dataset and size held in memory. Loop cost = bare "
