@@ -106,6 +106,7 @@ def child(threads: int, bare_steps: int, argv: list[str]) -> None:
 
     @parser.wrap()
     def run(cfg: TrainPipelineConfig) -> None:
+        cfg.validate()  # as train() does first: it fills in the optimizer and scheduler from the policy's presets
         before = bare_update_s(cfg, bare_steps)
         train(cfg)
         print(f"{_BARE}{json.dumps([before, bare_update_s(cfg, bare_steps)])}", flush=True)
