@@ -1,7 +1,7 @@
 """What the lerobot-train loop costs on top of the bare tcn model: samples/s of both, same process.
 
     python benchmarks/train_speed.py [--root DATASET] [--steps 40] [--batch-size 8] [--workers 0 1 2] \\
-        [--backends pyav torchcodec] [--vcodecs libsvtav1 h264] [--threads N] [--results docs/RESULTS.md]
+        [--backends pyav torchcodec] [--vcodecs libsvtav1 h264] [--threads N] [--ref REF] [--results docs/RESULTS.md]
 
 Each row is one fresh Python process (this script with --child) that, on `--threads` torch threads:
 
@@ -18,13 +18,17 @@ Each row is one fresh Python process (this script with --child) that, on `--thre
 Loop cost = bare samples/s / loop samples/s - 1: the extra time per sample the loop spends on data
 (decoding, sampling, normalisation not hidden by the workers) and on sharing the CPU with its workers.
 Without --root a small dataset (every arm x 2 episodes x 60 frames, 64 px) is collected first, once per
-`--vcodecs` codec (same plan and seed), and every row is run on each. The section
+`--vcodecs` codec (same plan and seed), and every row is run on each. With `--ref`, every row is also run
+with that git ref's `rtcn` package (checked out with `git worktree`; same venv, same datasets, same command)
+first: the previous code's loop beside this tree's in one run. The section
 goes to `--results` (docs/RESULTS.md by default, between its markers); point it elsewhere for a trial run.
 """
 
 import argparse
+import contextlib
 import itertools
 import json
+import os
 import re
 import subprocess
 import sys
@@ -34,6 +38,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from git_ref import REPO, checkout
 
 TITLE = "Training speed: lerobot-train loop vs bare model"
 _WINDOW = re.compile(r"updt_s:([0-9.]+) data_s:([0-9.]+)")
@@ -115,10 +120,12 @@ def child(threads: int, bare_steps: int, argv: list[str]) -> None:
     run()
 
 
-def measure_row(argv: list[str], threads: int, bare_steps: int) -> tuple[str, list[float]]:
-    """(the child's output, bare seconds per update before and after the loop) of one row run in a fresh process."""
+def measure_row(argv: list[str], threads: int, bare_steps: int, code: Path = REPO) -> tuple[str, list[float]]:
+    """(the child's output, bare seconds per update before and after the loop) of one row run in a fresh
+    process whose `rtcn` package (the policy lerobot-train loads) is the one at `code`."""
     cmd = [sys.executable, __file__, "--child", "--threads", str(threads), "--bare-steps", str(bare_steps), "--"]
-    proc = subprocess.run([*cmd, *argv], capture_output=True, text=True)
+    env = os.environ | {"PYTHONPATH": str(code)}
+    proc = subprocess.run([*cmd, *argv], capture_output=True, text=True, env=env)
     out = proc.stdout + proc.stderr
     if proc.returncode != 0:
         raise RuntimeError(f"row failed (exit {proc.returncode}): {' '.join(argv)}\n{out[-3000:]}")
@@ -132,8 +139,8 @@ def dataset_codec(root: Path) -> str:
     return next(ft["info"]["video.codec"] for ft in info["features"].values() if ft["dtype"] == "video")
 
 
-def measure(args: argparse.Namespace, work: Path) -> str:
-    """Every (backend, workers) row; return the Markdown section body."""
+def measure(args: argparse.Namespace, work: Path, codes: dict[str, Path]) -> str:
+    """Every (code, dataset, backend, workers) row; return the Markdown section body."""
     from results import markdown_table
 
     from rtcn.collect import CollectConfig, collect_dataset
@@ -160,9 +167,14 @@ def measure(args: argparse.Namespace, work: Path) -> str:
         collect_dataset(config, show_progress=False)
         datasets[vcodec] = locate_dataset(config.root)
     bare_steps = max(1, args.steps - args.log_freq)
+    data_desc = (
+        f"`{args.root}`"
+        if args.root is not None
+        else f"{len(args.robots or ROBOTS)} arms x {args.episodes} episodes x {args.frames} frames at 64 px, collected first"
+    )
     rows = []
-    runs = itertools.product(datasets.items(), args.backends, args.workers)
-    for n, ((vcodec, (repo_id, root)), backend, workers) in enumerate(runs):
+    runs = itertools.product(codes.items(), datasets.items(), args.backends, args.workers)
+    for n, ((name, code), (vcodec, (repo_id, root)), backend, workers) in enumerate(runs):
         out = work / f"run{n}_{vcodec}_{backend}_{workers}"
         overrides = [
             f"--dataset.video_backend={backend}",
@@ -170,13 +182,14 @@ def measure(args: argparse.Namespace, work: Path) -> str:
             f"--log_freq={args.log_freq}",
         ]
         argv = train_command(root, repo_id, out, args.steps, args.batch_size, overrides=overrides)[1:]
-        log, (before_s, after_s) = measure_row(argv, args.threads, bare_steps)
+        log, (before_s, after_s) = measure_row(argv, args.threads, bare_steps, code)
         bare_s = (before_s + after_s) / 2
         used = "pyav (fallback)" if backend != "pyav" and "Falling back to 'pyav'" in log else backend
         update, data = loop_timings(log)
         loop_sps, bare_sps = args.batch_size / (update + data), args.batch_size / bare_s
         rows.append(
             [
+                name,
                 vcodec,
                 used,
                 workers,
@@ -186,11 +199,13 @@ def measure(args: argparse.Namespace, work: Path) -> str:
                 f"{bare_s:.3f} ({before_s:.3f} / {after_s:.3f})",
                 f"{update:.3f}",
                 f"{data:.3f}",
+                f"{args.recipe_steps * (update + data) / 60:.1f}",
             ]
         )
         print(rows[-1], flush=True)
     policy = TCNConfig(device="cpu")
     header = [
+        "code",
         "video codec",
         "video backend",
         "loader workers",
@@ -200,6 +215,7 @@ def measure(args: argparse.Namespace, work: Path) -> str:
         "bare update s/step (before / after the loop)",
         "loop update s/step (updt_s)",
         "loop data wait s/step (data_s)",
+        f"loop time of {args.recipe_steps} steps (min)",
     ]
     return (
         f"The tcn policy's default config ({policy.backbone}, tcn_weight {policy.tcn_weight:g}: "
@@ -212,8 +228,11 @@ def measure(args: argparse.Namespace, work: Path) -> str:
         f"{bare_steps} times by lerobot-train's `update_policy` (forward, backward, clipping, optimizer and "
         "scheduler) on preprocessed batches of the same dataset and size held in memory. Loop cost = bare "
         "samples/s / lerobot-train samples/s - 1 (goal: at most +15%). updt_s above the bare update is the CPU "
-        "the loader's workers take from the model; data_s is the loading the workers do not hide.\n\n"
-        + markdown_table(header, rows)
+        "the loader's workers take from the model; data_s is the loading the workers do not hide. "
+        f"Loop time of {args.recipe_steps} steps = {args.recipe_steps} x (updt_s + data_s): the loop alone, "
+        "without lerobot-train's start-up, held-out evaluation and checkpoints. A ref's rows run that commit's "
+        "`rtcn` package (the policy lerobot-train loads) in the same venv, on the same data, with the same "
+        f"command. Data: {data_desc}.\n\n" + markdown_table(header, rows)
     )
 
 
@@ -231,7 +250,15 @@ def main() -> None:
     parser.add_argument(
         "--vcodecs", nargs="+", default=["libsvtav1", "h264"], help="codecs of the collected datasets (not with --root)"
     )
+    parser.add_argument("--ref", default=None, help="also run every row with this git ref's rtcn (the previous code)")
     parser.add_argument("--threads", type=int, default=torch.get_num_threads(), help="torch threads of each row")
+    parser.add_argument("--title", default=TITLE, help="the docs/RESULTS.md section to write")
+    parser.add_argument(
+        "--recipe-steps",
+        type=int,
+        default=7200,
+        help="steps of the run whose loop time a column gives (the shipped recipe's)",
+    )
     parser.add_argument("--results", type=Path, default=None, help="Markdown file for the section (default: RESULTS)")
     parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--bare-steps", type=int, default=0, help=argparse.SUPPRESS)
@@ -242,10 +269,14 @@ def main() -> None:
         return
     from results import RESULTS_PATH, write_section
 
-    with tempfile.TemporaryDirectory(prefix="rtcn_train_speed_") as tmp:
-        body = measure(args, Path(tmp))
+    with tempfile.TemporaryDirectory(prefix="rtcn_train_speed_") as tmp, contextlib.ExitStack() as stack:
+        codes = {"this tree": REPO}
+        if args.ref is not None:
+            code, commit = stack.enter_context(checkout(args.ref))
+            codes = {f"`{args.ref}` ({commit})": code, **codes}
+        body = measure(args, Path(tmp), codes)
     print(body)
-    print(f"wrote {write_section(TITLE, body, path=args.results or RESULTS_PATH)}")
+    print(f"wrote {write_section(args.title, body, path=args.results or RESULTS_PATH)}")
 
 
 if __name__ == "__main__":
