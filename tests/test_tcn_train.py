@@ -24,8 +24,9 @@ from rtcn.runs.checkpoint import BEST, LAST_STEP, held_out_episodes, load_checkp
 from rtcn.runs.train import SEED_TCN_WEIGHT, run_training, train_command
 
 REPO = Path(__file__).resolve().parent.parent
-# A narrower net and fewer frames per triplet keep each step cheap on two cores.
-SMALL = ["--policy.conv_channels=16", "--policy.pos_window=1", "--policy.neg_window=5"]
+# A narrower net and fewer frames per triplet keep each step cheap on two cores; loading in the training process
+# spares lerobot-train's spawned loader workers (seconds each to start; the CLI test below runs rtcn's default 2).
+SMALL = ["--policy.conv_channels=16", "--policy.pos_window=1", "--policy.neg_window=5", "--num_workers=0"]
 
 
 def test_single_frame_config_loads_each_sample_without_delta_queries(two_episode_dataset):

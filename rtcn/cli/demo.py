@@ -35,9 +35,9 @@ class DemoConfig:
     episodes: int = 2  # per robot
     frames: int = 40
     image_size: int = 128  # as the shipped policy's training data (it resizes to its own 64 px)
-    # Robot B for the shipped policy's imitation: the arm with the most controller lag and the one with six
-    # joints (every target costs a replay per source episode: all six made this the demo's longest stage).
-    targets: list[str] = field(default_factory=lambda: ["Sawyer", "UR5e"])
+    # Robot B for the shipped policy's imitation: the arm with the most controller lag (every target costs
+    # replays per source episode; the eval is the demo's longest stage).
+    targets: list[str] = field(default_factory=lambda: ["Sawyer"])
     workers: int = 2  # collection and eval processes
     seed: int = 2026  # not the shipped policy's training seed: every episode is new to it
     train_steps: int = 60
@@ -126,10 +126,13 @@ def run_demo(config: DemoConfig) -> Path:
                 workers=config.workers,
             )
         )
-        print("[5/6] cross-robot eval of the smoke-trained policy on its held-out episodes, Sawyer imitating")
+        print(
+            f"[5/6] cross-robot eval of the smoke-trained policy on {config.robots[0]}'s held-out episode, Sawyer imitating"
+        )
+        # One pair: the eval path of a freshly trained policy runs (its numbers mean nothing after a smoke run).
         metrics = run_eval(
             CrossRobotEvalConfig(
-                policy=run_dir, root=root, out=out / "eval", targets=["Sawyer"], workers=config.workers
+                policy=run_dir, root=root, out=out / "eval", sources=config.robots[:1], targets=["Sawyer"]
             )
         )
         print("[6/6] writing the report")
