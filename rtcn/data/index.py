@@ -82,5 +82,8 @@ def read_index(root: Path | None, repo_id: str | None = None) -> DatasetIndex:
 
 
 def read_stats(index: DatasetIndex) -> dict[str, dict[str, Any]]:
-    """The dataset's meta/stats.json (LeRobot's per-feature stats over every frame), as LeRobot reads it."""
-    return LeRobotDatasetMetadata(index.repo_id, root=index.root).stats
+    """The dataset's meta/stats.json (LeRobot's per-feature stats over every frame), read by the function
+    LeRobotDatasetMetadata reads it with (without loading the rest of the metadata again: a second a time)."""
+    from lerobot.datasets.io_utils import load_stats
+
+    return load_stats(index.root)
