@@ -24,11 +24,13 @@ def what_it_ran(out: Path) -> list[str]:
     """Episodes collected, pairs the demo's evals replayed, and the shipped policy's imitation and floor means
     (cm), from the files the demo wrote."""
     info = json.loads((out / "dataset" / "meta" / "info.json").read_text())
-    shipped, smoke = (json.loads((out / name / "metrics.json").read_text()) for name in ("eval_pretrained", "eval"))
+    shipped = json.loads((out / "eval_pretrained" / "metrics.json").read_text())
+    smoke = out / "eval" / "metrics.json"  # demos before 2026-12-17 also evaluated the smoke-trained policy
+    smoke_pairs = len(json.loads(smoke.read_text())["pairs"]) if smoke.is_file() else 0
     overall = shipped["aggregate"]["overall"]
     return [
         f"{info['total_episodes']} x {info['total_frames'] // info['total_episodes']} frames",
-        f"{len(shipped['pairs'])} + {len(smoke['pairs'])}",
+        f"{len(shipped['pairs'])} + {smoke_pairs}",
         f"{overall['imitation_cm']['mean']:.2f}",
         f"{overall['floor_cm']['mean']:.2f}",
     ]

@@ -1,5 +1,5 @@
-"""`rtcn demo` end to end (collect, replay, lerobot-train, two cross-robot evals, report), sized down by its
-own flags: one arm, 2 episodes x 10 frames at 64 px, 2 training steps."""
+"""`rtcn demo` end to end (collect, replay, lerobot-train, the shipped policy's cross-robot eval, report), sized
+down by its own flags: one arm, 2 episodes x 10 frames at 64 px, 2 training steps."""
 
 import json
 
@@ -10,6 +10,7 @@ from rtcn.cli.main import main
 from rtcn.collect import FAULT_ENV
 from rtcn.data.index import read_index
 from rtcn.eval.metrics_schema import EvalMetrics
+from rtcn.runs.train_log import read_train_log
 
 
 def test_demo_runs_end_to_end_and_reports_what_it_ran(tmp_path, capsys):
@@ -26,13 +27,9 @@ def test_demo_runs_end_to_end_and_reports_what_it_ran(tmp_path, capsys):
     assert (replay["source_robot"], replay["target_robot"], replay["frames"]) == ("Panda", "Sawyer", 10)
     assert (out / "train" / "checkpoints" / "000002" / "pretrained_model" / "model.safetensors").is_file()
 
-    # The shipped policy on the arm's first episode x the demo's targets; the smoke-trained one on the episode
-    # its training held out (eval_split 1/2: the last of the two), Sawyer imitating.
+    # The shipped policy on the arm's first episode x the demo's targets.
     shipped = EvalMetrics.load(out / "eval_pretrained" / "metrics.json")
     assert shipped.evaluated_episodes == [0] and [p.target for p in shipped.pairs] == DemoConfig().targets
-    smoke = EvalMetrics.load(out / "eval" / "metrics.json")
-    assert smoke.evaluated_episodes == [1] and smoke.episodes_seen_in_training == []
-    assert [p.target for p in smoke.pairs] == ["Sawyer"] and smoke.policy.step == 2
 
     report = (out / "report.md").read_text()
     err = replay["tracking_error_cm"]
@@ -41,8 +38,13 @@ def test_demo_runs_end_to_end_and_reports_what_it_ran(tmp_path, capsys):
     imitation = shipped.aggregate.overall.imitation_cm  # the shipped policy's numbers, not the smoke run's
     row = f"| imitation (robot B following the prediction) | {imitation.median:.2f} | {imitation.mean:.2f} |"
     assert row in report
-    for linked in ("eval_pretrained/report.md", "eval/report.md"):
-        assert f"]({linked})" in report and (out / linked).is_file()
+    assert "](eval_pretrained/report.md)" in report and (out / "eval_pretrained" / "report.md").is_file()
+    # The smoke training's losses, held-out included (eval_split 1/2: the last episode), from its own log.
+    curves = read_train_log(out / "train" / "train.log", 1)
+    train_loss, held_out = curves["train/loss"][1], curves["eval/loss"][1]
+    assert f"training loss {train_loss[0]:.3f} -> {train_loss[-1]:.3f}" in report
+    assert f"held-out loss {held_out[0]:.3f} -> {held_out[-1]:.3f}" in report
+    assert "](train_losses.png)" in report and (out / "train_losses.png").is_file()
     # One row per arm collected, 4 moments x both cameras across.
     assert iio.imread(out / "contact_sheet.png").shape == (64, 4 * 2 * 64, 3)
 

@@ -1,8 +1,8 @@
 """`rtcn demo`: the whole job on a tiny default (collect, replay, train, cross-robot eval) in outputs/demo/.
 
-Two policies are evaluated cross-robot on the episodes it collects: the shipped default policy
-(rtcn/pretrained, trained by recipes/make_default_policy.sh on other episodes), which shows imitation that
-works, and a policy the demo trains itself for a few steps, which shows the training path runs.
+The shipped default policy (rtcn/pretrained, trained by recipes/make_default_policy.sh on other episodes) is
+evaluated cross-robot on the episodes the demo collects, which shows imitation that works; a policy the demo
+trains itself for a few steps shows the training path runs (its losses, held-out included, in the report).
 """
 
 import argparse
@@ -21,11 +21,14 @@ from rtcn.data.locate import read_collection
 from rtcn.errors import RtcnError, check_positive
 from rtcn.eval.cross_robot import CrossRobotEvalConfig, run_eval
 from rtcn.eval.metrics_schema import MEAN_POSITION, EvalMetrics
+from rtcn.eval.plots import plot_loss_curves
 from rtcn.eval.report import markdown_table
 from rtcn.output_dir import replacing
 from rtcn.pretrained import DEFAULT_POLICY
 from rtcn.robots import ROBOTS
+from rtcn.runs.checkpoint import LOG_FILE
 from rtcn.runs.train import run_training
+from rtcn.runs.train_log import Curves, read_train_log
 
 
 @dataclass
@@ -90,13 +93,14 @@ def run_demo(config: DemoConfig) -> Path:
         raise RtcnError(f"--out {out} is a file; give a folder (it is replaced)")
     # The old folder comes back if anything below fails.
     with replacing(out):
-        print(f"[1/6] collecting {len(config.robots)} arms x {config.episodes} episodes x {config.frames} frames")
+        print(f"[1/5] collecting {len(config.robots)} arms x {config.episodes} episodes x {config.frames} frames")
         collect_dataset(collection)
-        print(f"[2/6] replaying {config.robots[0]} episode 0 on Sawyer (the ground-truth-replay floor)")
+        print(f"[2/5] replaying {config.robots[0]} episode 0 on Sawyer (the ground-truth-replay floor)")
         replay = replay_episode(root, 0, "Sawyer", out / "replay")
         print(
-            f"[3/6] training the tcn policy with lerobot-train ({config.train_steps} steps, last episode of each arm held out)"
+            f"[3/5] training the tcn policy with lerobot-train ({config.train_steps} steps, last episode of each arm held out)"
         )
+        log_freq = max(1, config.train_steps // 6)
         run_dir = run_training(
             root,
             "local/rtcn_demo",
@@ -106,14 +110,14 @@ def run_demo(config: DemoConfig) -> Path:
             overrides=[
                 f"--dataset.eval_split={1 / config.episodes}",
                 f"--eval_steps={max(1, config.train_steps // 3)}",
-                f"--log_freq={max(1, config.train_steps // 6)}",
+                f"--log_freq={log_freq}",
                 f"--save_freq={config.train_steps}",
                 "--num_workers=0",
             ],
             quiet=True,
         )
         print(
-            f"[4/6] cross-robot eval of the shipped policy on each arm's first new episode, {' and '.join(config.targets)} imitating"
+            f"[4/5] cross-robot eval of the shipped policy on each arm's first new episode, {' and '.join(config.targets)} imitating"
         )
         firsts = sorted({robot: ep for ep, robot in reversed(list(enumerate(read_index(root).robots)))}.values())
         shipped = run_eval(
@@ -126,17 +130,8 @@ def run_demo(config: DemoConfig) -> Path:
                 workers=config.workers,
             )
         )
-        print(
-            f"[5/6] cross-robot eval of the smoke-trained policy on {config.robots[0]}'s held-out episode, Sawyer imitating"
-        )
-        # One pair: the eval path of a freshly trained policy runs (its numbers mean nothing after a smoke run).
-        metrics = run_eval(
-            CrossRobotEvalConfig(
-                policy=run_dir, root=root, out=out / "eval", sources=config.robots[:1], targets=["Sawyer"]
-            )
-        )
-        print("[6/6] writing the report")
-        write_report(config, out, root, replay, shipped, metrics)
+        print("[5/5] writing the report")
+        write_report(config, out, root, replay, shipped, read_train_log(run_dir / LOG_FILE, log_freq))
     report = out / "report.md"
     print(f"report: {report}")
     return report
@@ -161,10 +156,10 @@ def imitation_summary(metrics: EvalMetrics) -> str:
     return f"{table}\n\nImitation / floor (means): {overall.imitation_over_floor:.2f}."
 
 
-def write_report(
-    config: DemoConfig, out: Path, root: Path, replay: dict, shipped: EvalMetrics, metrics: EvalMetrics
-) -> None:
+def write_report(config: DemoConfig, out: Path, root: Path, replay: dict, shipped: EvalMetrics, curves: Curves) -> None:
     sheet = contact_sheet(root, out / "contact_sheet.png")
+    losses = plot_loss_curves(curves, out / "train_losses.png")
+    train_loss, held_out_loss = curves["train/loss"][1], curves["eval/loss"][1]
     collection = read_collection(root)
     err = replay["tracking_error_cm"]
     tracking = markdown_table(
@@ -202,11 +197,15 @@ p95 {err["p95"]:.2f} cm, max {err["max"]:.2f} cm. Video: `{Path(replay["video"])
 Report with the source x target heatmap, predicted vs true paths and the video of robot B following robot A:
 [eval_pretrained/report.md](eval_pretrained/report.md).
 
-## Smoke training and its cross-robot eval
-lerobot-train run: `train/` (log: `train/train.log`), {config.train_steps} steps: it shows the training path
-runs, not how well a trained policy does. The eval report, with the source x target imitation-error heatmap,
-loss curves, predicted vs true paths, embedding plots and the side-by-side video: [eval/report.md](eval/report.md)
-(metrics: `eval/metrics.json`, {len(metrics.pairs)} source-target pairs).
+## Smoke training
+lerobot-train run: `train/` (log: `train/train.log`), {config.train_steps} steps of batch {config.batch_size} on
+every arm's episodes but the last, which it holds out: training loss {train_loss[0]:.3f} -> {train_loss[-1]:.3f},
+held-out loss {held_out_loss[0]:.3f} -> {held_out_loss[-1]:.3f}. It shows the training path runs, not how well
+a trained policy does (the shipped policy above is that).
+
+![losses]({losses.name})
+
+Its checkpoint evaluates like any other: `rtcn eval --policy {out / "train"} --root {root} --out {out / "eval"}`.
 """
     )
 
