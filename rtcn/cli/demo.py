@@ -36,14 +36,14 @@ class DemoConfig:
     out: Path = Path("outputs/demo")
     robots: list[str] = field(default_factory=lambda: list(ROBOTS))  # the first one's episode 0 is replayed
     episodes: int = 2  # per robot
-    frames: int = 30
+    frames: int = 25
     image_size: int = 128  # as the shipped policy's training data (it resizes to its own 64 px)
     # Robot B for the shipped policy's imitation: the arm with the most controller lag (every target costs
     # replays per source episode; the eval is the demo's longest stage).
     targets: list[str] = field(default_factory=lambda: ["Sawyer"])
     workers: int = 2  # collection and eval processes
     seed: int = 2026  # not the shipped policy's training seed: every episode is new to it
-    train_steps: int = 40
+    train_steps: int = 20
     batch_size: int = 8
 
 
@@ -109,7 +109,7 @@ def run_demo(config: DemoConfig) -> Path:
             batch_size=config.batch_size,
             overrides=[
                 f"--dataset.eval_split={1 / config.episodes}",
-                f"--eval_steps={max(1, config.train_steps // 3)}",
+                f"--eval_steps={max(1, config.train_steps // 2)}",
                 f"--log_freq={log_freq}",
                 f"--save_freq={config.train_steps}",
                 "--num_workers=0",
