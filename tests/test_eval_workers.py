@@ -25,9 +25,24 @@ def _eval(root: Path, out: Path, workers: int) -> dict:
     return json.loads((out / METRICS_FILE).read_text())
 
 
-def test_two_workers_write_the_numbers_of_one(tiny_dataset, tmp_path):
+def test_two_workers_write_the_numbers_of_one_and_hand_their_floors_to_the_cache(tiny_dataset, tmp_path):
+    """`--workers 2` writes the numbers of `--workers 1`, bit for bit; and each worker starts from the cache's
+    floors and returns those it replayed: a second run on the same cache replays none, as `rtcn compare`'s runs
+    after the first do in one process."""
     _, root = tiny_dataset
-    one, two = (_eval(root, tmp_path / f"w{n}", n) for n in (1, 2))
+    one = _eval(root, tmp_path / "w1", 1)
+    cfg = CrossRobotEvalConfig(
+        policy=str(DEFAULT_POLICY),
+        baseline_policy=str(DEFAULT_POLICY),
+        root=root,
+        out=tmp_path / "w2",
+        episodes=[int(e) for e in EPISODES],
+        targets=TARGETS,
+        workers=2,
+    )
+    floors = FloorCache()
+    first = run_eval(cfg, floors)  # what `rtcn eval` runs, with a cache this test keeps
+    two = json.loads((cfg.out / METRICS_FILE).read_text())
     assert (one["config"]["workers"], two["config"]["workers"]) == (1, 2)
     del one["config"], two["config"]  # the flags as given: the worker count, and the out folder
     assert len(two["pairs"]) == len(EPISODES) * len(TARGETS)
@@ -35,21 +50,13 @@ def test_two_workers_write_the_numbers_of_one(tiny_dataset, tmp_path):
     # Exact equality of every number (floats compared bit for bit), not approximate.
     assert json.dumps(two, sort_keys=True) == json.dumps(one, sort_keys=True)
 
-
-def test_workers_hand_their_floors_to_the_shared_cache(tiny_dataset, tmp_path):
-    """Each worker starts from the cache's floors and returns those it replayed: a second run on the same
-    cache replays none, as `rtcn compare`'s runs after the first do in one process."""
-    _, root = tiny_dataset
-    cfg = CrossRobotEvalConfig(
-        policy=str(DEFAULT_POLICY), root=root, out=tmp_path / "a", episodes=[0, 1], targets=["Sawyer"], workers=2
-    )
-    floors = FloorCache()
-    first = run_eval(cfg, floors)
-    assert floors.replays == len(floors) == 2 * 2  # two pairs, each a floor at the arm's lead and at lead 0
-    cfg.out = tmp_path / "b"
-    second = run_eval(cfg, floors)
-    assert floors.replays == 4
-    assert second.aggregate.overall.floor_cm == first.aggregate.overall.floor_cm
+    pairs = len(EPISODES) * len(TARGETS)
+    assert floors.replays == len(floors) == 2 * pairs  # each pair a floor at the arm's lead and at lead 0
+    # Again in two workers (one episode each), on floors the first run replayed: none is replayed.
+    cfg.out, cfg.baseline_policy, cfg.episodes, cfg.targets = tmp_path / "again", None, [0, 1], ["Sawyer"]
+    again = run_eval(cfg, floors)
+    assert floors.replays == 2 * pairs
+    assert again.aggregate.by_pair["Panda->Sawyer"].floor_cm == first.aggregate.by_pair["Panda->Sawyer"].floor_cm
 
 
 @pytest.mark.parametrize("workers", ["0", "-2"])

@@ -174,6 +174,24 @@ def test_pooled_simulator_replays_bit_for_bit_like_a_new_one():
     assert np.array_equal(pooled.images["front"], fresh.images["front"])
 
 
+def test_a_camera_pool_replays_unrendered_on_its_rendered_simulator_with_the_same_numbers():
+    """The eval's pool has the imitation's cameras: its unrendered replays (floors, baselines) run on the same
+    simulator with the cameras off, and give a camera-less simulator's path bit for bit; a rendered replay
+    after them still equals a new simulator's, images included."""
+    line = np.linspace([-0.15, -0.1, 1.0], [0.0, 0.1, 1.1], 12)
+    other = np.linspace([0.0, 0.15, 0.95], [-0.2, -0.15, 1.15], 12)
+    robot = "Sawyer"
+    unrendered = replay_trajectory(robot, other, cameras=[], image_size=64)
+    rendered = replay_trajectory(robot, line, cameras=["front"], image_size=32)
+    with SimPool(["front"], 32) as pool:
+        pooled_unrendered = replay_trajectory(robot, other, cameras=[], image_size=64, pool=pool)
+        pooled_rendered = replay_trajectory(robot, line, cameras=["front"], image_size=32, pool=pool)
+        assert len(pool) == 1 and pooled_unrendered.images == {}
+    assert np.array_equal(pooled_unrendered.achieved, unrendered.achieved)
+    assert np.array_equal(pooled_rendered.achieved, rendered.achieved)
+    assert np.array_equal(pooled_rendered.images["front"], rendered.images["front"])
+
+
 def test_sawyer_turns_its_base_joint():
     """Sawyer's joint 0 turns when the target is sideways: its link 0 rested on its base's collision mesh,
     and the friction of that contact held the joint still under full torque (rtcn.sim.env's

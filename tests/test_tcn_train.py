@@ -202,10 +202,12 @@ def test_rtcn_train_defaults_are_the_readme_command(two_episode_dataset, tmp_pat
 
 def test_rtcn_train_end_to_end_logs_the_exact_command_it_ran(two_episode_dataset, tmp_path, capsys):
     """A tiny `rtcn train` through the CLI: lerobot-train runs, train.log's first line is the command (as
-    lerobot-train's own train_config.json confirms it ran), and the checkpoint loads."""
+    lerobot-train's own train_config.json confirms it ran), and the checkpoint loads. One loader worker: the
+    suite's one lerobot-train run that loads in a worker process (each costs seconds to spawn)."""
     repo_id, root = two_episode_dataset
     out = tmp_path / "run"
     argv = ["train", "--root", str(root), "--out", str(out), "--steps", "2", "--batch-size", "4", "--eval-every", "1"]
+    argv += ["--num-workers", "1"]
     assert rtcn_main(argv) == 0
     assert f"checkpoints in {out / 'checkpoints'}; log in {out / 'train.log'}" in capsys.readouterr().out
     expected = [
@@ -223,12 +225,12 @@ def test_rtcn_train_end_to_end_logs_the_exact_command_it_ran(two_episode_dataset
         "--eval_steps=1",
         "--save_freq=1",
         "--log_freq=1",
-        "--num_workers=2",
+        "--num_workers=1",
     ]
     assert (out / "train.log").read_text().splitlines()[0] == f"$ {shlex.join(expected)}"
     ran = json.loads((out / "checkpoints" / "last" / "pretrained_model" / "train_config.json").read_text())
     assert (ran["steps"], ran["batch_size"], ran["eval_steps"], ran["save_freq"], ran["log_freq"]) == (2, 4, 1, 1, 1)
-    assert (ran["num_workers"], ran["output_dir"], ran["policy"]["device"]) == (2, str(out), "cpu")
+    assert (ran["num_workers"], ran["output_dir"], ran["policy"]["device"]) == (1, str(out), "cpu")
     assert (ran["dataset"]["repo_id"], ran["dataset"]["root"], ran["dataset"]["eval_split"]) == (
         repo_id,
         str(root),

@@ -207,10 +207,14 @@ class _EvalContext(_EvalPlan):
     runner: TCNRunner
     baseline_runner: TCNRunner | None
     floors: FloorCache
-    sims: SimPool = field(default_factory=SimPool)  # one simulator per target and camera set, reset per replay
+    # One simulator per target, with the imitation's cameras (off for the unrendered replays), reset per replay.
+    sims: SimPool = field(init=False)
     # (target, point) -> B's unrendered replay of that one point held, at the longest length asked for so far.
     held: dict[tuple, np.ndarray] = field(default_factory=dict)
     reader: EpisodeReader | None = None  # this process's reader of the source episodes, made on first use
+
+    def __post_init__(self) -> None:
+        self.sims = SimPool(self.cameras, self.render_size)
 
     def episode(self, ep_index: int) -> Episode:
         if self.reader is None:

@@ -44,17 +44,24 @@ class SimPool:
 
     Building a robosuite environment costs 1-4 s, as long as an unrendered 60-frame replay; an eval replays
     every target several times. A reset arm replays a path bit for bit as a new one does
-    (tests/test_replay.py checks it), so the pool changes no number, only the time.
+    (tests/test_replay.py checks it), so the pool changes no number, only the time. With `cameras` (and
+    their `image_size`) the pool's rendered simulators also serve the unrendered replays, with their cameras
+    off (ArmSim.cameras_off: the same physics), instead of a second simulator per arm.
     """
 
-    def __init__(self) -> None:
+    def __init__(self, cameras: list[str] | None = None, image_size: int = 0) -> None:
         self._sims: dict[tuple, ArmSim] = {}
+        self._cameras, self._image_size = list(cameras or []), image_size
 
     def __len__(self) -> int:
         return len(self._sims)
 
     @contextmanager
     def sim(self, robot: str, cameras: list[str], image_size: int, fps: int, kp: float) -> Iterator[ArmSim]:
+        if not cameras and self._cameras:
+            with self.sim(robot, self._cameras, self._image_size, fps, kp) as sim, sim.cameras_off():
+                yield sim
+            return
         key = (robot, tuple(cameras), image_size, fps, kp)
         if key in self._sims:
             self._sims[key].reset()
