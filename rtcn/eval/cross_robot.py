@@ -253,7 +253,7 @@ class _EvalContext(_EvalPlan):
             path,
             gripper,
             cameras,
-            self.render_size if render else self.index.image_size,
+            self.render_size,  # unrendered, the pool's simulator with its cameras off
             fps=self.index.fps,
             lead=self.leads[robot],
             pool=self.sims,
@@ -264,7 +264,7 @@ class _EvalContext(_EvalPlan):
         policy, so from the (maybe shared) cache."""
         lead = self.leads[target] if compensated else 0.0
         key = FloorKey.of(self.index.repo_id, episode, target, self.index.fps, self.gripper_cmd, lead, true)
-        return self.floors.achieved(key, true, self.index.image_size, pool=self.sims)
+        return self.floors.achieved(key, true, self.render_size, pool=self.sims)
 
 
 @dataclass

@@ -90,11 +90,11 @@ class RtcnTable(ManipulationEnv):
 
 
 def exclude_base_contacts(robot_model) -> None:
-    """Exclude contacts between the arm's static bodies (base, mount) and its first moving link. MuJoCo filters parent-child contacts only between moving bodies, and robosuite's
-    Sawyer link 0 rests on its base's collision mesh: the friction of that contact held joint 0 still under
-    full torque, so Sawyer reached sideways with its other joints and lagged centimetres behind on some
-    paths (robosuite fixed the same for Jaco in ARISE-Initiative/robosuite#235). Arms without such a
-    contact behave exactly as before."""
+    """Exclude contacts between the arm's static bodies (base, mount) and its first moving link. MuJoCo filters
+    parent-child contacts only between moving bodies, and robosuite's Sawyer link 0 rests on its base's
+    collision mesh: the friction of that contact held joint 0 still under full torque, so Sawyer reached
+    sideways with its other joints and lagged centimetres behind on some paths (robosuite fixed the same for
+    Jaco in ARISE-Initiative/robosuite#235). Arms without such a contact behave exactly as before."""
     pairs: list[tuple[str, str]] = []
 
     def walk(body, static: list[str]) -> None:

@@ -1,10 +1,10 @@
 """The `tcn` policy: per-frame TCN embeddings -> world-frame end-effector position, trained in lerobot-train.
 
-Training batches carry, for every camera, the frames at `config.frame_offsets`
-(B, K, 3, H, W) with `<key>_is_pad` masks (B, K); a single-frame config gets (B, 3, H, W) and no masks. Each frame is embedded on its own; the time-contrastive
-loss compares embeddings and the regression head predicts the (normalised) targets of every real moment
-from the embeddings of the cameras present. At inference a batch holds one frame per camera
-(B, 3, H, W), any subset of the policy's cameras; the prediction is returned in metres.
+Training batches carry, for every camera, the frames at `config.frame_offsets` (B, K, 3, H, W) with `<key>_is_pad`
+masks (B, K); a single-frame config gets (B, 3, H, W) and no masks. Each frame is embedded on its own; the
+time-contrastive loss compares embeddings and the regression head predicts the (normalised) targets of every real
+moment from the embeddings of the cameras present. At inference a batch holds one frame per camera (B, 3, H, W), any
+subset of the policy's cameras; the prediction is returned in metres.
 """
 
 from collections.abc import Mapping
