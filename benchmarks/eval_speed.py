@@ -1,11 +1,12 @@
 """Cross-robot eval speed: a git ref's `rtcn eval` against the working tree's, same data, same machine, one run.
 
     python benchmarks/eval_speed.py --root DATASET --policy CKPT --episodes 0 1 [--ref REF] [--targets ROBOT ...] \
-        [--workers 1 2] [--title T]
+        [--workers default 1 2] [--title T]
 
 The ref is checked out with `git worktree` into a temporary folder and its `rtcn eval` runs with PYTHONPATH
 pointing there (the same venv); then the working tree's, with the same arguments, once per `--workers` value
-(the ref runs in one process: older code has no such flag). Each is timed from process start to exit. The table
+(the ref runs in one process: older code has no such flag); `default` runs it without the flag, as a user
+would, and the row names the count the tree chose. Each is timed from process start to exit. The table
 gives pairs (episode x target) per minute of each, the speed-up over the ref, and whether every number its
 metrics.json shares with the ref's is identical (paths and the config aside).
 """
@@ -23,14 +24,16 @@ from git_ref import REPO, checkout, timed_rtcn
 from results import markdown_table, write_section
 
 TITLE = "Eval speed: previous code vs this tree"
+DEFAULT = "default"  # a --workers value: the tree's own default (no flag)
 IGNORED = {"config", "outputs", "dataset", "policy", "baseline_policy"}  # paths and settings, not measurements
 
 
-def run_eval(code: Path, args: argparse.Namespace, out: Path, workers: int | None = None) -> float:
-    """Wall seconds of one `rtcn eval` from the code at `code` (process start to exit); `--workers` if given."""
+def run_eval(code: Path, args: argparse.Namespace, out: Path, workers: str = DEFAULT) -> float:
+    """Wall seconds of one `rtcn eval` from the code at `code` (process start to exit); `--workers` unless
+    `DEFAULT`."""
     cmd = ["eval", "--policy", str(args.policy), "--root", str(args.root), "--out", str(out)]
     cmd += ["--episodes", *map(str, args.episodes), "--targets", *args.targets]
-    return timed_rtcn(code, cmd + ([] if workers is None else ["--workers", str(workers)]))
+    return timed_rtcn(code, cmd + ([] if workers == DEFAULT else ["--workers", workers]))
 
 
 def differences(old: object, new: object, where: str = "") -> list[str]:
@@ -65,7 +68,10 @@ def main() -> None:
     parser.add_argument("--targets", nargs="+", default=["Panda", "Sawyer", "IIWA", "Jaco"])
     parser.add_argument("--ref", default="HEAD", help="the git ref of the previous code")
     parser.add_argument(
-        "--workers", type=int, nargs="+", default=[1], help="this tree's `rtcn eval --workers`, a run each"
+        "--workers",
+        nargs="+",
+        default=[DEFAULT],
+        help=f"this tree's `rtcn eval --workers`, a run each; `{DEFAULT}`: without the flag",
     )
     parser.add_argument("--title", default=TITLE, help="the docs/RESULTS.md section to write")
     args = parser.parse_args()
@@ -74,11 +80,13 @@ def main() -> None:
     with tempfile.TemporaryDirectory(prefix="rtcn_eval_speed_") as tmp, checkout(args.ref) as (old_code, commit):
         old_s = run_eval(old_code, args, Path(tmp) / "old")
         old = json.loads((Path(tmp) / "old" / "metrics.json").read_text())
-        runs = {}  # workers -> (wall seconds, metrics.json)
+        runs = {}  # workers (as the table names them) -> (wall seconds, metrics.json)
         for workers in args.workers:
             out = Path(tmp) / f"new_w{workers}"
             seconds = run_eval(REPO, args, out, workers)
-            runs[workers] = seconds, json.loads((out / "metrics.json").read_text())
+            metrics = json.loads((out / "metrics.json").read_text())
+            ran = metrics["config"]["workers"]
+            runs[f"{DEFAULT} ({ran})" if workers == DEFAULT else workers] = seconds, metrics
     differing = changed_fields(differences(old, runs[args.workers[0]][1]))
     rows = [[f"`{args.ref}` ({commit})", "1", f"{old_s:.0f}", f"{pairs / old_s * 60:.2f}", "1.00x", "(the ref)"]]
     for workers, (seconds, new) in runs.items():
@@ -95,7 +103,7 @@ def main() -> None:
     )
     body = (
         f"`rtcn eval` of `{args.policy.name}` on {len(args.episodes)} episodes x {len(args.targets)} targets "
-        f"({pairs} pairs), default settings but `--workers`, timed from start to exit on this machine "
+        f"({pairs} pairs), default settings but where `--workers` is given, timed from start to exit on this machine "
         f"({os.cpu_count()} cores). The last column compares every number of the run's metrics.json with the "
         f"ref's{among}.\n\n"
         + markdown_table(

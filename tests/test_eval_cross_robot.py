@@ -144,7 +144,13 @@ def test_lerobot_eval_agrees_with_rtcn_eval(checkpoint, tiny_dataset, tmp_path):
 
     def panda_on_sawyer(out: str, **settings) -> EvalMetrics:
         config = CrossRobotEvalConfig(
-            policy=checkpoint, root=root, out=tmp_path / out, repo_id=repo_id, sources=["Panda"], targets=["Sawyer"]
+            policy=checkpoint,
+            root=root,
+            out=tmp_path / out,
+            repo_id=repo_id,
+            sources=["Panda"],
+            targets=["Sawyer"],
+            workers=1,
         )
         return run_eval(dataclasses.replace(config, lead=0.0, **settings))
 
@@ -284,7 +290,7 @@ def test_same_dataset_compares_the_recorded_stats():
 
 def test_holdout_robot_gets_its_own_table(tiny_dataset, checkpoint, tmp_path):
     repo_id, root = tiny_dataset
-    cfg = CrossRobotEvalConfig(policy=checkpoint, root=root, out=tmp_path, repo_id=repo_id, targets=["Jaco"])
+    cfg = CrossRobotEvalConfig(policy=checkpoint, root=root, out=tmp_path, repo_id=repo_id, targets=["Jaco"], workers=1)
     cfg.holdout_robot = "Jaco"
     m = run_eval(cfg)
     assert m.holdout == Holdout(robot="Jaco", robot_seen_in_training=True)

@@ -2,12 +2,13 @@
 for bit, and the floors the workers replay reach the (shared) floor cache."""
 
 import json
+import os
 from pathlib import Path
 
 import pytest
 
 from rtcn.cli.main import main as rtcn_main
-from rtcn.eval.cross_robot import METRICS_FILE, CrossRobotEvalConfig, run_eval
+from rtcn.eval.cross_robot import AUTO_WORKERS, METRICS_FILE, CrossRobotEvalConfig, run_eval, worker_count
 from rtcn.eval.floor_cache import FloorCache
 from rtcn.pretrained import DEFAULT_POLICY
 
@@ -57,6 +58,13 @@ def test_two_workers_write_the_numbers_of_one_and_hand_their_floors_to_the_cache
     again = run_eval(cfg, floors)
     assert floors.replays == 2 * pairs
     assert again.aggregate.by_pair["Panda->Sawyer"].floor_cm == first.aggregate.by_pair["Panda->Sawyer"].floor_cm
+
+
+def test_unset_workers_is_one_per_core_up_to_the_cap_and_never_more_than_the_episodes():
+    cores = len(os.sched_getaffinity(0))  # the cores this process may run on, not the machine's count
+    assert worker_count(None, 100) == min(cores, AUTO_WORKERS)
+    assert worker_count(None, 1) == 1
+    assert worker_count(3, 2) == 2 and worker_count(3, 100) == 3
 
 
 @pytest.mark.parametrize("workers", ["0", "-2"])

@@ -43,7 +43,7 @@ def eval_metrics(run_dir: Path, tiny_dataset, tmp_path_factory) -> Path:
     """The metrics.json a real `rtcn eval` of the run wrote (two source episodes, one target)."""
     out = tmp_path_factory.mktemp("card_eval") / "eval"
     argv = ["eval", "--policy", str(run_dir), "--root", str(tiny_dataset[1]), "--out", str(out)]
-    assert main([*argv, "--episodes", "0", "1", "--targets", "Panda"]) == 0  # smoothed at the default 2 Hz
+    assert main([*argv, "--episodes", "0", "1", "--targets", "Panda", "--workers", "1"]) == 0  # smoothed at 2 Hz
     return out / "metrics.json"
 
 

@@ -110,7 +110,7 @@ def test_train_on_a_split_then_eval_on_the_merge(edited, tmp_path) -> None:
     argv = ["train", "--root", str(edited["first"]), "--out", str(run), "--steps", "1", "--batch-size", "2"]
     assert main([*argv, "--eval-split", "0", "--num-workers", "0"]) == 0
     unseen = len(read_index(edited["second"]).robots)
-    argv = ["eval", "--policy", str(run), "--root", str(edited["merged"]), "--targets", "Panda"]
+    argv = ["eval", "--policy", str(run), "--root", str(edited["merged"]), "--targets", "Panda", "--workers", "1"]
     assert main([*argv, "--out", str(tmp_path / "held_out")]) == 0
     metrics = EvalMetrics.load(tmp_path / "held_out" / "metrics.json")
     assert metrics.evaluated_episodes == list(range(unseen)) and metrics.episodes_seen_in_training == []

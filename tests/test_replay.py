@@ -192,6 +192,19 @@ def test_a_camera_pool_replays_unrendered_on_its_rendered_simulator_with_the_sam
     assert np.array_equal(pooled_rendered.images["front"], rendered.images["front"])
 
 
+def test_without_reflections_the_arm_moves_the_same_and_a_few_pixels_change():
+    """The eval renders robot B without MuJoCo's planar reflections (SimPool(reflections=False), ArmSim's: a
+    second, mirrored drawing of the scene): the same physics bit for bit, a picture differing on a few
+    percent of the pixels."""
+    line = np.linspace([-0.15, -0.1, 1.0], [0.0, 0.1, 1.1], 6)
+    reflected = replay_trajectory("Panda", line, cameras=["front"], image_size=32)
+    with SimPool(["front"], 32, reflections=False) as pool:
+        plain = replay_trajectory("Panda", line, cameras=["front"], image_size=32, pool=pool)
+    assert np.array_equal(plain.achieved, reflected.achieved)
+    changed = (plain.images["front"] != reflected.images["front"]).any(axis=-1).mean()
+    assert 0 < changed < 0.05, changed
+
+
 def test_sawyer_turns_its_base_joint():
     """Sawyer's joint 0 turns when the target is sideways: its link 0 rested on its base's collision mesh,
     and the friction of that contact held the joint still under full torque (rtcn.sim.env's

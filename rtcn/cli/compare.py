@@ -16,7 +16,8 @@ import argparse
 import time
 from pathlib import Path
 
-from rtcn.cli.flags import OUT_HELP, WORKERS_HELP, add_command, add_dataset_flags, add_lead_flag
+from rtcn.cli.eval import WORKERS_HELP
+from rtcn.cli.flags import OUT_HELP, add_command, add_dataset_flags, add_lead_flag
 from rtcn.data.index import check_robots
 from rtcn.errors import RtcnError
 from rtcn.eval.compare import comparison_table
@@ -58,7 +59,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--targets", nargs="+", default=list(ROBOTS), metavar="ROBOT", help="target robots that imitate")
     p.add_argument("--device", default="cpu", help="torch device for the policies")
-    p.add_argument("--workers", type=int, default=1, metavar="N", help=f"every run's eval: {WORKERS_HELP}")
+    p.add_argument("--workers", type=int, default=None, metavar="N", help=f"every run's eval: {WORKERS_HELP}")
     add_lead_flag(p)
     p.set_defaults(func=handle_compare)
 

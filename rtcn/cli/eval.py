@@ -7,14 +7,17 @@ from rtcn.cli.flags import (
     OUT_HELP,
     REPO_ID_HELP,
     ROOT_HELP,
-    WORKERS_HELP,
     add_command,
     add_config_flags,
     config_from_args,
 )
-from rtcn.eval.cross_robot import METRICS_FILE, CrossRobotEvalConfig, run_eval
+from rtcn.eval.cross_robot import AUTO_WORKERS, METRICS_FILE, CrossRobotEvalConfig, run_eval
 from rtcn.robots import ROBOTS
 
+WORKERS_HELP = (
+    "processes the source episodes are spread over (at most one per episode), each with its own policy copy and "
+    f"simulators; unset: one per CPU core, at most {AUTO_WORKERS}; the numbers are the same for any count"
+)
 CHECKPOINT_HELP = "a run folder, checkpoints/<step>, its pretrained_model/, or a Hub model repo id USER/NAME"
 
 

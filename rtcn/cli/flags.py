@@ -25,11 +25,6 @@ LEAD_HELP = (
     "interpolated, the path's end held); unset: each arm's measured lead (rtcn.sim.lead); 0: off"
 )
 
-WORKERS_HELP = (
-    "processes the source episodes are spread over (at most one per episode), each with its own policy copy and "
-    "simulators; the numbers are the same for any count"
-)
-
 
 class DefaultsHelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
     """Every flag's default in --help, but for an unset (None) default: "(default: None)" would be a second,

@@ -9,16 +9,17 @@ Every replay on B, the imitation, the floor and the baselines' alike, is command
 its path (rtcn.sim.lead: B's measured controller lag by default), so imitation / floor compares like with
 like; the floor at lead 0 is reported beside it, and every error is measured against A's recorded path.
 
-With `workers` > 1 the source episodes (each with all its targets) are spread over that many processes, each
-with its own policy copy and simulators; their results are merged in episode order, so metrics.json is the
-same as from one process.
+With several workers (by default one per CPU core, at most AUTO_WORKERS) the source episodes (each with all
+its targets) are spread over that many processes, each with its own policy copy and simulators; their results
+are merged in episode order, so metrics.json is the same as from one process.
 """
 
 import multiprocessing as mp
+import os
 import queue
 from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field, fields, replace
 from multiprocessing.queues import Queue
 from pathlib import Path
 
@@ -67,6 +68,9 @@ from rtcn.sim.lead import resolve_lead
 from rtcn.sim.replay import ReplayResult, SimPool, replay_trajectory
 
 METRICS_FILE = "metrics.json"
+# Unset --workers: one process per CPU core up to this many (each holds a policy copy and a simulator per
+# target arm); more with --workers N.
+AUTO_WORKERS = 4
 
 
 @dataclass
@@ -88,9 +92,9 @@ class CrossRobotEvalConfig:
     # measured controller lag; 0: the path as it is (uncompensated).
     lead: float | None = None
     device: str = "cpu"
-    # Processes the source episodes are spread over (each with its own policy copy and simulators); the
-    # numbers do not depend on it.
-    workers: int = 1
+    # Processes the source episodes are spread over (each with its own policy copy and simulators); None: one
+    # per CPU core, at most AUTO_WORKERS; never more than the episodes. The numbers do not depend on it.
+    workers: int | None = None
 
 
 def source_robots(cfg: CrossRobotEvalConfig) -> list[str]:
@@ -214,7 +218,8 @@ class _EvalContext(_EvalPlan):
     reader: EpisodeReader | None = None  # this process's reader of the source episodes, made on first use
 
     def __post_init__(self) -> None:
-        self.sims = SimPool(self.cameras, self.render_size)
+        # Without reflections, robot B's video costs 38% less to render (ArmSim; docs/eval.md).
+        self.sims = SimPool(self.cameras, self.render_size, reflections=False)
 
     def episode(self, ep_index: int) -> Episode:
         if self.reader is None:
@@ -431,6 +436,13 @@ def _drain(pairs_done: Queue, progress: tqdm) -> None:
         progress.update()
 
 
+def worker_count(requested: int | None, episodes: int) -> int:
+    """The eval's processes: `requested`, or one per CPU core this process may run on, at most AUTO_WORKERS;
+    never more than the source episodes (a worker's unit)."""
+    cores = len(os.sched_getaffinity(0))
+    return min(requested or min(cores, AUTO_WORKERS), episodes)
+
+
 def render_size(policy_size: int, recorded_size: int) -> int:
     """The imitation's render side: the policy's input size (0: it reads frames as recorded), at most the
     recorded one."""
@@ -444,7 +456,8 @@ def _prepare(
     index = read_index(cfg.root, cfg.repo_id)
     source_robots(cfg)  # bad robot names, cutoffs, leads and worker counts fail before the slow checkpoint load
     check_cutoff(index.fps, cfg.smoothing_hz)
-    check_positive("--workers", cfg.workers)
+    if cfg.workers is not None:
+        check_positive("--workers", cfg.workers)
     leads = {target: resolve_lead(target, index.fps, cfg.lead) for target in cfg.targets}
     main, runner = load_checkpoint(cfg.policy, cfg.device)
     baseline, baseline_runner = (
@@ -487,7 +500,7 @@ def evaluate(cfg: CrossRobotEvalConfig, floors: FloorCache | None = None) -> tup
     episode_records, pair_records, predictions = [], [], []
     tally = _Tally()
     progress = tqdm(total=len(episodes) * len(cfg.targets), desc="eval (episode x target)", unit="pair")
-    workers = min(cfg.workers, len(episodes))
+    workers = worker_count(cfg.workers, len(episodes))
     with ctx.sims:  # the simulators close when the last pair is done, or on an error
         if workers > 1:
             outcomes = _in_workers(ctx, episodes, workers, progress)
@@ -506,7 +519,7 @@ def evaluate(cfg: CrossRobotEvalConfig, floors: FloorCache | None = None) -> tup
     index, trained = ctx.index, ctx.trained
     sources = sorted({index.robots[ep] for ep in episodes}, key=ROBOTS.index)
     metrics = EvalMetrics(
-        config={k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(cfg).items()},
+        config={k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(replace(cfg, workers=workers)).items()},
         dataset=DatasetRecord.of(index),
         policy=_policy_record(main, ctx),
         baseline_policy=None if baseline is None else str(baseline.path),

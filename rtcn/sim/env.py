@@ -131,6 +131,8 @@ class ArmSim:
 
     `appearance="silhouette"` draws the arm as its segmentation mask in one flat colour (ROBOT_APPEARANCES);
     `gripper` puts another of rtcn.robots.GRIPPERS on the arm (None: its own), as `collect --grippers mixed` does.
+    `reflections=False` turns off MuJoCo's planar reflections, which draw the scene a second time mirrored:
+    38% of a render on the software renderer, for about 2% of the pixels (docs/eval.md).
     """
 
     def __init__(
@@ -143,6 +145,7 @@ class ArmSim:
         render: bool = True,
         appearance: str = "rendered",
         gripper: str | None = None,
+        reflections: bool = True,
     ):
         check_choice("robot", robot, ROBOTS)
         check_choice("robot appearance", appearance, ROBOT_APPEARANCES)
@@ -190,6 +193,8 @@ class ArmSim:
         self._grip_range = model.jnt_range[ids].astype(np.float64)
         self.hold_rotvec = self._current_rotvec()
         self._robot_geoms = robot_geom_mask(model._model) if appearance == "silhouette" else None
+        if self.render and not reflections:
+            self.sim._render_context_offscreen.scn.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
 
     @property
     def sim(self):

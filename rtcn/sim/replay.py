@@ -46,12 +46,13 @@ class SimPool:
     every target several times. A reset arm replays a path bit for bit as a new one does
     (tests/test_replay.py checks it), so the pool changes no number, only the time. With `cameras` (and
     their `image_size`) the pool's rendered simulators also serve the unrendered replays, with their cameras
-    off (ArmSim.cameras_off: the same physics), instead of a second simulator per arm.
+    off (ArmSim.cameras_off: the same physics), instead of a second simulator per arm. `reflections` is
+    ArmSim's, for every simulator the pool builds.
     """
 
-    def __init__(self, cameras: list[str] | None = None, image_size: int = 0) -> None:
+    def __init__(self, cameras: list[str] | None = None, image_size: int = 0, reflections: bool = True) -> None:
         self._sims: dict[tuple, ArmSim] = {}
-        self._cameras, self._image_size = list(cameras or []), image_size
+        self._cameras, self._image_size, self._reflections = list(cameras or []), image_size, reflections
 
     def __len__(self) -> int:
         return len(self._sims)
@@ -64,9 +65,12 @@ class SimPool:
             return
         key = (robot, tuple(cameras), image_size, fps, kp)
         if key in self._sims:
-            self._sims[key].reset()
+            # Unrendered: the reset's images are never read (the settle follows, unrendered too), and rendering
+            # them was a tenth of an eval's renders.
+            with self._sims[key].cameras_off():
+                self._sims[key].reset()
         else:
-            self._sims[key] = ArmSim(robot, list(cameras), image_size, fps, kp=kp)
+            self._sims[key] = ArmSim(robot, list(cameras), image_size, fps, kp=kp, reflections=self._reflections)
         yield self._sims[key]
 
     def close(self) -> None:
