@@ -87,7 +87,7 @@ def main() -> None:
             metrics = json.loads((out / "metrics.json").read_text())
             ran = metrics["config"]["workers"]
             runs[f"{DEFAULT} ({ran})" if workers == DEFAULT else workers] = seconds, metrics
-    differing = changed_fields(differences(old, runs[args.workers[0]][1]))
+    differing = changed_fields(differences(old, next(iter(runs.values()))[1]))
     rows = [[f"`{args.ref}` ({commit})", "1", f"{old_s:.0f}", f"{pairs / old_s * 60:.2f}", "1.00x", "(the ref)"]]
     for workers, (seconds, new) in runs.items():
         diffs = differences(old, new)

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from conftest import collect_tiny
 
 from rtcn.policies.tcn.inference import load_tcn
 from rtcn.runs.train import train_command
@@ -23,8 +24,9 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-def test_two_cpu_processes_write_a_checkpoint(tiny_dataset, tmp_path):
-    repo_id, root = tiny_dataset
+def test_two_cpu_processes_write_a_checkpoint(tmp_path):
+    # Its own small collection (this file runs alone, after the rest of the suite): one arm, two cameras.
+    repo_id, root = collect_tiny(tmp_path / "dataset", "local/rtcn_accelerate", robots=["Panda"], episodes=2, frames=6)
     out = tmp_path / "run"
     argv = train_command(root, repo_id, out, steps=2, batch_size=2, overrides=["--num_workers=0", "--log_freq=1"])
     # Everything on the loopback interface, one torch thread per process: two processes share the cores.

@@ -218,7 +218,7 @@ class _EvalContext(_EvalPlan):
     reader: EpisodeReader | None = None  # this process's reader of the source episodes, made on first use
 
     def __post_init__(self) -> None:
-        # Without reflections, robot B's video costs 38% less to render (ArmSim; docs/eval.md).
+        # Without reflections, robot B's video costs about a third less to render (ArmSim; docs/eval.md).
         self.sims = SimPool(self.cameras, self.render_size, reflections=False)
 
     def episode(self, ep_index: int) -> Episode:

@@ -132,7 +132,8 @@ class ArmSim:
     `appearance="silhouette"` draws the arm as its segmentation mask in one flat colour (ROBOT_APPEARANCES);
     `gripper` puts another of rtcn.robots.GRIPPERS on the arm (None: its own), as `collect --grippers mixed` does.
     `reflections=False` turns off MuJoCo's planar reflections, which draw the scene a second time mirrored:
-    38% of a render on the software renderer, for about 2% of the pixels (docs/eval.md).
+    a quarter to 40% of a render on the software renderer, for about 2% of the pixels (docs/RESULTS.md,
+    "Render cost: planar reflections").
     """
 
     def __init__(
