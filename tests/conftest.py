@@ -39,6 +39,27 @@ from huggingface_hub.utils._paths import DEFAULT_IGNORE_PATTERNS  # noqa: E402
 
 from rtcn.collect import CollectConfig, collect_dataset  # noqa: E402
 
+# `make test` runs the files on two workers, each file whole and in collection order (`--dist loadfile
+# --no-loadscope-reorder`). The longest files (their summed test durations in a run of the suite, longest
+# first) are collected first, so that none starts last and runs on alone while the other worker idles; the
+# other files keep pytest's order after them.
+LONGEST_FILES_FIRST = (
+    "test_collect_faults.py",
+    "test_tcn_train.py",
+    "test_eval_cross_robot.py",
+    "test_tcn_learns.py",
+    "test_lerobot_edit_dataset.py",
+    "test_eval_workers.py",
+    "test_replay.py",
+    "test_hub_policy.py",
+)
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    rank = {name: i for i, name in enumerate(LONGEST_FILES_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))  # stable: each file's own order kept
+
+
 TINY_REPO_ID = "local/rtcn_tiny"
 TINY_FRAMES = 20
 
