@@ -24,7 +24,7 @@ demo: $(VENV)/.installed
 # Two pytest workers, each file on one of them; the two-process accelerate test runs after them, alone: beside
 # another worker its two gloo processes once hung past their time limit.
 test: $(VENV)/.installed
-	$(VENV)/bin/python -m pytest -q -n 2 --dist loadfile --no-loadscope-reorder tests --ignore=tests/test_accelerate.py
+	$(VENV)/bin/python -m pytest -q -n 2 --dist loadfile tests --ignore=tests/test_accelerate.py
 	$(VENV)/bin/python -m pytest -q tests/test_accelerate.py
 
 lint: $(VENV)/.installed

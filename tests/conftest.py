@@ -31,7 +31,6 @@ from typing import Any  # noqa: E402
 
 import httpx  # noqa: E402
 import pytest  # noqa: E402
-from filelock import FileLock  # noqa: E402
 from huggingface_hub import CommitInfo, DatasetCard, RepoUrl  # noqa: E402
 from huggingface_hub.errors import EntryNotFoundError, RepositoryNotFoundError, RevisionNotFoundError  # noqa: E402
 from huggingface_hub.hf_api import GitRefInfo, GitRefs  # noqa: E402
@@ -39,27 +38,6 @@ from huggingface_hub.utils import filter_repo_objects  # noqa: E402
 from huggingface_hub.utils._paths import DEFAULT_IGNORE_PATTERNS  # noqa: E402
 
 from rtcn.collect import CollectConfig, collect_dataset  # noqa: E402
-
-# `make test` runs the files on two workers, each file whole and in collection order (`--dist loadfile
-# --no-loadscope-reorder`). The longest files (their summed test durations in a run of the suite, longest
-# first) are collected first, so that none starts last and runs on alone while the other worker idles; the
-# other files keep pytest's order after them.
-LONGEST_FILES_FIRST = (
-    "test_collect_faults.py",
-    "test_tcn_train.py",
-    "test_eval_cross_robot.py",
-    "test_tcn_learns.py",
-    "test_lerobot_edit_dataset.py",
-    "test_eval_workers.py",
-    "test_replay.py",
-    "test_hub_policy.py",
-)
-
-
-def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
-    rank = {name: i for i, name in enumerate(LONGEST_FILES_FIRST)}
-    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))  # stable: each file's own order kept
-
 
 TINY_REPO_ID = "local/rtcn_tiny"
 TINY_FRAMES = 20
@@ -72,34 +50,18 @@ def collect_tiny(root: Path, repo_id: str = TINY_REPO_ID, **overrides) -> tuple[
     return repo_id, root
 
 
-def collect_shared(tmp_path_factory: pytest.TempPathFactory, name: str, *args, **overrides) -> tuple[str, Path]:
-    """`collect_tiny` once per test run: under pytest-xdist the first worker to ask collects it into the run's
-    temp folder, which every worker shares, and the others wait for it rather than collect their own copy (no
-    test writes into a session dataset; those that change one change a copy)."""
-    base = tmp_path_factory.getbasetemp()
-    if os.environ.get("PYTEST_XDIST_WORKER"):
-        base = base.parent  # the run's folder, above each worker's own
-    folder, done = base / f"shared_{name}", base / f"shared_{name}.done"
-    with FileLock(base / f"shared_{name}.lock"):
-        if not done.is_file():
-            shutil.rmtree(folder, ignore_errors=True)  # a collection a failed worker left half-written
-            collect_tiny(folder / "dataset", *args, **overrides)
-            done.touch()
-    return args[0] if args else TINY_REPO_ID, folder / "dataset"
-
-
 @pytest.fixture(scope="session")
 def tiny_dataset(tmp_path_factory) -> tuple[str, Path]:
     """Every arm (rtcn.robots.ROBOTS, six) x 1 episode x 20 frames, 64 px, cameras front + side, randomized every
     frame."""
-    return collect_shared(tmp_path_factory, "tiny")
+    return collect_tiny(tmp_path_factory.mktemp("tiny") / "dataset")
 
 
 @pytest.fixture(scope="session")
 def two_episode_dataset(tmp_path_factory) -> tuple[str, Path]:
     """Panda x 2 episodes x 20 frames: enough for lerobot-train's per-task eval split to hold one out, and for
     an env to tell its source episodes apart."""
-    return collect_shared(tmp_path_factory, "two", "local/rtcn_two", robots=["Panda"], episodes=2)
+    return collect_tiny(tmp_path_factory.mktemp("two") / "dataset", "local/rtcn_two", robots=["Panda"], episodes=2)
 
 
 def run_lerobot_eval(
