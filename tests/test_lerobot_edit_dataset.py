@@ -10,6 +10,7 @@ on by their content, whatever their new indices.
 
 import json
 import shutil
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -25,11 +26,19 @@ from rtcn.data.layout import COLLECTION_PATH
 from rtcn.data.validate import STATS, stat_agrees, validate_dataset
 from rtcn.eval.metrics_schema import EvalMetrics
 
+# How the editor once died in a clean-clone CI run (1 run in about 10), after its last log line ("Dataset saved
+# to ..."): SIGABRT from a C++ thread still joinable at interpreter exit, inside LeRobot's process.
+EXIT_ABORT = "terminate called without an active exception"
+
 
 def edit(*flags: str) -> None:
-    """`lerobot-edit-dataset FLAGS`; it must succeed."""
+    """`lerobot-edit-dataset FLAGS`; it must succeed. An abort at exit (EXIT_ABORT) is rerun once into a clean
+    output folder; the rerun must exit 0, and every other failure fails at once."""
     cmd = [sys.executable, "-m", "lerobot.scripts.lerobot_edit_dataset", *flags]
     run = subprocess.run(cmd, capture_output=True, text=True)
+    if run.returncode == -signal.SIGABRT and EXIT_ABORT in run.stdout + run.stderr:
+        shutil.rmtree(next(f.split("=", 1)[1] for f in flags if f.startswith("--new_root=")), ignore_errors=True)
+        run = subprocess.run(cmd, capture_output=True, text=True)
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
 
 
