@@ -29,24 +29,18 @@ def measure(robot: str, image_size: int, renders: int) -> dict:
     out = {}
     with ArmSim(robot, ["front", "side"], image_size) as sim:
         flags = sim.sim._render_context_offscreen.scn.flags
-
-        def render(camera: str, reflections: bool, n: int) -> tuple[np.ndarray, float]:
-            flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = int(reflections)
-            start = time.perf_counter()
-            for _ in range(n):
-                image = sim.sim.render(camera_name=camera, width=image_size, height=image_size, depth=False)
-            return image.astype(int), time.perf_counter() - start
-
         for camera in sim.cameras:
-            seconds = {True: 0.0, False: 0.0}
-            for _ in range(2):
+            images, seconds = {}, {True: 0.0, False: 0.0}
+            for _ in range(2):  # in halves, interleaved
                 for reflections in (True, False):
-                    image, took = render(camera, reflections, renders // 2)
-                    seconds[reflections] += took
-                    if reflections:
-                        with_image = image
-                    else:
-                        diff = np.abs(with_image - image).max(axis=-1)
+                    flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = int(reflections)
+                    start = time.perf_counter()
+                    for _ in range(renders // 2):
+                        images[reflections] = sim.sim.render(
+                            camera_name=camera, width=image_size, height=image_size, depth=False
+                        )
+                    seconds[reflections] += time.perf_counter() - start
+            diff = np.abs(images[True].astype(int) - images[False].astype(int)).max(axis=-1)
             out[camera] = {
                 "with_ms": seconds[True] / renders * 1000,
                 "without_ms": seconds[False] / renders * 1000,
