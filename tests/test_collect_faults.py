@@ -8,6 +8,7 @@ meta/rtcn_collection.json and the key order of meta/stats.json differ, by design
 """
 
 import contextlib
+import importlib
 import io
 import json
 import os
@@ -148,17 +149,69 @@ def assert_same_files(root: Path, reference: Path) -> None:
             assert got == want, f"{name} differs from the uninterrupted run's"
 
 
+# The one line LeRobot's torchcodec check leaves (rtcn._torchcodec_once) where torchcodec cannot load: on a
+# machine without FFmpeg 5's libraries, which `make` installs only where it can (.ci/system_packages.sh).
+TORCHCODEC_FALLBACK = (
+    "WARNING:lerobot.utils.import_utils:torchcodec cannot load here (no FFmpeg libraries it supports); "
+    "video decodes with PyAV\n"
+)
+
+
+def torchcodec_loads() -> bool:
+    """Whether torchcodec loads here, checked the way LeRobot does (after PyAV, as rtcn imports it)."""
+    try:
+        importlib.import_module("torchcodec")
+    except (ImportError, OSError, RuntimeError):
+        return False
+    return True
+
+
+def assert_one_progress_bar(run: subprocess.CompletedProcess, episodes: int, torchcodec: bool) -> None:
+    """What a user's screen shows: the progress bar and nothing else (no `Map:` bars from `datasets`, no
+    aggregate bar, no traceback), except, where torchcodec cannot load, its fallback once, as one line."""
+    assert run.returncode == 0, run.stderr
+    assert run.stderr.count(TORCHCODEC_FALLBACK) == (0 if torchcodec else 1), run.stderr
+    rest = run.stderr.replace(TORCHCODEC_FALLBACK, "")
+    for noise in ("Map", "Copy data", "Traceback", "torchcodec", "WARNING"):
+        assert noise not in rest, run.stderr
+    # tqdm writes the rate as frame/s, or s/frame when a loaded machine runs below one frame a second.
+    assert "collect: 100%" in rest and re.search(rf"(frame/s|s/frame), {episodes}/{episodes} episodes\]", rest)
+
+
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory) -> Path:
     root = tmp_path_factory.mktemp("faults") / "reference"
     run = finish(rtcn("collect", "--root", str(root), *PLAN))  # a process of its own: what a user's screen shows
-    assert run.returncode == 0, run.stderr
-    # One progress bar and nothing else: no `Map:` bars from `datasets`, no aggregate bar, no traceback.
-    for noise in ("Map", "Copy data", "Traceback", "torchcodec", "WARNING"):
-        assert noise not in run.stderr, run.stderr
-    # tqdm writes the rate as frame/s, or s/frame when a loaded machine runs below one frame a second.
-    assert "collect: 100%" in run.stderr and re.search(r"(frame/s|s/frame), 4/4 episodes\]", run.stderr)
+    assert_one_progress_bar(run, N_EPISODES, torchcodec=torchcodec_loads())
     return root
+
+
+# Run by Python at start-up from PYTHONPATH: torchcodec's libraries fail to load as they do where FFmpeg is
+# missing (torch loads them with ctypes.CDLL; the error is the dynamic loader's).
+NO_FFMPEG_SITECUSTOMIZE = """
+import ctypes
+
+
+class _CDLL(ctypes.CDLL):
+    def __init__(self, name, *args, **kwargs):
+        if "libtorchcodec" in str(name):
+            raise OSError(f"{name}: libavutil.so.57: cannot open shared object file: No such file or directory")
+        super().__init__(name, *args, **kwargs)
+
+
+ctypes.CDLL = _CDLL
+"""
+
+
+def test_torchcodec_that_cannot_load_is_one_line(tmp_path):
+    """With or without FFmpeg's libraries on this machine, a run where torchcodec cannot load shows the
+    fallback as its one documented line."""
+    (tmp_path / "sitecustomize.py").write_text(NO_FFMPEG_SITECUSTOMIZE)
+    pythonpath = os.pathsep.join(filter(None, [str(tmp_path), os.environ.get("PYTHONPATH")]))
+    plan = ["--robots", "Panda", "--episodes", "1", "--frames", "2", "--image-size", "32", "--cameras", "front"]
+    plan += ["--repo-id", "local/no_ffmpeg"]
+    run = finish(rtcn("collect", "--root", str(tmp_path / "ds"), *plan, env={"PYTHONPATH": pythonpath}))
+    assert_one_progress_bar(run, 1, torchcodec=False)
 
 
 def finished_parts(root: Path) -> list[str]:
