@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # The system libraries rtcn uses beyond its Python packages, checked by `make demo`, `make test` and .ci/run:
 # installed with apt-get when some are missing and this user is root, else named in one line, so that a fresh
-# machine needs nothing done by hand and a user without root learns what to ask for. Both make targets run
-# without them (slower or with another renderer); `--require` (CI) fails instead when they are still missing.
+# machine needs nothing done by hand and a user without root learns what to ask for. make goes on either way
+# (video then decodes with PyAV; rendering needs MUJOCO_GL=osmesa); `--require` (CI) fails instead.
 set -uo pipefail
 
 # Headless EGL rendering (MuJoCo, MUJOCO_GL=egl) needs Mesa's EGL and DRI drivers.
@@ -11,7 +11,7 @@ egl=(libegl1 libgl1-mesa-dri libegl-mesa0)
 # copy does not serve it.
 ffmpeg=(libavutil57 libavcodec59 libavformat59 libavdevice59 libavfilter8 libswscale6 libswresample4)
 
-# Prints the packages of "$@" that dpkg does not list as installed (one dpkg-query: ~20 ms when none is).
+# Prints the packages of "$@" that dpkg does not list as installed: one dpkg-query, so a make pays milliseconds.
 missing_of() {
   local installed
   installed=" $(dpkg-query -W -f '${db:Status-Status}:${Package} ' "$@" 2>/dev/null) "
@@ -33,7 +33,10 @@ check
 
 if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
   echo "installing the system packages ${missing[*]}" >&2
-  apt-get update -qq >&2 && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${missing[@]}" >&2
+  log=$(mktemp) # apt's page of progress, shown only when it fails
+  { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${missing[@]}"; } >"$log" 2>&1 ||
+    tail -n 5 "$log" >&2
+  rm -f "$log"
   check
   [ ${#missing[@]} -eq 0 ] && exit 0
 fi
