@@ -33,10 +33,24 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from rtcn import __version__
-from rtcn.data.features import ACTION, EEF_POS, EEF_QUAT, ROBOT_INDEX, STATE, image_key, make_features
+from rtcn.data.features import (
+    ACTION,
+    EEF_IN_VIEW,
+    EEF_PIXEL,
+    EEF_POS,
+    EEF_QUAT,
+    EXTRINSICS,
+    INTRINSICS,
+    ROBOT_INDEX,
+    STATE,
+    camera_label_key,
+    image_key,
+    make_features,
+)
 from rtcn.data.locate import COLLECTION_PATH, UNFINISHED_PATH, is_dataset, read_collection
 from rtcn.data.merge import aggregate_into, differing_setting, quiet_progress, tracking_summary
 from rtcn.errors import RtcnError, check_choice, check_positive
+from rtcn.geometry import in_view, project
 from rtcn.hub_access import check_repo_id
 from rtcn.metrics import error_stats_cm
 from rtcn.output_dir import sync_dir, sync_tree
@@ -209,12 +223,29 @@ def record_episode(sim: ArmSim, job: EpisodeJob, config: CollectConfig) -> tuple
                 ACTION: np.concatenate([targets[t], [gripper[t]]]).astype(np.float32),
                 "task": task,
             }
+            row |= camera_labels(frame.eef_pos, sim.camera_geometry(), config.image_size)
             rows.append(row)
     if randomizer is not None:
         randomizer.restore()
     if not np.all(np.isfinite(achieved)):
         raise RtcnError(f"{job}: the simulation went unstable (non-finite end-effector position)")
     return rows, error_stats_cm(np.asarray(achieved), targets)
+
+
+def camera_labels(
+    eef_pos: np.ndarray, geometry: dict[str, tuple[np.ndarray, np.ndarray]], image_size: int
+) -> dict[str, np.ndarray]:
+    """One frame's camera label features (rtcn.data.features.CAMERA_LABEL_NAMES): for each camera, where the
+    end-effector projects, whether that is in the image, and the camera itself."""
+    row = {}
+    for cam, (intrinsics, extrinsics) in geometry.items():
+        pixel, depth = project(np.asarray(eef_pos, dtype=np.float64), intrinsics, extrinsics)
+        row[camera_label_key(cam, EEF_PIXEL)] = pixel.astype(np.float32)
+        visible = in_view(pixel, depth, image_size, image_size)
+        row[camera_label_key(cam, EEF_IN_VIEW)] = np.array([visible], dtype=np.float32)
+        row[camera_label_key(cam, INTRINSICS)] = intrinsics.astype(np.float32)
+        row[camera_label_key(cam, EXTRINSICS)] = extrinsics.reshape(-1).astype(np.float32)
+    return row
 
 
 def _injected_fault(job: EpisodeJob, attempt: int) -> None:

@@ -18,6 +18,7 @@ import pytest
 from conftest import collect_tiny
 
 from rtcn.cli.main import main
+from rtcn.data.features import CAMERA_KEY_PREFIX, EEF_IN_VIEW, EEF_PIXEL, EXTRINSICS, camera_label_key
 from rtcn.data.layout import COLLECTION_PATH, UNFINISHED_PATH
 from rtcn.data.validate import validate_dataset
 
@@ -74,6 +75,16 @@ def _state(row: int, joint: int, value: float) -> Callable[[pd.DataFrame], None]
         state = np.array(df.at[row, "observation.state"], dtype=np.float32)
         state[joint] = value
         df.at[row, "observation.state"] = state
+
+    return change
+
+
+def _camera_label(row: int, label: str, column: int, delta: float) -> Callable[[pd.DataFrame], None]:
+    def change(df: pd.DataFrame) -> None:
+        key = camera_label_key("front", label)
+        values = np.atleast_1d(np.array(df.at[row, key], dtype=np.float32))
+        values[column] += delta
+        df.at[row, key] = values
 
     return change
 
@@ -175,6 +186,23 @@ DAMAGE: dict[str, tuple[Callable[[Path], None], str]] = {
         "robot Sawyer but its task names ['Panda']",
     ),
     "gripper out of range": (_parquet(DATA, _state(3, -1, 1.5)), "gripper state outside [0, 1]"),
+    "pixel off its end-effector": (
+        _parquet(DATA, _camera_label(2, EEF_PIXEL, 1, 0.5)),
+        f"episode 0 ({DATA}): observation.cameras.front.eef_pixel is not where observation.eef_pos projects "
+        "through the recorded camera at 1 frame(s), first at frame 2",
+    ),
+    "camera moved without its pixel": (
+        _parquet(DATA, _camera_label(FRAMES, EXTRINSICS, 3, 0.01)),
+        f"episode 1 ({DATA}): observation.cameras.front.eef_pixel is not where",
+    ),
+    "in-view flag wrong": (
+        _parquet(DATA, _camera_label(1, EEF_IN_VIEW, 0, -1.0)),
+        "observation.cameras.front.eef_in_view disagrees with observation.cameras.front.eef_pixel",
+    ),
+    "one camera label missing": (
+        _info(lambda i: i["features"].pop("observation.cameras.front.intrinsics")),
+        "feature 'observation.cameras.front.intrinsics' is missing from meta/info.json",
+    ),
     "video short but decodable": (
         _drop_last_frames,
         f"episode 1, observation.images.front: {FRAMES - 2} video frames in {VIDEO}, want {FRAMES}",
@@ -190,6 +218,18 @@ def test_validate_trips_on(tmp_path, reference, name):
     damage(root)
     report = validate_dataset(root)
     assert any(expected in problem for problem in report.problems), report.problems
+
+
+def test_a_dataset_written_before_the_camera_labels_still_validates(tmp_path, reference):
+    root = tmp_path / "ds"
+    shutil.copytree(reference, root)
+    _info(lambda i: [i["features"].pop(k) for k in list(i["features"]) if k.startswith(CAMERA_KEY_PREFIX)])(root)
+    _parquet(DATA, lambda df: df.drop(columns=[c for c in df.columns if c.startswith(CAMERA_KEY_PREFIX)], inplace=True))(
+        root
+    )
+    report = validate_dataset(root)
+    assert report.ok, report.problems
+    assert not any(key.startswith(CAMERA_KEY_PREFIX) for key in report.documented)
 
 
 def test_short_video_still_decodes(tmp_path, reference):

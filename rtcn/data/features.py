@@ -8,6 +8,18 @@ EEF_POS = "observation.eef_pos"  # achieved end-effector position, world frame, 
 EEF_QUAT = "observation.eef_quat"  # achieved end-effector orientation, world frame, (x, y, z, w)
 ROBOT_INDEX = "observation.robot_index"  # index into rtcn.robots.ROBOTS
 ACTION = "action"  # commanded absolute world-frame end-effector position (m) + gripper command in [-1, 1]
+# Per camera and frame, as rendered (camera jitter included), in rtcn.geometry's conventions:
+CAMERA_KEY_PREFIX = "observation.cameras."
+EEF_PIXEL = "eef_pixel"  # (u, v): the end-effector's projected pixel in the recorded image
+EEF_IN_VIEW = "eef_in_view"  # 1 where that pixel is inside the image (in front of the camera), else 0
+INTRINSICS = "intrinsics"  # (fx, fy, cx, cy), pixels of the recorded image
+EXTRINSICS = "extrinsics"  # world-to-camera [R | t], row-major (3, 4); camera x right, y down, z forward
+CAMERA_LABEL_NAMES: dict[str, list[str]] = {
+    EEF_PIXEL: ["u", "v"],
+    EEF_IN_VIEW: ["in_view"],
+    INTRINSICS: ["fx", "fy", "cx", "cy"],
+    EXTRINSICS: [f"r{i}{j}" if j < 3 else f"t{i}" for i in range(3) for j in range(4)],
+}
 
 N_ARM_JOINTS = 7  # joint slots of observation.state: the most any arm has (rtcn.robots.ARM_JOINTS)
 STATE_NAMES = [f"joint_{i}" for i in range(N_ARM_JOINTS)] + ["gripper"]
@@ -22,8 +34,28 @@ def camera_from_key(key: str) -> str:
     return key.removeprefix(IMAGE_KEY_PREFIX)
 
 
+def camera_label_key(camera: str, label: str) -> str:
+    """`observation.cameras.<camera>.<label>`, one of CAMERA_LABEL_NAMES."""
+    return f"{CAMERA_KEY_PREFIX}{camera}.{label}"
+
+
+def camera_label_keys(cameras: list[str]) -> list[str]:
+    """Every camera label feature of these cameras, camera by camera."""
+    return [camera_label_key(cam, label) for cam in cameras for label in CAMERA_LABEL_NAMES]
+
+
+def make_camera_label_features(cameras: list[str]) -> dict[str, dict[str, Any]]:
+    """The per-camera label features: where the end-effector is in each image and the camera that saw it."""
+    return {
+        camera_label_key(cam, label): {"dtype": "float32", "shape": (len(names),), "names": names}
+        for cam in cameras
+        for label, names in CAMERA_LABEL_NAMES.items()
+    }
+
+
 def make_features(cameras: list[str], image_size: int) -> dict[str, dict[str, Any]]:
-    """Feature spec passed to `LeRobotDataset.create`."""
+    """Feature spec passed to `LeRobotDataset.create` (datasets written before the camera labels lack
+    `make_camera_label_features`; they are otherwise the same)."""
     features: dict[str, dict[str, Any]] = {
         image_key(cam): {
             "dtype": "video",
@@ -37,4 +69,4 @@ def make_features(cameras: list[str], image_size: int) -> dict[str, dict[str, An
     features[EEF_QUAT] = {"dtype": "float32", "shape": (4,), "names": ["qx", "qy", "qz", "qw"]}
     features[ROBOT_INDEX] = {"dtype": "int64", "shape": (1,), "names": ["robot_index"]}
     features[ACTION] = {"dtype": "float32", "shape": (len(ACTION_NAMES),), "names": ACTION_NAMES}
-    return features
+    return features | make_camera_label_features(cameras)

@@ -3,8 +3,9 @@
 Metadata against files (totals, episode ranges, every referenced parquet and mp4 present and readable),
 every episode's frames in every video (count and size), the documented features and shapes, the cameras
 the collection recorded (meta/rtcn_collection.json, when there is one), one robot per episode agreeing with
-its task, no NaN or Inf, actions inside the workspace box, gripper state in [0, 1], meta/stats.json agreeing
-with the data once it passed (`Report.stats`). Each problem is one line naming the file or episode;
+its task, no NaN or Inf, actions inside the workspace box, gripper state in [0, 1], the camera labels (when
+recorded: all of them, and each frame's pixel the projection of its end-effector through its camera),
+meta/stats.json agreeing with the data once it passed (`Report.stats`). Each problem is one line naming the file or episode;
 `collect` runs this before it calls a collection finished, `push` before upload.
 A leaf of `rtcn.data` but for `layout`: it reads files only, never the simulator.
 """
@@ -18,9 +19,25 @@ import numpy as np
 import pandas as pd
 import pyarrow.parquet as pq
 
-from rtcn.data.features import ACTION, IMAGE_KEY_PREFIX, ROBOT_INDEX, STATE, camera_from_key, make_features
+from rtcn.data.features import (
+    ACTION,
+    CAMERA_KEY_PREFIX,
+    EEF_IN_VIEW,
+    EEF_PIXEL,
+    EEF_POS,
+    EXTRINSICS,
+    IMAGE_KEY_PREFIX,
+    INTRINSICS,
+    ROBOT_INDEX,
+    STATE,
+    camera_from_key,
+    camera_label_key,
+    make_camera_label_features,
+    make_features,
+)
 from rtcn.data.layout import COLLECTION_PATH, is_unfinished_collection, read_collection
 from rtcn.errors import RtcnError
+from rtcn.geometry import in_view, project
 from rtcn.robots import ROBOTS, WORKSPACE, robot_from_task
 
 INFO = "meta/info.json"
@@ -33,6 +50,9 @@ VARIANCE_RTOL = 1e-5  # of the second moment mean^2 + std^2
 # The first frames carry the arm from its home pose into the box; targets stay within this margin (m).
 ACTION_MARGIN = 0.15
 MAX_LISTED = 20  # problems listed in a report; the count covers all
+# A recorded pixel against the projection of the recorded end-effector through the recorded camera: both come
+# from float32 columns, so they agree to far below a pixel when they were written together.
+PIXEL_TOLERANCE = 0.01
 
 
 @dataclass
@@ -106,7 +126,11 @@ def _check_features(root: Path, info: dict[str, Any], report: Report) -> tuple[l
     if not cameras:
         raise _Stop(f"{INFO} has no {IMAGE_KEY_PREFIX}* video feature: not a dataset `rtcn collect` wrote")
     size = int(features[video_keys[0]]["shape"][0])
-    for key, spec in make_features(cameras, size).items():
+    expected = make_features(cameras, size)
+    labels = make_camera_label_features(cameras)
+    if not any(key.startswith(CAMERA_KEY_PREFIX) for key in features):  # written before the camera labels
+        expected = {key: spec for key, spec in expected.items() if key not in labels}
+    for key, spec in expected.items():
         got = features.get(key)
         if got is None:
             report.problems.append(f"feature {key!r} is missing from {INFO}")
@@ -175,7 +199,9 @@ def _file_groups(episodes: pd.DataFrame, prefix: str) -> dict[tuple[int, int], p
     return {key: episodes.iloc[rows] for key, rows in groups.items()}
 
 
-def _check_data(root: Path, info: dict[str, Any], episodes: pd.DataFrame, report: Report) -> None:
+def _check_data(
+    root: Path, info: dict[str, Any], episodes: pd.DataFrame, cameras: list[str], size: int, report: Report
+) -> None:
     values: dict[str, list[np.ndarray]] = {}
     tasks = _read_parquet(root, TASKS, report)
     task_names = (
@@ -196,6 +222,7 @@ def _check_data(root: Path, info: dict[str, Any], episodes: pd.DataFrame, report
             if list(rows["frame_index"]) != list(range(length)):
                 report.problems.append(f"{where}: frame_index is not 0..{length - 1}")
             _check_episode_values(rows, where, task_names, report)
+            _check_camera_labels(rows, where, cameras, size, report)
             for key in report.documented & set(rows.columns):
                 values.setdefault(key, []).append(np.stack(rows[key].to_numpy()).reshape(len(rows), -1))
     if report.ok:  # bad values have no meaningful stats (an Inf makes the std NaN)
@@ -282,6 +309,29 @@ def _check_episode_values(rows: pd.DataFrame, where: str, task_names: dict[int, 
             report.problems.append(f"{where}: gripper state outside [0, 1]")
 
 
+def _check_camera_labels(rows: pd.DataFrame, where: str, cameras: list[str], size: int, report: Report) -> None:
+    """Each camera's recorded pixel is the projection of the recorded end-effector through the recorded camera,
+    and its in-view flag says whether that pixel is in the image: labels that drifted from their frames would
+    teach a keypoint reader the wrong place."""
+    for cam in cameras:
+        keys = {label: camera_label_key(cam, label) for label in (EEF_PIXEL, EEF_IN_VIEW, INTRINSICS, EXTRINSICS)}
+        if not {EEF_POS, *keys.values()} <= report.documented:
+            continue
+        eef, pixel, visible, intr, ext = (
+            np.stack(rows[key].to_numpy()).reshape(len(rows), -1).astype(np.float64)
+            for key in (EEF_POS, *keys.values())
+        )
+        projected, depth = project(eef, intr, ext)
+        off = np.flatnonzero(np.abs(projected - pixel).max(axis=1) > PIXEL_TOLERANCE)
+        if len(off):
+            report.problems.append(
+                f"{where}: {keys[EEF_PIXEL]} is not where {EEF_POS} projects through the recorded camera at "
+                f"{len(off)} frame(s), first at frame {off[0]}"
+            )
+        if np.any(in_view(pixel, depth, size, size) != (visible[:, 0] > 0.5)):
+            report.problems.append(f"{where}: {keys[EEF_IN_VIEW]} disagrees with {keys[EEF_PIXEL]} and the image size")
+
+
 def _decode_times(path: Path, report: Report, rel: str, size: int) -> np.ndarray | None:
     import av
 
@@ -335,7 +385,8 @@ def validate_dataset(root: Path, decode_videos: bool = True) -> Report:
         info = _read_info(root, report)
         keys, size = _check_features(root, info, report)
         episodes = _read_episodes(root, info, report)
-        _check_data(root, info, episodes, report)
+        cameras = [camera_from_key(key) for key in keys if key.startswith(IMAGE_KEY_PREFIX)]
+        _check_data(root, info, episodes, cameras, size, report)
         if report.ok:  # stats of bad values would disagree too: each bad value is one problem, as itself
             _check_stats(root, report)
         if decode_videos:

@@ -25,6 +25,7 @@ from scipy.spatial.transform import Rotation  # noqa: E402
 
 from rtcn.data.features import N_ARM_JOINTS  # noqa: E402
 from rtcn.errors import RtcnError, check_choice, check_positive  # noqa: E402
+from rtcn.geometry import mujoco_camera  # noqa: E402
 from rtcn.robots import ARM_JOINTS, GRIPPERS, OWN_GRIPPERS, ROBOTS  # noqa: E402
 from rtcn.sim.cameras import CAMERAS, camera_pose  # noqa: E402
 
@@ -290,6 +291,17 @@ class ArmSim:
             eef_pos=np.array(data.site_xpos[self._eef_site], dtype=np.float32),
             eef_quat=quat.astype(np.float32),
         )
+
+    def camera_geometry(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """Each camera's (intrinsics, extrinsics) (rtcn.geometry) as the last step rendered it, the
+        randomization's jitter included: MuJoCo computes the poses in the same kinematics pass as the arm's."""
+        model, data = self.sim.model, self.sim.data
+        geometry = {}
+        for cam in self.cameras:
+            i = model.camera_name2id(cam)
+            size = self.image_size
+            geometry[cam] = mujoco_camera(data.cam_xpos[i], data.cam_xmat[i], float(model.cam_fovy[i]), size, size)
+        return geometry
 
     def _robot_pixels(self, camera: str) -> np.ndarray:
         """(H, W) bool: where `camera` sees a geom of the arm, from MuJoCo's segmentation render of the same

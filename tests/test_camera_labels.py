@@ -1,0 +1,82 @@
+"""Camera-aware labels: every frame records, per camera, the end-effector's pixel and the camera as rendered
+(jitter included). Checked against MuJoCo's own segmentation render and by triangulating back to the
+recorded end-effector position."""
+
+import mujoco
+import numpy as np
+import pytest
+from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+from rtcn.collect import camera_labels
+from rtcn.data.features import EEF_IN_VIEW, EEF_PIXEL, EEF_POS, EXTRINSICS, INTRINSICS, camera_label_key
+from rtcn.geometry import project, triangulate
+from rtcn.robots import ROBOTS, WORKSPACE
+from rtcn.sim.env import ArmSim
+from rtcn.sim.randomization import DomainRandomizer
+from rtcn.sim.trajectory import MotionConfig, random_path
+
+CAMERAS = ["front", "side", "diagonal"]
+SIZE = 64
+
+
+def _gripper_pixels(sim: ArmSim, camera: str) -> np.ndarray:
+    """(H, W) bool: where `camera` sees the gripper now (MuJoCo's segmentation render, rows upright)."""
+    model = sim.sim.model._model
+    bodies = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or "" for b in model.geom_bodyid]
+    gripper = np.array([name.startswith("gripper0_") for name in bodies])
+    seg = sim.sim.render(camera_name=camera, width=SIZE, height=SIZE, depth=False, segmentation=True)[::-1]
+    return (seg[..., 0] == mujoco.mjtObj.mjOBJ_GEOM) & gripper[np.maximum(seg[..., 1], 0)]
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_the_recorded_pixel_lies_on_the_gripper_of_every_arm_under_camera_jitter(robot):
+    """The grip site sits between the fingers, at about their tips, so the pixel must fall inside the box the
+    gripper's own pixels span, give or take one pixel (a mirrored axis, a flipped row order or a stale camera
+    pose puts it tens of pixels away)."""
+    with ArmSim(robot, CAMERAS, SIZE) as sim:
+        frame = sim.reset()
+        randomizer = DomainRandomizer(sim.sim, CAMERAS, seed=3)
+        targets, grip = random_path(frame.eef_pos, 12, 20, WORKSPACE, np.random.default_rng(3), MotionConfig())
+        for t in range(12):
+            randomizer.randomize()  # the camera jitter moves every camera every frame
+            frame = sim.step(targets[t], grip[t])
+            if t % 4 != 3:
+                continue
+            labels = camera_labels(frame.eef_pos, sim.camera_geometry(), SIZE)
+            for cam in CAMERAS:
+                rows, cols = np.nonzero(_gripper_pixels(sim, cam))
+                u, v = labels[camera_label_key(cam, EEF_PIXEL)]
+                assert labels[camera_label_key(cam, EEF_IN_VIEW)][0] == 1.0
+                assert cols.min() - 1 <= u <= cols.max() + 2 and rows.min() - 1 <= v <= rows.max() + 2, (cam, t, u, v)
+
+
+def test_the_cameras_are_recorded_as_jittered_not_as_nominal():
+    """Two frames of one randomized episode see the front camera at two poses and fields of view."""
+    with ArmSim("Panda", ["front"], SIZE) as sim:
+        frame = sim.reset()
+        randomizer = DomainRandomizer(sim.sim, ["front"], seed=0)
+        seen = []
+        for _ in range(2):
+            randomizer.randomize()
+            frame = sim.step(frame.eef_pos, -1.0)
+            seen.append(sim.camera_geometry()["front"])
+    (k0, e0), (k1, e1) = seen
+    assert not np.allclose(e0, e1) and not np.allclose(k0[:2], k1[:2])
+
+
+def test_triangulating_the_recorded_pixels_gives_back_the_end_effector(tiny_dataset):
+    """Every frame of every arm of a real collection: the two cameras' recorded pixels, read back through
+    LeRobotDataset and triangulated through the recorded cameras, land within a millimetre of eef_pos."""
+    repo_id, root = tiny_dataset
+    ds = LeRobotDataset(repo_id, root=root)
+    columns = ds.hf_dataset.with_format("numpy")
+    eef = np.stack(columns[EEF_POS])
+    pixels, intrinsics, extrinsics = (
+        np.stack([np.stack(columns[camera_label_key(cam, label)]) for cam in ("front", "side")], axis=1)
+        for label in (EEF_PIXEL, INTRINSICS, EXTRINSICS)
+    )
+    assert len(eef) == ds.num_frames and pixels.shape == (ds.num_frames, 2, 2)
+    back = np.stack([triangulate(p, k, e.reshape(-1, 3, 4)) for p, k, e in zip(pixels, intrinsics, extrinsics)])
+    assert np.abs(back - eef).max() < 1e-3
+    reprojected, depth = project(eef[:, None], intrinsics, extrinsics)
+    assert np.all(depth > 0) and np.abs(reprojected - pixels).max() < 1e-2
