@@ -76,7 +76,9 @@ def test_triangulating_the_recorded_pixels_gives_back_the_end_effector(tiny_data
         for label in (EEF_PIXEL, INTRINSICS, EXTRINSICS)
     )
     assert len(eef) == ds.num_frames and pixels.shape == (ds.num_frames, 2, 2)
-    back = np.stack([triangulate(p, k, e.reshape(-1, 3, 4)) for p, k, e in zip(pixels, intrinsics, extrinsics)])
+    back = np.stack(
+        [triangulate(p, k, e.reshape(-1, 3, 4)) for p, k, e in zip(pixels, intrinsics, extrinsics, strict=True)]
+    )
     assert np.abs(back - eef).max() < 1e-3
     reprojected, depth = project(eef[:, None], intrinsics, extrinsics)
     assert np.all(depth > 0) and np.abs(reprojected - pixels).max() < 1e-2

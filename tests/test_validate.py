@@ -224,9 +224,9 @@ def test_a_dataset_written_before_the_camera_labels_still_validates(tmp_path, re
     root = tmp_path / "ds"
     shutil.copytree(reference, root)
     _info(lambda i: [i["features"].pop(k) for k in list(i["features"]) if k.startswith(CAMERA_KEY_PREFIX)])(root)
-    _parquet(DATA, lambda df: df.drop(columns=[c for c in df.columns if c.startswith(CAMERA_KEY_PREFIX)], inplace=True))(
-        root
-    )
+    _parquet(
+        DATA, lambda df: df.drop(columns=[c for c in df.columns if c.startswith(CAMERA_KEY_PREFIX)], inplace=True)
+    )(root)
     report = validate_dataset(root)
     assert report.ok, report.problems
     assert not any(key.startswith(CAMERA_KEY_PREFIX) for key in report.documented)
