@@ -1,11 +1,11 @@
 """Read one recorded episode back from a LeRobotDataset as numpy arrays (for replay, eval and the env)."""
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from rtcn.data.features import ACTION, EEF_POS, IMAGE_KEY_PREFIX, STATE, camera_from_key
+from rtcn.data.features import ACTION, CAMERA_KEY_PREFIX, EEF_POS, IMAGE_KEY_PREFIX, STATE, camera_from_key
 from rtcn.data.index import check_episode, episode_robots, require_features
 from rtcn.data.locate import locate_dataset
 
@@ -19,6 +19,9 @@ class Episode:
     action: np.ndarray  # (T, 4) commanded eef target + gripper
     state: np.ndarray  # (T, 8)
     fps: int
+    # `observation.cameras.<cam>.<label>` -> (T, n): each camera's eef pixel and the camera as rendered (README's
+    # feature table); empty for datasets recorded before rtcn wrote them
+    camera_labels: dict[str, np.ndarray] = field(default_factory=dict)
 
     def __len__(self) -> int:
         return len(self.eef_pos)
@@ -40,6 +43,7 @@ class EpisodeReader:
         require_features(root, self.dataset.meta.features, (EEF_POS, ACTION, STATE))
         self._robots = episode_robots(self.dataset.meta)
         self._image_keys = [k for k in self.dataset.meta.features if k.startswith(IMAGE_KEY_PREFIX)]
+        self._camera_label_keys = [k for k in self.dataset.meta.features if k.startswith(CAMERA_KEY_PREFIX)]
 
     def read(self, episode_index: int) -> Episode:
         """Decode every frame of one episode (all cameras) into memory."""
@@ -61,6 +65,10 @@ class EpisodeReader:
             action=np.stack([it[ACTION].numpy() for it in items]),
             state=np.stack([it[STATE].numpy() for it in items]),
             fps=meta.fps,
+            # (T, n) even for n = 1, which LeRobot hands over as one number a frame
+            camera_labels={
+                k: np.stack([it[k].numpy() for it in items]).reshape(len(items), -1) for k in self._camera_label_keys
+            },
         )
 
 

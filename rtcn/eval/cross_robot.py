@@ -287,14 +287,16 @@ def _evaluate_episode(ctx: _EvalContext, ep_index: int, tally: _Tally) -> tuple[
     ep = ctx.episode(ep_index)
     source, true = ep.robot, np.asarray(ep.eef_pos, dtype=np.float64)
     images = {cam: ep.images[cam] for cam in ctx.cameras}
-    raw = ctx.runner.predict_eef(images)
+    raw = ctx.runner.predict_eef(images, camera_labels=ep.camera_labels)
     predicted = smooth_path(raw, index.fps, cfg.smoothing_hz)
     predictions = {MEAN_POSITION: np.broadcast_to(ctx.mean_position, true.shape)}
     if cfg.smoothing_hz:
         predictions[UNSMOOTHED] = raw
     if ctx.baseline_runner is not None:
         # Smoothed like the policy's path, so the two compare on equal terms.
-        predictions[SUPERVISED] = smooth_path(ctx.baseline_runner.predict_eef(images), index.fps, cfg.smoothing_hz)
+        predictions[SUPERVISED] = smooth_path(
+            ctx.baseline_runner.predict_eef(images, camera_labels=ep.camera_labels), index.fps, cfg.smoothing_hz
+        )
     embeddings = {cam: ctx.runner.embed(ep.images[cam], cam) for cam in ctx.cameras}
     record = EpisodeRecord(
         episode=ep_index,

@@ -12,8 +12,9 @@ import numpy as np
 from tqdm import tqdm
 
 from rtcn.data.episodes import Episode, EpisodeReader
+from rtcn.data.features import EEF_IN_VIEW, EEF_PIXEL, camera_label_key
 from rtcn.metrics import error_stats_cm
-from rtcn.policies.tcn.inference import load_tcn
+from rtcn.policies.tcn.inference import TCNRunner, load_tcn
 from rtcn.runs.checkpoint import BEST_FILE, checkpoint_dirs, held_out_episodes, resolve_checkpoint
 
 SCORES_FILE = BEST_FILE  # written next to checkpoints/ by write_scores; read by resolve_checkpoint
@@ -25,6 +26,9 @@ class CheckpointScore:
     path: Path  # the checkpoint's pretrained_model folder
     eef_err_cm: float  # mean over every frame of the held-out episodes (the selection criterion)
     eef_median_cm: float  # median over the same frames
+    # Keypoint reader only: camera -> median distance (pixels of the recorded image) between the pixel it reads
+    # and the recorded eef pixel, over the held-out frames where that pixel is in view
+    pixel_median_px: dict[str, float] | None = None
 
 
 def score_checkpoints(run_dir: str | Path, episodes: list[int] | None = None) -> list[CheckpointScore]:
@@ -39,10 +43,25 @@ def score_checkpoints(run_dir: str | Path, episodes: list[int] | None = None) ->
     scores = []
     for step, path in tqdm(checkpoints, desc="checkpoints", unit="ckpt"):
         runner = load_tcn(path)
-        predicted = [runner.predict_eef({c: ep.images[c] for c in runner.cameras if c in ep.images}) for ep in data]
+        images = [{c: ep.images[c] for c in runner.cameras if c in ep.images} for ep in data]
+        predicted = [
+            runner.predict_eef(im, camera_labels=ep.camera_labels) for im, ep in zip(images, data, strict=True)
+        ]
         errors = error_stats_cm(np.concatenate(predicted), np.concatenate([ep.eef_pos for ep in data]))
-        scores.append(CheckpointScore(step=step, path=path, eef_err_cm=errors["mean"], eef_median_cm=errors["median"]))
+        pixels = pixel_errors(runner, images, data) if runner.reads_keypoints else None
+        scores.append(CheckpointScore(step, path, errors["mean"], errors["median"], pixels))
     return scores
+
+
+def pixel_errors(runner: TCNRunner, images: list[dict[str, np.ndarray]], episodes: list[Episode]) -> dict[str, float]:
+    """Camera -> median pixel error of a keypoint reader over the frames where the recorded pixel is in view."""
+    errors: dict[str, list[np.ndarray]] = {}
+    for frames, ep in zip(images, episodes, strict=True):
+        for cam, read in runner.predict_pixels(frames, ep.camera_labels).items():
+            shown = ep.camera_labels[camera_label_key(cam, EEF_IN_VIEW)][:, 0] > 0.5
+            true = ep.camera_labels[camera_label_key(cam, EEF_PIXEL)]
+            errors.setdefault(cam, []).append(np.linalg.norm(read - true, axis=1)[shown])
+    return {cam: float(np.median(np.concatenate(parts))) for cam, parts in errors.items()}
 
 
 def select_best_checkpoint(

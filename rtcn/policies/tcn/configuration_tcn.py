@@ -1,5 +1,6 @@
 """Configuration of the `tcn` policy: Time-Contrastive Network encoder + end-effector regression head."""
 
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 from lerobot.configs import NormalizationMode, PreTrainedConfig
@@ -7,7 +8,7 @@ from lerobot.configs.types import FeatureType
 from lerobot.optim import AdamWConfig
 from lerobot.optim.schedulers import CosineAnnealingWithWarmupSchedulerConfig
 
-from rtcn.data.features import EEF_POS, STATE
+from rtcn.data.features import CAMERA_LABEL_NAMES, EEF_POS, IMAGE_KEY_PREFIX, STATE, camera_label_key
 from rtcn.errors import RtcnError, check_choice, check_positive
 
 BACKBONES: tuple[str, ...] = ("conv_softargmax", "resnet18")
@@ -16,6 +17,9 @@ FUSIONS: tuple[str, ...] = ("concat", "mean")
 SCHEDULERS: tuple[str, ...] = ("cosine", "constant")
 TCN_LOSSES: tuple[str, ...] = ("triplet", "mv_triplet", "npairs")
 MULTI_VIEW_LOSSES: tuple[str, ...] = ("mv_triplet", "npairs")
+# How the end-effector position is read: a head regressing xyz from the embeddings, or a heatmap per camera at
+# the gripper's pixel, triangulated through the recorded cameras (needs the datasets' camera labels).
+READERS: tuple[str, ...] = ("regression", "keypoint")
 
 
 @PreTrainedConfig.register_subclass("tcn")
@@ -65,6 +69,8 @@ class TCNConfig(PreTrainedConfig):
     # (0: 2 * conv_channels). A few force the head to locate a few salient parts (the gripper) rather than
     # the layout of every link, which is what an arm it never saw would change.
     conv_keypoints: int = 0
+    # Dilation of the 3x3 conv layers after the first: a wider receptive field at the same cost and resolution.
+    conv_dilation: int = 1
     # Square side the frames are resized to before the encoder (0: as recorded). Lets one dataset serve
     # several encoder resolutions; 64 px costs a quarter of 128 px per step.
     image_size: int = 64
@@ -82,6 +88,15 @@ class TCNConfig(PreTrainedConfig):
     # Random colour-channel order per image. Colours are randomized per frame but shared by the cameras of
     # one instant, so a multi-view loss can match views by colour alone; shuffling breaks that shortcut.
     shuffle_channels: bool = False
+
+    # The reader: "regression" (the head below reads xyz from the embeddings) or "keypoint" (per camera, a
+    # heatmap over the conv maps, its soft-argmax supervised at the recorded eef pixel; xyz by confidence-weighted
+    # triangulation through the recorded cameras, so nothing about 3D is learned). The keypoint reader's loss
+    # is keypoint_weight * (pixel error as a fraction of the image + in-view BCE) + regression_weight * the
+    # triangulated position's squared error; with one camera in view the point on its ray nearest the training
+    # mean is returned. Shifts are not applied to its images (they would move the labelled pixel).
+    reader: str = "regression"
+    keypoint_weight: float = 1.0
 
     # Regression head.
     fusion: str = "concat"  # "concat": one head over every camera's embedding; "mean": per-camera, averaged
@@ -117,6 +132,15 @@ class TCNConfig(PreTrainedConfig):
         check_choice("conv_norm", self.conv_norm, CONV_NORMS)
         check_choice("fusion", self.fusion, FUSIONS)
         check_choice("scheduler", self.scheduler, SCHEDULERS)
+        check_choice("reader", self.reader, READERS)
+        check_positive("policy.conv_dilation", self.conv_dilation)
+        if self.reader == "keypoint" and (self.backbone != "conv_softargmax" or self.regress_state):
+            raise RtcnError(
+                "policy.reader=keypoint reads the conv_softargmax backbone's maps and regresses the end-effector "
+                f"only; got backbone={self.backbone!r}, regress_state={self.regress_state}"
+            )
+        if self.keypoint_weight < 0:
+            raise RtcnError(f"policy.keypoint_weight must be >= 0, got {self.keypoint_weight}")
         if self.image_size != 0 and self.image_size < 16:
             raise RtcnError(f"policy.image_size must be 0 (as recorded) or >= 16 pixels, got {self.image_size}")
         if not 0 <= self.view_dropout < 1:
@@ -189,6 +213,14 @@ class TCNConfig(PreTrainedConfig):
         return list(self.image_features)
 
     @property
+    def camera_label_keys(self) -> list[str]:
+        """The camera label features the keypoint reader reads, camera by camera (none for regression)."""
+        if self.reader != "keypoint":
+            return []
+        cams = [key.removeprefix(IMAGE_KEY_PREFIX) for key in self.camera_keys]
+        return [camera_label_key(cam, label) for cam in cams for label in CAMERA_LABEL_NAMES]
+
+    @property
     def target_keys(self) -> list[str]:
         """Regression targets, concatenated in this order (eef position first)."""
         return [EEF_POS, STATE] if self.regress_state else [EEF_POS]
@@ -200,6 +232,16 @@ class TCNConfig(PreTrainedConfig):
         if self.scheduler == "constant":
             return None
         return CosineAnnealingWithWarmupSchedulerConfig(num_warmup_steps=self.scheduler_warmup_steps)
+
+    def check_camera_labels(self, dataset_features: Iterable[str]) -> None:
+        """The keypoint reader's camera labels are in the dataset it is about to train on (they are not policy
+        input features: a saved config does not list them)."""
+        missing = [key for key in self.camera_label_keys if key not in set(dataset_features)]
+        if missing:
+            raise RtcnError(
+                f"policy.reader=keypoint needs the camera labels; the dataset lacks {', '.join(missing)} "
+                "(datasets collected before rtcn recorded them: collect anew, or use policy.reader=regression)"
+            )
 
     def validate_features(self) -> None:
         """Check the dataset gives what the losses need, and keep only the features the policy reads."""
@@ -214,7 +256,8 @@ class TCNConfig(PreTrainedConfig):
                 f"tcn_loss {self.tcn_loss!r} needs two or more cameras, the dataset has "
                 f"{', '.join(self.image_features)}; use tcn_loss 'triplet' for one camera"
             )
-        # Only the cameras and the regression targets go through the normaliser (robot_index is an id).
+        # Only the cameras and the regression targets go through the normaliser (robot_index is an id); the
+        # camera labels reach the keypoint reader as recorded, in pixels and metres (`check_camera_labels`).
         self.input_features = {
             key: ft for key, ft in features.items() if ft.type is FeatureType.VISUAL or key in self.target_keys
         }

@@ -47,22 +47,25 @@ def _norm(kind: str, channels: int) -> nn.Module:
 class ConvSoftArgmaxEncoder(nn.Module):
     """Small conv net + spatial soft-argmax + linear: the CPU default (about 0.1M parameters).
 
-    Widths c, c, 2c, `keypoints` (0: 2c), the first layer at stride 2; each conv but the last is followed by
-    `norm` and a ReLU. The last layer's maps go straight to the soft-argmax, one keypoint per channel.
+    Widths c, c, 2c, `keypoints` (0: 2c), the first layer at stride 2 and the others dilated by `dilation`; each
+    conv but the last is followed by `norm` and a ReLU. The last layer's maps go straight to the soft-argmax, one
+    keypoint per channel.
     """
 
-    def __init__(self, channels: int, embedding_dim: int, norm: str = "batch", keypoints: int = 0) -> None:
+    def __init__(
+        self, channels: int, embedding_dim: int, norm: str = "batch", keypoints: int = 0, dilation: int = 1
+    ) -> None:
         super().__init__()
         widths = [channels, channels, 2 * channels, keypoints or 2 * channels]
+        self.map_channels = widths[-1]
         layers: list[nn.Module] = []
         c_in = 3
         for i, c_out in enumerate(widths):
             first, last = i == 0, i == len(widths) - 1
-            layers.append(
-                nn.Conv2d(
-                    c_in, c_out, kernel_size=5 if first else 3, stride=2 if first else 1, padding=2 if first else 1
-                )
-            )
+            if first:
+                layers.append(nn.Conv2d(c_in, c_out, kernel_size=5, stride=2, padding=2))
+            else:
+                layers.append(nn.Conv2d(c_in, c_out, kernel_size=3, padding=dilation, dilation=dilation))
             if not last:
                 layers += [_norm(norm, c_out), nn.ReLU()]
             c_in = c_out
@@ -70,8 +73,15 @@ class ConvSoftArgmaxEncoder(nn.Module):
         self.keypoints = SpatialSoftArgmax()
         self.project = nn.Linear(2 * widths[-1], embedding_dim)
 
+    def maps(self, images: Tensor) -> Tensor:
+        """(N, 3, H, W) -> (N, C, H / 2, W / 2): the last conv layer's maps."""
+        return self.convs(images - 0.5)
+
+    def embed_maps(self, maps: Tensor) -> Tensor:
+        return self.project(self.keypoints(maps))
+
     def forward(self, images: Tensor) -> Tensor:
-        return self.project(self.keypoints(self.convs(images - 0.5)))
+        return self.embed_maps(self.maps(images))
 
 
 class ResNet18Encoder(nn.Module):
@@ -102,4 +112,6 @@ def make_encoder(config: TCNConfig, load_backbone_weights: bool) -> nn.Module:
     if config.backbone == "resnet18":
         weights = config.pretrained_backbone_path if load_backbone_weights else None
         return ResNet18Encoder(config.embedding_dim, weights)
-    return ConvSoftArgmaxEncoder(config.conv_channels, config.embedding_dim, config.conv_norm, config.conv_keypoints)
+    return ConvSoftArgmaxEncoder(
+        config.conv_channels, config.embedding_dim, config.conv_norm, config.conv_keypoints, config.conv_dilation
+    )

@@ -1,6 +1,7 @@
 """Load a trained `tcn` checkpoint and run it on whole episodes of numpy frames (the eval's entry point)."""
 
 import json
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -70,13 +71,15 @@ class TCNRunner:
     def _to_tensor(frames: np.ndarray) -> torch.Tensor:
         return torch.from_numpy(np.ascontiguousarray(frames)).permute(0, 3, 1, 2).float() / 255.0
 
-    @torch.no_grad()
-    def predict_eef(self, images: dict[str, np.ndarray], state: np.ndarray | None = None) -> np.ndarray:
-        """Per-camera (T, H, W, 3) uint8 frames of one episode -> (T, 3) world-frame eef positions (m).
+    @property
+    def reads_keypoints(self) -> bool:
+        """Whether the policy triangulates heatmaps through the recorded cameras (it then needs them)."""
+        return self.policy.config.reader == "keypoint"
 
-        Any non-empty subset of the policy's cameras works (the head fuses the ones given). `state` (T, 8) is passed
-        along as `observation.state` for policies that read it; the default tcn policy reads images only.
-        """
+    def _batches(
+        self, images: dict[str, np.ndarray], state: np.ndarray | None, camera_labels: dict[str, np.ndarray] | None
+    ) -> Iterator[dict[str, Any]]:
+        """The preprocessed batches of one episode's frames (every check of `predict_eef` first)."""
         if not images:
             raise RtcnError(f"no images given; the policy reads: {', '.join(self.cameras)}")
         lengths = set()
@@ -89,15 +92,44 @@ class TCNRunner:
             raise RtcnError(f"images and state must have equal frame counts, got lengths {sorted(lengths)}")
         n_frames = lengths.pop()
         self.policy.eval()
-        out = []
         for start in range(0, n_frames, self.batch_size):
             chunk = slice(start, start + self.batch_size)
             batch: dict[str, Any] = {image_key(cam): self._to_tensor(f[chunk]) for cam, f in images.items()}
             if state is not None:
                 batch[STATE] = torch.as_tensor(np.asarray(state[chunk]), dtype=torch.float32)
-            action = self.postprocessor(self.policy.select_action(self.preprocessor(batch)))
-            out.append(action[:, :3].cpu().numpy())
+            for key, values in (camera_labels or {}).items():
+                batch[key] = torch.as_tensor(np.asarray(values[chunk]), dtype=torch.float32)
+            yield self.preprocessor(batch)
+
+    @torch.no_grad()
+    def predict_eef(
+        self,
+        images: dict[str, np.ndarray],
+        state: np.ndarray | None = None,
+        camera_labels: dict[str, np.ndarray] | None = None,
+    ) -> np.ndarray:
+        """Per-camera (T, H, W, 3) uint8 frames of one episode -> (T, 3) world-frame eef positions (m).
+
+        Any non-empty subset of the policy's cameras works (the head fuses the ones given). `state` (T, 8) is passed
+        along as `observation.state` for policies that read it; the default tcn policy reads images only.
+        `camera_labels` (`observation.cameras.<cam>.<label>` -> (T, n), as `Episode.camera_labels` holds them) give
+        the keypoint reader the recorded cameras it triangulates through.
+        """
+        out = [
+            self.postprocessor(self.policy.select_action(batch))[:, :3].cpu().numpy()
+            for batch in self._batches(images, state, camera_labels)
+        ]
         return np.concatenate(out).astype(np.float64)
+
+    @torch.no_grad()
+    def predict_pixels(
+        self, images: dict[str, np.ndarray], camera_labels: dict[str, np.ndarray]
+    ) -> dict[str, np.ndarray]:
+        """Keypoint reader only: camera -> (T, 2) the gripper's pixel it reads in that camera's frames."""
+        if not self.reads_keypoints:
+            raise RtcnError("predict_pixels needs a policy with policy.reader=keypoint")
+        parts = [self.policy.read_keypoints(batch)[1] for batch in self._batches(images, None, camera_labels)]
+        return {cam: np.concatenate([p[cam].cpu().numpy() for p in parts]).astype(np.float64) for cam in parts[0]}
 
     @torch.no_grad()
     def embed(self, frames: np.ndarray, camera: str) -> np.ndarray:

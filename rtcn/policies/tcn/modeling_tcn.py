@@ -16,12 +16,22 @@ import torch.nn.functional as F  # noqa: N812
 from lerobot.policies.pretrained import PreTrainedPolicy
 from torch import Tensor, nn
 
-from rtcn.data.features import EEF_POS
+from rtcn.data.features import (
+    CAMERA_LABEL_NAMES,
+    EEF_IN_VIEW,
+    EEF_PIXEL,
+    EEF_POS,
+    EXTRINSICS,
+    IMAGE_KEY_PREFIX,
+    INTRINSICS,
+    camera_label_key,
+)
 from rtcn.errors import RtcnError
 
 from .augment import augment_images
 from .configuration_tcn import TCNConfig
 from .encoders import make_encoder
+from .keypoints import HeatmapHead, triangulate
 from .losses import npairs_loss, triplet_loss
 
 
@@ -39,6 +49,9 @@ class TCNPolicy(PreTrainedPolicy):
     ) -> None:
         super().__init__(config)
         config.validate_features()
+        dataset_meta = kwargs.get("dataset_meta")  # given when lerobot-train builds a policy for a dataset
+        if dataset_meta is not None:
+            config.check_camera_labels(dataset_meta.features)
         self.config = config
         # Stats arrive only when lerobot-train builds a fresh policy; from_pretrained restores the buffers.
         self.encoder = make_encoder(config, load_backbone_weights=dataset_stats is not None)
@@ -46,11 +59,14 @@ class TCNPolicy(PreTrainedPolicy):
         n_cams = len(config.camera_keys)
         # concat: every camera's embedding (zeros where absent) plus the presence mask.
         head_in = n_cams * (config.embedding_dim + 1) if config.fusion == "concat" else config.embedding_dim
-        self.head = nn.Sequential(
-            nn.Linear(head_in, config.head_hidden_dim),
-            nn.ReLU(),
-            nn.Linear(config.head_hidden_dim, target_dim),
-        )
+        if config.reader == "keypoint":
+            self.heatmap = HeatmapHead(self.encoder.map_channels)
+        else:
+            self.head = nn.Sequential(
+                nn.Linear(head_in, config.head_hidden_dim),
+                nn.ReLU(),
+                nn.Linear(config.head_hidden_dim, target_dim),
+            )
         mean, std = torch.zeros(target_dim), torch.ones(target_dim)
         if dataset_stats is not None:
             mean = _concat_stat(dataset_stats, config.target_keys, "mean")
@@ -97,12 +113,19 @@ class TCNPolicy(PreTrainedPolicy):
         weight = present.to(outputs.dtype)[..., None]
         return (outputs * weight).sum(-2) / weight.sum(-2).clamp(min=1.0)
 
-    def predict_targets(self, batch: dict[str, Tensor]) -> Tensor:
-        """One frame per camera (B, 3, H, W), any subset of the cameras -> (B, target_dim), un-normalised."""
+    def _present_cameras(self, batch: dict[str, Tensor]) -> list[str]:
         keys = self.config.camera_keys
         cameras = [key for key in keys if key in batch]
         if not cameras:
             raise RtcnError(f"batch has none of the policy's cameras {keys}; keys: {', '.join(batch)}")
+        return cameras
+
+    def predict_targets(self, batch: dict[str, Tensor]) -> Tensor:
+        """One frame per camera (B, 3, H, W), any subset of the cameras -> (B, target_dim), un-normalised."""
+        if self.config.reader == "keypoint":
+            return self.read_keypoints(batch)[0]
+        keys = self.config.camera_keys
+        cameras = self._present_cameras(batch)
         images = torch.stack([batch[key] for key in cameras], dim=1)  # (B, V_present, 3, H, W)
         embedded = self.encoder(self._resize(images.flatten(0, 1))).unflatten(0, images.shape[:2])
         b = images.shape[0]
@@ -112,6 +135,32 @@ class TCNPolicy(PreTrainedPolicy):
             features[:, keys.index(key)] = embedded[:, i]
             present[:, keys.index(key)] = True
         return self._unnormalize(self._fuse(self._head_outputs(features, present), present))
+
+    def _labels(self, batch: dict[str, Tensor], cameras: list[str], label: str, lead: tuple[int, ...]) -> Tensor:
+        """(*lead, V, n) one camera label of these cameras (`observation.cameras.<cam>.<label>`); `lead` is the
+        batch's (B,) or (B, K): LeRobot hands a (1,)-shaped feature over without its last axis."""
+        keys = [camera_label_key(key.removeprefix(IMAGE_KEY_PREFIX), label) for key in cameras]
+        missing = [key for key in keys if key not in batch]
+        if missing:
+            raise RtcnError(
+                f"the keypoint reader triangulates through the recorded cameras; the batch lacks {', '.join(missing)}"
+            )
+        n = len(CAMERA_LABEL_NAMES[label])
+        return torch.stack([batch[key].reshape(*lead, n) for key in keys], dim=-2).to(torch.float32)
+
+    def read_keypoints(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict[str, Tensor]]:
+        """Keypoint reader, one frame per camera (B, 3, H, W), any subset of the cameras, with their recorded
+        intrinsics and extrinsics -> ((B, 3) world-frame position in metres, camera -> (B, 2) pixels)."""
+        cameras = self._present_cameras(batch)
+        images = torch.stack([batch[key] for key in cameras], dim=1)  # (B, V, 3, H, W)
+        fractions, in_view = self.heatmap(self.encoder.maps(self._resize(images.flatten(0, 1))))
+        size = torch.tensor([images.shape[-1], images.shape[-2]], dtype=fractions.dtype, device=fractions.device)
+        pixels = fractions.unflatten(0, images.shape[:2]) * size  # (B, V, 2)
+        weights = torch.sigmoid(in_view.unflatten(0, images.shape[:2]))
+        lead = images.shape[:1]
+        intrinsics, extrinsics = (self._labels(batch, cameras, label, lead) for label in (INTRINSICS, EXTRINSICS))
+        xyz = triangulate(pixels, intrinsics, extrinsics, weights, self.target_mean[:3])
+        return xyz, {key.removeprefix(IMAGE_KEY_PREFIX): pixels[:, i] for i, key in enumerate(cameras)}
 
     @torch.no_grad()
     def predict_action_chunk(self, batch: dict[str, Tensor], **kwargs: Any) -> Tensor:
@@ -148,8 +197,11 @@ class TCNPolicy(PreTrainedPolicy):
         b, k, v = images.shape[:3]
         flat = self._resize(images.flatten(0, 2))
         if self.training and cfg.augment:
-            flat = augment_images(flat, cfg.shift_pixels, cfg.color_jitter, cfg.shuffle_channels)
-        features = self.encoder(flat).unflatten(0, (b, k, v))  # (B, K, V, D)
+            shift = 0 if cfg.reader == "keypoint" else cfg.shift_pixels  # a shift would move the labelled pixel
+            flat = augment_images(flat, shift, cfg.color_jitter, cfg.shuffle_channels)
+        keypoint = cfg.reader == "keypoint"
+        maps = self.encoder.maps(flat) if keypoint else None
+        features = (self.encoder.embed_maps(maps) if keypoint else self.encoder(flat)).unflatten(0, (b, k, v))
         pad = batch.get(f"{EEF_POS}_is_pad")  # absent when the anchor is the only frame (no delta indices)
         if pad is None:
             real = torch.ones(b, k, dtype=torch.bool, device=features.device)
@@ -157,12 +209,17 @@ class TCNPolicy(PreTrainedPolicy):
             real = ~(pad if pad.dim() == 2 else pad[:, None])  # (B, K): the same frame indices for every key
 
         present = self._training_views(b, k, v, features.device)
-        outputs = self._head_outputs(features, present)  # (B, K, V', T)
         targets = torch.cat(
             [batch[key] if batch[key].dim() == 3 else batch[key][:, None] for key in cfg.target_keys], -1
         )
-        squared = (outputs - targets[:, :, None]).pow(2).mean(-1)  # (B, K, V')
         regressed = self._regressed(batch, real)
+        keypoint_stats: dict[str, float] = {}
+        if keypoint:
+            size = (images.shape[-1], images.shape[-2])
+            outputs, keypoint_loss, keypoint_stats = self._keypoint_outputs(batch, maps, present, regressed, size)
+        else:
+            outputs, keypoint_loss = self._head_outputs(features, present), torch.zeros((), device=features.device)
+        squared = (outputs - targets[:, :, None]).pow(2).mean(-1)  # (B, K, V')
         reg_loss = (squared * regressed[:, :, None]).sum() / (regressed.sum().clamp(min=1) * squared.shape[-1])
 
         if cfg.uses_tcn_loss:
@@ -170,7 +227,7 @@ class TCNPolicy(PreTrainedPolicy):
             tcn_loss, accuracy = self._tcn_loss(embeddings, real)
         else:
             tcn_loss = accuracy = torch.zeros((), device=features.device)
-        loss = cfg.tcn_weight * tcn_loss + cfg.regression_weight * reg_loss
+        loss = cfg.tcn_weight * tcn_loss + cfg.regression_weight * reg_loss + cfg.keypoint_weight * keypoint_loss
         if self.training:
             self._train_forwards += 1
             if not torch.isfinite(loss):
@@ -180,7 +237,7 @@ class TCNPolicy(PreTrainedPolicy):
                 )
 
         with torch.no_grad():
-            anchor = self._fuse(outputs[:, 0], present[:, 0])
+            anchor = outputs[:, 0, 0] if keypoint else self._fuse(outputs[:, 0], present[:, 0])
             error = self._unnormalize(anchor)[..., :3] - self._unnormalize(targets[:, 0])[..., :3]
             eef_err_cm = error.norm(dim=-1).mean() * 100.0
         return loss, {
@@ -188,7 +245,41 @@ class TCNPolicy(PreTrainedPolicy):
             "reg_loss": reg_loss.item(),
             "eef_err_cm": eef_err_cm.item(),
             "triplet_acc": accuracy.item(),
-        }
+        } | keypoint_stats
+
+    def _keypoint_outputs(
+        self, batch: dict[str, Tensor], maps: Tensor, present: Tensor, regressed: Tensor, size: tuple[int, int]
+    ) -> tuple[Tensor, Tensor, dict[str, float]]:
+        """Training keypoint reader: ((B, K, 1, T) triangulated positions, normalised like the targets; the
+        pixel and in-view loss over the regressed frames; per-camera pixel errors of the anchors)."""
+        b, k, v = present.shape
+        fractions, in_view_logit = self.heatmap(maps)
+        fractions, in_view_logit = fractions.unflatten(0, (b, k, v)), in_view_logit.unflatten(0, (b, k, v))
+        keys = self.config.camera_keys
+
+        def label(name: str) -> Tensor:  # (B, K, V, n)
+            return self._labels(batch, keys, name, (b, k))
+
+        scale = torch.tensor(size, dtype=fractions.dtype, device=fractions.device)
+        in_view = label(EEF_IN_VIEW)[..., 0]
+        weight = in_view * regressed[..., None]
+        pixel_error = (fractions - label(EEF_PIXEL) / scale).abs().sum(-1)  # (B, K, V), fractions of the image
+        pixel_loss = (pixel_error * weight).sum() / weight.sum().clamp(min=1)
+        bce = F.binary_cross_entropy_with_logits(in_view_logit, in_view, reduction="none")
+        view_loss = (bce * regressed[..., None]).sum() / (regressed.sum().clamp(min=1) * v)
+        weights = torch.sigmoid(in_view_logit) * present
+        xyz = triangulate(fractions * scale, label(INTRINSICS), label(EXTRINSICS), weights, self.target_mean[:3])
+        normalised = ((xyz - self.target_mean[:3]) / self.target_std[:3])[:, :, None]
+        with torch.no_grad():
+            pixels = ((fractions - label(EEF_PIXEL) / scale) * scale).norm(dim=-1)[:, 0]  # (B, V) anchors, px
+            shown = in_view[:, 0]
+            stats = {
+                f"pixel_err_{key.removeprefix(IMAGE_KEY_PREFIX)}": (
+                    (pixels[:, i] * shown[:, i]).sum() / shown[:, i].sum().clamp(min=1)
+                ).item()
+                for i, key in enumerate(keys)
+            }
+        return normalised, pixel_loss + view_loss, stats
 
     def _tcn_loss(self, z: Tensor, real: Tensor) -> tuple[Tensor, Tensor]:
         """z (B, K, V, D) ordered [anchor, positives, negatives] along K; real (B, K) marks unclamped ones."""

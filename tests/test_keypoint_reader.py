@@ -1,0 +1,113 @@
+"""The keypoint reader (`--policy.reader=keypoint`): heatmaps per camera at the recorded eef pixel, xyz by
+triangulation through the recorded cameras, trained inside the real lerobot-train loop on a real collection."""
+
+import numpy as np
+import pytest
+import torch
+from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata
+from lerobot.utils.feature_utils import dataset_to_policy_features
+from test_tcn_train import SMALL
+
+from rtcn.data.episodes import load_episode
+from rtcn.data.features import (
+    CAMERA_KEY_PREFIX,
+    EEF_PIXEL,
+    EXTRINSICS,
+    INTRINSICS,
+    camera_label_key,
+)
+from rtcn.errors import RtcnError
+from rtcn.geometry import project
+from rtcn.geometry import triangulate as triangulate_np
+from rtcn.policies.tcn.configuration_tcn import TCNConfig
+from rtcn.policies.tcn.keypoints import triangulate
+from rtcn.runs.best_checkpoint import score_checkpoints
+from rtcn.runs.checkpoint import load_checkpoint
+from rtcn.runs.train import run_training
+from rtcn.runs.train_log import read_train_log
+
+KEYPOINT = ["--policy.reader=keypoint", "--policy.scheduler_warmup_steps=10", *SMALL]
+
+
+def _recorded(episode, label: str) -> torch.Tensor:
+    """(T, 2, n) one label of the front and side cameras."""
+    return torch.as_tensor(
+        np.stack([episode.camera_labels[camera_label_key(cam, label)] for cam in ("front", "side")], axis=1),
+        dtype=torch.float64,
+    )
+
+
+def test_torch_triangulation_is_the_geometry_one_and_one_camera_gives_the_point_on_its_ray(tiny_dataset):
+    repo_id, root = tiny_dataset
+    episode = load_episode(root, 0, repo_id)
+    pixels, intr, ext = (_recorded(episode, label) for label in (EEF_PIXEL, INTRINSICS, EXTRINSICS))
+    prior = torch.tensor([-0.1, 0.0, 1.0], dtype=torch.float64)
+    both = triangulate(pixels, intr, ext, torch.ones(len(pixels), 2, dtype=torch.float64), prior).numpy()
+    expected = [triangulate_np(p, k, e.reshape(2, 3, 4)) for p, k, e in zip(pixels, intr, ext, strict=True)]
+    np.testing.assert_allclose(both, np.stack(expected), atol=1e-4)
+    np.testing.assert_allclose(both, episode.eef_pos, atol=1e-3)
+
+    front_only = torch.tensor([[1.0, 0.0]], dtype=torch.float64).expand(len(pixels), 2)
+    on_ray = triangulate(pixels, intr, ext, front_only, prior).numpy()
+    reprojected, _ = project(on_ray, intr[:, 0].numpy(), ext[:, 0].numpy())
+    np.testing.assert_allclose(reprojected, pixels[:, 0].numpy(), atol=1e-3)  # on the front camera's ray ...
+    centre = -ext[0, 0].reshape(3, 4)[:, :3].T @ ext[0, 0].reshape(3, 4)[:, 3]
+    ray = (on_ray[0] - centre.numpy()) / np.linalg.norm(on_ray[0] - centre.numpy())
+    assert abs(np.dot(prior.numpy() - on_ray[0], ray)) < 1e-3  # ... where it passes nearest the prior
+
+
+def test_keypoint_reader_trains_in_lerobot_train_and_reads_pixels(tiny_dataset, tmp_path):
+    """Its loss falls within a few dozen steps; the checkpoint reads positions and per-camera pixels, and the
+    held-out scoring reports each camera's pixel error."""
+    repo_id, root = tiny_dataset
+    overrides = [*KEYPOINT, "--policy.augment=false", "--log_freq=5"]
+    out = run_training(root, repo_id, tmp_path / "run", steps=60, batch_size=8, overrides=overrides, quiet=True)
+    curves = read_train_log(out / "train.log", 5)
+    log = (out / "train.log").read_text()
+    assert "pixel_err_front:" in log and "pixel_err_side:" in log
+    for name in ("train/loss", "train/reg_loss"):
+        values = curves[name][1]
+        assert np.mean(values[-3:]) < 0.7 * np.mean(values[:3]), (name, values)
+
+    _, runner = load_checkpoint(out)
+    assert runner.reads_keypoints
+    episode = load_episode(root, 1, repo_id)
+    predicted = runner.predict_eef(episode.images, camera_labels=episode.camera_labels)
+    pixels = runner.predict_pixels(episode.images, episode.camera_labels)
+    assert predicted.shape == (len(episode), 3) and np.isfinite(predicted).all()
+    assert set(pixels) == {"front", "side"} and pixels["side"].shape == (len(episode), 2)
+    with pytest.raises(RtcnError, match="lacks observation.cameras.front.intrinsics"):
+        runner.predict_eef(episode.images)
+
+    (score,) = score_checkpoints(out, episodes=[1])
+    assert set(score.pixel_median_px) == {"front", "side"}
+    assert all(np.isfinite(v) and v > 0 for v in score.pixel_median_px.values())
+
+
+def test_keypoint_reader_keeps_the_time_contrastive_term(tiny_dataset, tmp_path):
+    """Single-view triplets load several frames per sample (the (B, K) path): both terms are computed."""
+    repo_id, root = tiny_dataset
+    overrides = [*KEYPOINT, "--policy.tcn_weight=0.4", "--policy.tcn_loss=triplet", "--log_freq=1"]
+    out = run_training(root, repo_id, tmp_path / "run", steps=2, batch_size=4, overrides=overrides, quiet=True)
+    lines = [line for line in (out / "train.log").read_text().splitlines() if "tcn_loss:" in line]
+    assert len(lines) == 2
+    for line in lines:
+        tcn, pixel = (float(line.split(f"{key}:")[1].split()[0]) for key in ("tcn_loss", "pixel_err_front"))
+        assert np.isfinite(tcn) and np.isfinite(pixel) and pixel > 0, line
+
+
+def test_keypoint_reader_on_a_dataset_without_camera_labels_is_one_line_naming_them(tiny_dataset):
+    """What lerobot-train's policy factory hands the policy: the dataset's own features."""
+    repo_id, root = tiny_dataset
+    features = LeRobotDatasetMetadata(repo_id, root=root).features
+    config = TCNConfig(reader="keypoint", device="cpu")
+    config.input_features = dataset_to_policy_features(features)
+    config.validate_features()  # the policy's inputs: cameras and targets only, the labels read as recorded
+    assert not any(key.startswith(CAMERA_KEY_PREFIX) for key in config.input_features)
+    config.check_camera_labels(features)
+    with pytest.raises(RtcnError) as err:
+        config.check_camera_labels([key for key in features if not key.startswith(CAMERA_KEY_PREFIX)])
+    message = str(err.value)
+    assert "\n" not in message and "policy.reader=regression" in message
+    for cam in ("front", "side"):
+        assert camera_label_key(cam, INTRINSICS) in message and camera_label_key(cam, EEF_PIXEL) in message
