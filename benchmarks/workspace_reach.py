@@ -15,8 +15,9 @@ from results import markdown_table, write_section
 
 from rtcn.metrics import error_stats_cm
 from rtcn.robots import ROBOTS, WORKSPACE
-from rtcn.sim.env import DEFAULT_KP, ArmSim
+from rtcn.sim.env import ArmSim
 from rtcn.sim.lead import controller_lead, lead_path
+from rtcn.sim.settings import DEFAULT_KP
 from rtcn.sim.trajectory import min_jerk, random_path
 
 

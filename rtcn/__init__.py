@@ -10,16 +10,16 @@ __version__ = "0.1.0"
 logging.getLogger("robosuite_logs").addFilter(lambda record: record.levelno >= logging.ERROR)
 
 
-def _quiet_libav() -> None:
-    """LeRobot hands video logging back to libav's default printer, which prints encoder statistics per file."""
+def quiet_libav() -> None:
+    """LeRobot hands video logging back to libav's default printer, which prints encoder statistics per file.
+
+    Called by rtcn.data.locate, which every rtcn module that opens or writes a LeRobot dataset imports (PyAV
+    takes a quarter of a second to load: not here, where `rtcn --help` would pay for it)."""
     try:
         import av.logging
     except ImportError:
         return
     av.logging.set_libav_level(av.logging.ERROR)
-
-
-_quiet_libav()
 
 
 def _torchcodec_once(record: logging.LogRecord) -> bool:

@@ -24,7 +24,7 @@ import time
 from collections import deque
 from collections.abc import Callable, Iterator
 from concurrent.futures import Future, ThreadPoolExecutor
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from multiprocessing.connection import Connection, wait
 from pathlib import Path
 from typing import Any
@@ -33,115 +33,23 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from rtcn import __version__
+from rtcn.configs.collect import PARTS_DIR, PLAN_FILE, CollectConfig
 from rtcn.data.features import ACTION, EEF_POS, EEF_QUAT, ROBOT_INDEX, STATE, image_key, make_features
-from rtcn.data.locate import COLLECTION_PATH, UNFINISHED_PATH, is_dataset, read_collection
+from rtcn.data.locate import COLLECTION_PATH, is_dataset, read_collection
 from rtcn.data.merge import aggregate_into, differing_setting, quiet_progress, tracking_summary
-from rtcn.errors import RtcnError, check_choice, check_positive
-from rtcn.hub_access import check_repo_id
+from rtcn.errors import RtcnError
 from rtcn.metrics import error_stats_cm
 from rtcn.output_dir import sync_dir, sync_tree
-from rtcn.robots import ARM_JOINTS, GRIPPERS, OWN_GRIPPERS, ROBOTS, WORKSPACE, robot_index, robot_task
-from rtcn.sim.cameras import CAMERAS
-from rtcn.sim.env import DEFAULT_KP, ROBOT_APPEARANCES, ArmSim
-from rtcn.sim.randomization import DEFAULT_PARTS, DomainRandomizer, RandomizeSchedule, check_parts
-from rtcn.sim.trajectory import MotionConfig, random_path
+from rtcn.robots import ARM_JOINTS, GRIPPERS, OWN_GRIPPERS, WORKSPACE, robot_index, robot_task
+from rtcn.sim.env import ArmSim
+from rtcn.sim.randomization import DomainRandomizer
+from rtcn.sim.settings import RandomizeSchedule
+from rtcn.sim.trajectory import random_path
 
 COLLECTION_META = COLLECTION_PATH
-# Inside the root: plan.json, lock, one finished dataset per episode, tmp_* being written.
-PARTS_DIR, PLAN_FILE = Path(UNFINISHED_PATH).parts
 EPISODE_FILE = "rtcn_episode.json"  # in each episode part: its job and tracking error
-# Settings that do not change the episodes: a resume may use other values.
-RUN_ONLY = ("workers",)
 # Testing aid: "ROBOT:EPISODE:N" (comma-separated) makes the first N attempts at that episode raise.
 FAULT_ENV = "RTCN_COLLECT_FAULTS"
-# LeRobot's video encoder (libsvtav1) dies with SIGFPE on frames under 25 px; 32 is the smallest size rtcn takes.
-MIN_IMAGE_SIZE = 32
-VIDEO_CODECS = ("libsvtav1", "h264", "hevc")  # LeRobot's software encoders
-GRIPPER_CHOICES = ("own", "mixed")
-
-
-@dataclass
-class CollectConfig:
-    """Everything that determines a collection; saved next to the dataset as meta/rtcn_collection.json."""
-
-    root: Path
-    repo_id: str
-    robots: list[str] = field(default_factory=lambda: list(ROBOTS))
-    episodes: int = 20  # per robot
-    frames: int = 120
-    cameras: list[str] = field(default_factory=lambda: ["front", "side"])
-    image_size: int = 128
-    randomize: str = "every-frame"
-    randomize_parts: list[str] = field(default_factory=lambda: list(DEFAULT_PARTS))  # what each randomization redraws
-    robot_appearance: str = "rendered"  # or "silhouette": the arm drawn as its mask (rtcn.sim.env)
-    grippers: str = "own"  # or "mixed": each episode's gripper drawn from every arm's own (rtcn.robots.GRIPPERS)
-    vcodec: str = "libsvtav1"  # LeRobot's default AV1, or h264/hevc (training speed per codec: train_speed.py)
-    seed: int = 0
-    workers: int = 1
-    fps: int = 20
-    kp: float = DEFAULT_KP
-    motion: MotionConfig = field(default_factory=MotionConfig)
-    shard: int = 0  # this collection is part `shard` of `num_shards` disjoint parts of the plan
-    num_shards: int = 1
-
-    def validate(self, resume: bool = False, check_root: bool = True) -> None:
-        """Raise one RtcnError naming the first bad setting; `check_root` False leaves the root unchecked."""
-        for robot in self.robots:
-            check_choice("robot", robot, ROBOTS)
-        if not self.robots:
-            raise RtcnError(f"no robots given; valid: {', '.join(ROBOTS)}")
-        if len(set(self.robots)) != len(self.robots):
-            raise RtcnError(f"--robots must be distinct, got {' '.join(self.robots)}")
-        for cam in self.cameras:
-            check_choice("camera", cam, list(CAMERAS))
-        if len(set(self.cameras)) != len(self.cameras) or not self.cameras:
-            raise RtcnError(f"--cameras must be distinct and non-empty, got {' '.join(self.cameras)}")
-        for name in ("episodes", "frames", "image_size", "workers", "fps", "kp", "num_shards"):
-            check_positive(f"--{name.replace('_', '-')}", getattr(self, name))
-        if self.image_size < MIN_IMAGE_SIZE:
-            raise RtcnError(
-                f"--image-size must be at least {MIN_IMAGE_SIZE} pixels (LeRobot's AV1 video encoder, libsvtav1, "
-                f"cannot encode smaller frames), got {self.image_size}"
-            )
-        if self.seed < 0:
-            raise RtcnError(f"--seed must be >= 0 (it seeds numpy's SeedSequence), got {self.seed}")
-        if not 0 <= self.shard < self.num_shards:
-            raise RtcnError(f"--shard must be in 0..{self.num_shards - 1} for --num-shards {self.num_shards}")
-        if self.num_shards > len(self.robots) * self.episodes:
-            raise RtcnError(
-                f"--num-shards {self.num_shards} is more than the {len(self.robots) * self.episodes} episodes "
-                "of the plan; every shard needs at least one"
-            )
-        RandomizeSchedule.parse(self.randomize)
-        check_parts(self.randomize_parts)
-        check_choice("--robot-appearance", self.robot_appearance, ROBOT_APPEARANCES)
-        check_choice("--vcodec", self.vcodec, VIDEO_CODECS)
-        check_choice("--grippers", self.grippers, GRIPPER_CHOICES)
-        check_repo_id(self.repo_id)
-        if check_root:
-            self._check_root(resume)
-
-    def _check_root(self, resume: bool) -> None:
-        root = Path(self.root)
-        if resume:
-            if not root.is_dir() or not ((root / PARTS_DIR / PLAN_FILE).is_file() or is_dataset(root)):
-                raise RtcnError(f"--resume: {root} holds no rtcn collection to continue; drop --resume to start one")
-        elif root.exists() and not root.is_dir():
-            raise RtcnError(f"--root {root} is a file; choose a new folder for the dataset")
-        elif root.exists() and any(root.iterdir()):
-            hint = "; add --resume to continue it" if (root / PARTS_DIR / PLAN_FILE).is_file() else ""
-            what = "holds a dataset" if is_dataset(root) else "exists and is not empty"
-            raise RtcnError(f"--root {root} {what}; choose a new folder{hint}")
-        parent = next(p for p in [root, *root.parents] if p.exists())
-        if not parent.is_dir() or not os.access(parent, os.W_OK):
-            raise RtcnError(f"--root {root} is not writable ({parent} denies writing)")
-
-    def settings(self) -> dict[str, Any]:
-        """What a resume must repeat: every setting but the root (a local path) and the worker count."""
-        out = asdict(self)
-        for key in ("root", *RUN_ONLY):
-            del out[key]
-        return json.loads(json.dumps(out))  # tuples become lists, as in the JSON file they are compared with
 
 
 @dataclass(frozen=True)

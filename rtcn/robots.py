@@ -32,6 +32,11 @@ def robot_index(name: str) -> int:
     return ROBOTS.index(check_choice("robot", name, ROBOTS))
 
 
+def check_robots(robots: list[str]) -> list[str]:
+    """`robots`, each checked against ROBOTS (one line naming the first unknown one and the valid ones)."""
+    return [check_choice("robot", r, ROBOTS) for r in robots]
+
+
 def robot_task(name: str) -> str:
     """Task string of an episode: the robot name comes first, so it is recoverable from the dataset alone."""
     return f"{check_choice('robot', name, ROBOTS)}: random end-effector motion"

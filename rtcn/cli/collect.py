@@ -1,15 +1,17 @@
-"""`rtcn collect`: flags (from CollectConfig's fields) -> CollectConfig -> the collector."""
+"""`rtcn collect`: flags (from CollectConfig's fields) -> CollectConfig -> the collector.
+
+Like every command module, it imports only light modules at the top (flags, configs, choices); the command's
+libraries load in its handler, so `--help` and a bad flag answer at once."""
 
 import argparse
 from pathlib import Path
 
 from rtcn.cli.flags import add_command, add_config_flags, config_from_args
-from rtcn.collect import CollectConfig, collect_dataset
-from rtcn.data.merge import merge_datasets
+from rtcn.configs.collect import CollectConfig
 from rtcn.robots import ROBOTS
 from rtcn.sim.cameras import CAMERAS
-from rtcn.sim.env import ROBOT_APPEARANCES
-from rtcn.sim.randomization import PARTS
+from rtcn.sim.settings import PARTS, ROBOT_APPEARANCES
+from rtcn.workers import AUTO_WORKERS
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -41,7 +43,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "grippers (mixed)",
             "vcodec": "video codec of the cameras: libsvtav1 (LeRobot's default AV1), h264 or hevc",
             "seed": "collection seed (same seed, same dataset)",
-            "workers": "parallel collection processes",
+            "workers": "parallel collection processes; unset: one per CPU core, at most "
+            f"{AUTO_WORKERS} (the episodes are the same for any count)",
             "fps": "control frequency = dataset fps",
             "shard": "collect only part SHARD (0-based) of --num-shards disjoint parts of the plan",
             "num_shards": "split the plan into this many parts (one per machine or array task); join with rtcn merge",
@@ -74,6 +77,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def handle_collect(args: argparse.Namespace) -> None:
     config = config_from_args(CollectConfig, args)
+    config.validate(args.resume)  # a bad flag is one line before the simulator and LeRobot load
+    from rtcn.collect import collect_dataset
+
     root = collect_dataset(config, resume=args.resume, verbose=args.verbose)
     print(
         f"dataset written to {root} ({len(config.robots)} robots x {config.episodes} episodes x {config.frames} frames)"
@@ -81,5 +87,7 @@ def handle_collect(args: argparse.Namespace) -> None:
 
 
 def handle_merge(args: argparse.Namespace) -> None:
+    from rtcn.data.merge import merge_datasets
+
     report = merge_datasets(args.roots, args.out, repo_id=args.repo_id, verbose=args.verbose)
     print("\n".join(report.lines()))

@@ -18,12 +18,9 @@ from pathlib import Path
 
 from rtcn.cli.eval import WORKERS_HELP
 from rtcn.cli.flags import OUT_HELP, add_command, add_dataset_flags, add_lead_flag
-from rtcn.data.index import check_robots
+from rtcn.configs.eval import CrossRobotEvalConfig
 from rtcn.errors import RtcnError
-from rtcn.eval.compare import comparison_table
-from rtcn.eval.cross_robot import CrossRobotEvalConfig, run_eval
-from rtcn.eval.floor_cache import FLOOR_CACHE_FILE, FloorCache
-from rtcn.robots import ROBOTS
+from rtcn.robots import ROBOTS, check_robots
 
 COMPARISON_FILE = "comparison.md"
 
@@ -70,6 +67,10 @@ def handle_compare(args: argparse.Namespace) -> None:
     if not plans:
         raise RtcnError("nothing to compare: pass --policy NAME=CKPT and/or --loo ROBOT=NAME=CKPT")
     check_robots([*args.targets, *(robot for _, _, robot in plans if robot is not None)])  # before any slow run
+    from rtcn.eval.compare import comparison_table
+    from rtcn.eval.cross_robot import run_eval
+    from rtcn.eval.floor_cache import FLOOR_CACHE_FILE, FloorCache
+
     floors = FloorCache(args.out / FLOOR_CACHE_FILE)
     runs, lines = {}, []
     for name, ckpt, holdout in plans:

@@ -8,27 +8,23 @@ trains itself for a few steps shows the training path runs (its losses, held-out
 import argparse
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import imageio.v3 as iio
 import numpy as np
 
 from rtcn.cli.flags import add_command, add_config_flags, config_from_args
 from rtcn.cli.replay import replay_episode
-from rtcn.collect import CollectConfig, collect_dataset
-from rtcn.data.episodes import EpisodeReader
-from rtcn.data.index import check_robots, read_index
-from rtcn.data.locate import read_collection
+from rtcn.configs.collect import CollectConfig
+from rtcn.configs.eval import CrossRobotEvalConfig
 from rtcn.errors import RtcnError, check_positive
-from rtcn.eval.cross_robot import CrossRobotEvalConfig, run_eval
-from rtcn.eval.metrics_schema import MEAN_POSITION, EvalMetrics
-from rtcn.eval.plots import plot_loss_curves
 from rtcn.eval.report import markdown_table
 from rtcn.output_dir import replacing
 from rtcn.pretrained import DEFAULT_POLICY
-from rtcn.robots import ROBOTS
-from rtcn.runs.checkpoint import LOG_FILE
-from rtcn.runs.train import run_training
+from rtcn.robots import ROBOTS, check_robots
 from rtcn.runs.train_log import Curves, read_train_log
+
+if TYPE_CHECKING:
+    from rtcn.eval.metrics_schema import EvalMetrics
 
 
 @dataclass
@@ -49,6 +45,11 @@ class DemoConfig:
 
 def contact_sheet(root: Path, out: Path, frames_per_robot: int = 4) -> Path:
     """One row per robot (first episode of each), a few frames across, all cameras side by side."""
+    import imageio.v3 as iio
+
+    from rtcn.data.episodes import EpisodeReader
+    from rtcn.data.index import read_index
+
     firsts: dict[str, int] = {}
     for ep, robot in enumerate(read_index(root).robots):
         firsts.setdefault(robot, ep)
@@ -68,6 +69,12 @@ def contact_sheet(root: Path, out: Path, frames_per_robot: int = 4) -> Path:
 
 def run_demo(config: DemoConfig) -> Path:
     """Collect, replay, train with lerobot-train, evaluate cross-robot; report in `config.out`/report.md."""
+    from rtcn.collect import collect_dataset
+    from rtcn.data.index import read_index
+    from rtcn.eval.cross_robot import run_eval
+    from rtcn.runs.checkpoint import LOG_FILE
+    from rtcn.runs.train import run_training
+
     out = Path(config.out)
     root = out / "dataset"
     collection = CollectConfig(
@@ -137,8 +144,10 @@ def run_demo(config: DemoConfig) -> Path:
     return report
 
 
-def imitation_summary(metrics: EvalMetrics) -> str:
+def imitation_summary(metrics: "EvalMetrics") -> str:
     """The headline errors of one `rtcn eval` (cm, pooled over every frame) as a Markdown table."""
+    from rtcn.eval.metrics_schema import MEAN_POSITION
+
     overall = metrics.aggregate.overall
     mean_position = overall.baselines[MEAN_POSITION]
     rows = [
@@ -156,7 +165,12 @@ def imitation_summary(metrics: EvalMetrics) -> str:
     return f"{table}\n\nImitation / floor (means): {overall.imitation_over_floor:.2f}."
 
 
-def write_report(config: DemoConfig, out: Path, root: Path, replay: dict, shipped: EvalMetrics, curves: Curves) -> None:
+def write_report(
+    config: DemoConfig, out: Path, root: Path, replay: dict, shipped: "EvalMetrics", curves: Curves
+) -> None:
+    from rtcn.data.locate import read_collection
+    from rtcn.eval.plots import plot_loss_curves
+
     sheet = contact_sheet(root, out / "contact_sheet.png")
     losses = plot_loss_curves(curves, out / "train_losses.png")
     train_loss, held_out_loss = curves["train/loss"][1], curves["eval/loss"][1]

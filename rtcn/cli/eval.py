@@ -11,8 +11,9 @@ from rtcn.cli.flags import (
     add_config_flags,
     config_from_args,
 )
-from rtcn.eval.cross_robot import AUTO_WORKERS, METRICS_FILE, CrossRobotEvalConfig, run_eval
+from rtcn.configs.eval import CrossRobotEvalConfig
 from rtcn.robots import ROBOTS
+from rtcn.workers import AUTO_WORKERS
 
 WORKERS_HELP = (
     "processes the source episodes are spread over (at most one per episode), each with its own policy copy and "
@@ -66,6 +67,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def handle_eval(args: argparse.Namespace) -> None:
+    from rtcn.eval.cross_robot import METRICS_FILE, run_eval
+
     metrics = run_eval(config_from_args(CrossRobotEvalConfig, args))
     policy, overall = metrics.policy, metrics.aggregate.overall
     step = "unknown step" if policy.step is None else f"step {policy.step}"

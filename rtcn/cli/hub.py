@@ -4,11 +4,7 @@ import argparse
 from pathlib import Path
 
 from rtcn.cli.flags import OUT_HELP, ROOT_HELP, add_command, add_config_flags, config_from_args
-from rtcn.data.locate import locate_dataset
-from rtcn.hub.dataset_card import CardConfig, write_dataset_card
-from rtcn.hub.policy_export import PolicyExportConfig, export_policy
-from rtcn.hub.policy_push import PolicyPushConfig, push_policy
-from rtcn.hub.push import PushConfig, push_dataset
+from rtcn.configs.hub import CardConfig, PolicyExportConfig, PolicyPushConfig, PushConfig
 
 PARTIAL_HELP = "accept a collection stopped early (fewer episodes than meta/rtcn_collection.json asked for)"
 LICENSE_HELP = "license identifier for the card (https://huggingface.co/docs/hub/repositories-licenses)"
@@ -17,11 +13,16 @@ TAGS = {"tags": {"nargs": "*"}}
 
 
 def handle_push(args: argparse.Namespace) -> None:
+    from rtcn.hub.push import push_dataset
+
     url = push_dataset(config_from_args(PushConfig, args))
     print(f"pushed {args.root} to {url}")
 
 
 def handle_card(args: argparse.Namespace) -> None:
+    from rtcn.data.locate import locate_dataset
+    from rtcn.hub.dataset_card import write_dataset_card
+
     if args.root is None:  # a Hub dataset: download it (or use the cache), and name it by its repo id
         repo_id, root = locate_dataset(None, args.repo_id)
     else:  # a local one: the card names the repo id it will be pushed under
@@ -31,11 +32,15 @@ def handle_card(args: argparse.Namespace) -> None:
 
 
 def handle_push_policy(args: argparse.Namespace) -> None:
+    from rtcn.hub.policy_push import push_policy
+
     url = push_policy(config_from_args(PolicyPushConfig, args))
     print(f"pushed {args.checkpoint} to {url}")
 
 
 def handle_export_policy(args: argparse.Namespace) -> None:
+    from rtcn.hub.policy_export import export_policy
+
     out = export_policy(config_from_args(PolicyExportConfig, args))
     print(f"exported {args.checkpoint} to {out} (card: {out / 'README.md'})")
 

@@ -7,12 +7,9 @@ from pathlib import Path
 import numpy as np
 
 from rtcn.cli.flags import add_command, add_dataset_flags, add_lead_flag
-from rtcn.data.episodes import load_episode
 from rtcn.errors import check_choice
 from rtcn.metrics import error_stats_cm
 from rtcn.robots import ROBOTS
-from rtcn.sim.replay import replay_trajectory
-from rtcn.video import tile_views, write_mp4
 
 REPLAY_SOURCES = ("pos", "action")
 
@@ -31,6 +28,10 @@ def replay_episode(
     measured controller lag for `pos`, 0 for `action`; 0: off); write a video of all cameras and the errors as
     JSON."""
     check_choice("replay source", source, REPLAY_SOURCES)
+    from rtcn.data.episodes import load_episode
+    from rtcn.sim.replay import replay_trajectory
+    from rtcn.video import tile_views, write_mp4
+
     ep = load_episode(root, episode, repo_id=repo_id)
     targets = ep.eef_pos if source == "pos" else ep.action[:, :3]
     if source == "action" and lead is None:

@@ -4,14 +4,16 @@ import argparse
 from collections import Counter
 from dataclasses import asdict
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from rtcn.cli.flags import add_command, add_dataset_flags, check_overrides
-from rtcn.data.index import check_robots, read_index
+from rtcn.configs.train import LOSSES
 from rtcn.errors import RtcnError, check_positive
-from rtcn.policies.tcn.configuration_tcn import TCNConfig
-from rtcn.runs.best_checkpoint import select_best_checkpoint, write_scores
-from rtcn.runs.checkpoint import CHECKPOINTS_DIR, LOG_FILE, training_episodes
-from rtcn.runs.train import LOSSES, TrainJob, run_training
+from rtcn.robots import check_robots
+
+if TYPE_CHECKING:
+    from rtcn.data.index import DatasetIndex
+    from rtcn.runs.train import TrainJob
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -89,7 +91,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 LEROBOT_POLICY_FLAGS = ("type", "path", "discover_packages_path", "device", "push_to_hub", "repo_id")
 
 
-def check_train_args(args: argparse.Namespace):
+def check_train_args(args: argparse.Namespace) -> "DatasetIndex":
     """Every check that can run before lerobot-train starts (a bad value there is a traceback minutes in,
     or never an error at all); returns the dataset's index."""
     for flag, value in (("--steps", args.steps), ("--batch-size", args.batch_size), ("--eval-every", args.eval_every)):
@@ -100,6 +102,10 @@ def check_train_args(args: argparse.Namespace):
         raise RtcnError(
             f"--eval-split must be in [0, 1) (the held-out share of each arm's episodes), got {args.eval_split}"
         )
+    from rtcn.data.index import read_index
+    from rtcn.policies.tcn.configuration_tcn import TCNConfig
+    from rtcn.runs.checkpoint import training_episodes
+
     check_overrides(TCNConfig, "policy", args.overrides, passed_on=LEROBOT_POLICY_FLAGS, fixed={"device": "cpu"})
     index = read_index(args.root, args.repo_id)
     if args.eval_split and not any(o.startswith("--dataset.episodes") for o in args.overrides):
@@ -113,9 +119,11 @@ def check_train_args(args: argparse.Namespace):
     return index
 
 
-def train_job(args: argparse.Namespace) -> TrainJob:
+def train_job(args: argparse.Namespace) -> "TrainJob":
     """The lerobot-train run `rtcn train` makes of its flags (checked first), without starting it."""
     index = check_train_args(args)
+    from rtcn.runs.train import TrainJob
+
     split = [f"--dataset.eval_split={args.eval_split}", f"--eval_steps={args.eval_every}"] if args.eval_split else []
     flags = [*split, f"--save_freq={args.eval_every}", f"--log_freq={max(1, args.eval_every // 5)}"]
     flags.append(f"--num_workers={args.num_workers}")
@@ -124,11 +132,17 @@ def train_job(args: argparse.Namespace) -> TrainJob:
 
 
 def handle_train(args: argparse.Namespace) -> None:
-    out = run_training(**asdict(train_job(args)))
+    job = train_job(args)
+    from rtcn.runs.checkpoint import CHECKPOINTS_DIR, LOG_FILE
+    from rtcn.runs.train import run_training
+
+    out = run_training(**asdict(job))
     print(f"checkpoints in {out / CHECKPOINTS_DIR}; log in {out / LOG_FILE}")
 
 
 def handle_best_checkpoint(args: argparse.Namespace) -> None:
+    from rtcn.runs.best_checkpoint import select_best_checkpoint, write_scores
+
     best, scores = select_best_checkpoint(args.run_dir, args.episodes)
     for score in scores:
         print(
@@ -142,6 +156,9 @@ def handle_best_checkpoint(args: argparse.Namespace) -> None:
 def handle_episodes(args: argparse.Namespace) -> None:
     if args.held_out is not None and not 0 < args.held_out < 1:
         raise RtcnError(f"--held-out must be in (0, 1) (an eval_split), got {args.held_out}")
+    from rtcn.data.index import read_index
+    from rtcn.runs.checkpoint import training_episodes
+
     index = read_index(args.root, args.repo_id)
     episodes = list(range(len(index.robots)))
     if args.held_out is not None:

@@ -3,8 +3,6 @@
 import argparse
 
 from rtcn.cli.flags import add_command, add_dataset_flags
-from rtcn.data.locate import locate_dataset
-from rtcn.data.validate import validate_dataset
 from rtcn.errors import RtcnError
 
 
@@ -23,6 +21,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def handle_validate(args: argparse.Namespace) -> None:
+    from rtcn.data.locate import locate_dataset
+    from rtcn.data.validate import validate_dataset
+
     _, root = locate_dataset(args.root, args.repo_id, readable=False)  # the report names every problem
     report = validate_dataset(root, decode_videos=not args.no_video)
     print("\n".join(report.lines()))

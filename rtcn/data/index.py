@@ -12,8 +12,8 @@ from lerobot.datasets import LeRobotDatasetMetadata
 
 from rtcn.data.features import EEF_POS, IMAGE_KEY_PREFIX, STATE, camera_from_key, image_key
 from rtcn.data.locate import locate_dataset
-from rtcn.errors import RtcnError, check_choice
-from rtcn.robots import ROBOTS, robot_from_task
+from rtcn.errors import RtcnError
+from rtcn.robots import robot_from_task
 
 REQUIRED_FEATURES = (EEF_POS, STATE)
 
@@ -41,10 +41,6 @@ def check_episode(index: int, total: int) -> int:
     if not 0 <= index < total:
         raise RtcnError(f"episode {index} is out of range; the dataset has episodes 0..{total - 1}")
     return index
-
-
-def check_robots(robots: list[str]) -> list[str]:
-    return [check_choice("robot", r, ROBOTS) for r in robots]
 
 
 def episode_robots(meta: LeRobotDatasetMetadata) -> tuple[str, ...]:

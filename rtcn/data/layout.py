@@ -8,10 +8,11 @@ import json
 from pathlib import Path
 from typing import Any
 
-from lerobot.datasets.utils import INFO_PATH
-
 from rtcn.errors import RtcnError
 
+# LeRobot's lerobot.datasets.utils.INFO_PATH (tests/test_light_start.py checks they agree), not imported: that
+# module loads torch and all of LeRobot's dataset code, which `rtcn collect`'s argument checks do not need.
+INFO_PATH = "meta/info.json"
 COLLECTION_PATH = "meta/rtcn_collection.json"  # written by rtcn.collect next to LeRobot's meta/info.json
 UNFINISHED_PATH = ".parts/plan.json"  # rtcn.collect's plan: there from the start of a collection to its end
 

@@ -13,10 +13,13 @@ from lerobot.datasets.dataset_metadata import CODEBASE_VERSION
 from lerobot.datasets.utils import INFO_PATH
 from lerobot.utils.constants import HF_LEROBOT_HUB_CACHE
 
+from rtcn import quiet_libav
 from rtcn.data.layout import COLLECTION_PATH, UNFINISHED_PATH, is_dataset, is_unfinished_collection, read_collection
 from rtcn.data.validate import check_readable
 from rtcn.errors import RtcnError
 from rtcn.hub_access import check_repo_id, hub_error, is_offline
+
+quiet_libav()  # LeRobot's dataset code (imported above) prints libav's statistics per video otherwise
 
 # The markers are rtcn.data.layout's; the collector and the readers import them from here, with locate_dataset.
 __all__ = [

@@ -19,9 +19,9 @@ import numpy as np
 
 from rtcn.data.episodes import Episode, EpisodeReader
 from rtcn.data.features import ACTION_NAMES, STATE_NAMES
-from rtcn.data.index import check_robots, read_index
+from rtcn.data.index import read_index
 from rtcn.errors import RtcnError, check_positive
-from rtcn.robots import robot_task
+from rtcn.robots import check_robots, robot_task
 from rtcn.sim.env import ArmSim
 from rtcn.sim.lead import LIVE_FIT_FRAMES, extrapolate, resolve_lead
 from rtcn.sim.replay import settle

@@ -9,13 +9,12 @@ Every replay on B, the imitation, the floor and the baselines' alike, is command
 its path (rtcn.sim.lead: B's measured controller lag by default), so imitation / floor compares like with
 like; the floor at lead 0 is reported beside it, and every error is measured against A's recorded path.
 
-With several workers (by default one per CPU core, at most AUTO_WORKERS) the source episodes (each with all
+With several workers (by default one per CPU core, at most rtcn.workers.AUTO_WORKERS) the source episodes (each with all
 its targets) are spread over that many processes, each with its own policy copy and simulators; their results
 are merged in episode order, so metrics.json is the same as from one process.
 """
 
 import multiprocessing as mp
-import os
 import queue
 from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -27,9 +26,10 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from rtcn.configs.eval import CrossRobotEvalConfig
 from rtcn.data.episodes import Episode, EpisodeReader
 from rtcn.data.features import EEF_POS
-from rtcn.data.index import DatasetIndex, check_robots, read_index
+from rtcn.data.index import DatasetIndex, read_index
 from rtcn.errors import RtcnError, check_positive
 from rtcn.eval.artifacts import write_artifacts
 from rtcn.eval.embedding_metrics import alignment_stats
@@ -62,39 +62,13 @@ from rtcn.eval.metrics_schema import (
 from rtcn.eval.smoothing import check_cutoff, smooth_path
 from rtcn.metrics import error_stats_cm
 from rtcn.policies.tcn.inference import TCNRunner, load_tcn
-from rtcn.robots import ROBOTS
+from rtcn.robots import ROBOTS, check_robots
 from rtcn.runs.checkpoint import Checkpoint, episodes_seen_in_training, load_checkpoint
 from rtcn.sim.lead import resolve_lead
 from rtcn.sim.replay import ReplayResult, SimPool, replay_trajectory
+from rtcn.workers import worker_count
 
 METRICS_FILE = "metrics.json"
-# Unset --workers: one process per CPU core up to this many (each holds a policy copy and a simulator per
-# target arm); more with --workers N.
-AUTO_WORKERS = 4
-
-
-@dataclass
-class CrossRobotEvalConfig:
-    policy: str  # tcn checkpoint: local folder or Hub repo id (see rtcn.runs.checkpoint.resolve_checkpoint)
-    out: Path
-    root: Path | None = None  # LeRobot dataset written by `rtcn collect`; or give repo_id alone
-    repo_id: str | None = None
-    # Source episodes; default: those the policy did not train on (all, if it trained on every one).
-    episodes: list[int] | None = None
-    sources: list[str] | None = None  # source robots; default: every robot in the chosen episodes
-    targets: list[str] = field(default_factory=lambda: list(ROBOTS))
-    baseline_policy: str | None = None  # supervised-only checkpoint (tcn_weight=0), local or Hub
-    holdout_robot: str | None = None  # leave-one-robot-out: this robot is the only source
-    # Low-pass cutoff (Hz) of the predicted path handed to robot B; 0 hands over the raw per-frame path.
-    # The raw path is always evaluated too, as the `unsmoothed` baseline.
-    smoothing_hz: float = 2.0
-    # Frames ahead on its path every replay on robot B is commanded (rtcn.sim.lead); None: each target arm's
-    # measured controller lag; 0: the path as it is (uncompensated).
-    lead: float | None = None
-    device: str = "cpu"
-    # Processes the source episodes are spread over (each with its own policy copy and simulators); None: one
-    # per CPU core, at most AUTO_WORKERS; never more than the episodes. The numbers do not depend on it.
-    workers: int | None = None
 
 
 def source_robots(cfg: CrossRobotEvalConfig) -> list[str]:
@@ -434,13 +408,6 @@ def _drain(pairs_done: Queue, progress: tqdm) -> None:
         except queue.Empty:
             return
         progress.update()
-
-
-def worker_count(requested: int | None, episodes: int) -> int:
-    """The eval's processes: `requested`, or one per CPU core this process may run on, at most AUTO_WORKERS;
-    never more than the source episodes (a worker's unit)."""
-    cores = len(os.sched_getaffinity(0))
-    return min(requested or min(cores, AUTO_WORKERS), episodes)
 
 
 def render_size(policy_size: int, recorded_size: int) -> int:

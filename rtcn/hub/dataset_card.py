@@ -4,13 +4,13 @@
 byte for byte what `LeRobotDataset.push_to_hub` uploads as README.md.
 """
 
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from huggingface_hub import DatasetCard
 from lerobot.datasets.utils import create_lerobot_dataset_card
 
+from rtcn.configs.hub import CardConfig
 from rtcn.data.features import (
     ACTION,
     EEF_POS,
@@ -42,15 +42,6 @@ FEATURE_MEANINGS: dict[str, str] = {
     "index": "frame number within the dataset",
     "task_index": "index into meta/tasks.parquet (one task per robot)",
 }
-
-
-@dataclass
-class CardConfig:
-    """What the card states beyond the dataset's own figures."""
-
-    repo_id: str
-    license: str = "apache-2.0"
-    tags: list[str] = field(default_factory=list)
 
 
 def randomization(collection: dict) -> str:

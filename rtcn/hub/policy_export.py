@@ -6,24 +6,15 @@ a README.md card that names the command that made it. rtcn ships its default pol
 """
 
 import shutil
-from dataclasses import dataclass
 from pathlib import Path
 
+from rtcn.configs.hub import PolicyExportConfig
 from rtcn.errors import RtcnError
 from rtcn.hub.policy_card import PolicyCardConfig, build_policy_card
 from rtcn.output_dir import replacing
 from rtcn.runs.checkpoint import load_checkpoint
 
 CARD_FILE = "README.md"
-
-
-@dataclass
-class PolicyExportConfig:
-    checkpoint: str  # local folder or Hub repo id: see rtcn.runs.checkpoint.resolve_checkpoint
-    out: Path
-    repo_id: str  # the name the card gives the policy (where it would be pushed)
-    metrics: Path | None = None  # an `rtcn eval` metrics.json of this checkpoint, for the card
-    recipe: str | None = None  # the command that made the checkpoint, shown on the card
 
 
 def export_policy(config: PolicyExportConfig) -> Path:

@@ -6,28 +6,16 @@ says which are on the Hub.
 """
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
-from pathlib import Path
 
 from huggingface_hub import HfApi
 
+from rtcn.configs.hub import PolicyPushConfig
 from rtcn.errors import RtcnError
 from rtcn.hub.policy_card import PolicyCardConfig, build_policy_card
 from rtcn.hub_access import check_repo_id, hub_error, require_online, require_token
 from rtcn.runs.checkpoint import TRAIN_CONFIG_FILE, load_checkpoint
 
 RETRY = "rerun the same `rtcn push-policy` command to finish (it reuses the repository)"
-
-
-@dataclass
-class PolicyPushConfig:
-    checkpoint: str  # local folder or Hub repo id: see rtcn.runs.checkpoint.resolve_checkpoint
-    repo_id: str
-    private: bool = False
-    tags: list[str] = field(default_factory=list)
-    license: str = "apache-2.0"
-    metrics: Path | None = None
-    dataset_repo_id: str | None = None
 
 
 def push_policy(config: PolicyPushConfig) -> str:

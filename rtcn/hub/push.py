@@ -6,12 +6,11 @@ finishes the job.
 """
 
 import traceback
-from dataclasses import dataclass, field
-from pathlib import Path
 
 from lerobot.datasets.dataset_metadata import CODEBASE_VERSION
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
+from rtcn.configs.hub import PushConfig
 from rtcn.data.locate import require_dataset
 from rtcn.data.summary import summarize
 from rtcn.data.validate import validate_dataset
@@ -40,17 +39,6 @@ PUSH_STEPS: tuple[tuple[str, str, str], ...] = (
     ),
 )
 RETRY = "rerun the same `rtcn push` command to finish (it reuses the repository and uploads only what changed)"
-
-
-@dataclass
-class PushConfig:
-    root: Path
-    repo_id: str
-    private: bool = False
-    branch: str | None = None
-    tags: list[str] = field(default_factory=list)
-    license: str = "apache-2.0"
-    allow_partial: bool = False  # publish a collection stopped early (fewer episodes than it asked for)
 
 
 def failed_step(err: BaseException) -> tuple[str, str] | None:

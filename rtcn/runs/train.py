@@ -8,12 +8,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from rtcn.configs.train import LOSSES
 from rtcn.errors import RtcnError, check_choice, check_positive
-from rtcn.policies.tcn.configuration_tcn import TCN_LOSSES
 from rtcn.runs.checkpoint import LOG_FILE
 
-# "supervised" is the regression-only baseline (tcn_weight 0: one frame per sample, no contrastive term).
-LOSSES: tuple[str, ...] = (*TCN_LOSSES, "supervised")
 SEED_TCN_WEIGHT = 0.4  # the seed paper's weight of the time-contrastive term
 
 

@@ -3,7 +3,6 @@
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 
 @dataclass(frozen=True)
@@ -25,6 +24,8 @@ CAMERAS: dict[str, CameraSpec] = {
 
 def look_at_quat(pos: np.ndarray, target: np.ndarray) -> np.ndarray:
     """MuJoCo camera orientation (w, x, y, z): the camera looks along its -z axis with +y up."""
+    from scipy.spatial.transform import Rotation  # a second to import: not for `rtcn collect --help`
+
     forward = np.asarray(target, dtype=np.float64) - np.asarray(pos, dtype=np.float64)
     forward /= np.linalg.norm(forward)
     up_world = np.array([0.0, 0.0, 1.0]) if abs(forward[2]) < 0.99 else np.array([1.0, 0.0, 0.0])

@@ -27,17 +27,13 @@ from rtcn.data.features import N_ARM_JOINTS  # noqa: E402
 from rtcn.errors import RtcnError, check_choice, check_positive  # noqa: E402
 from rtcn.robots import ARM_JOINTS, GRIPPERS, OWN_GRIPPERS, ROBOTS  # noqa: E402
 from rtcn.sim.cameras import CAMERAS, camera_pose  # noqa: E402
+from rtcn.sim.settings import DEFAULT_KP, ROBOT_APPEARANCES  # noqa: E402
 
 # Images upright (OpenCV convention) instead of OpenGL's bottom-up rows.
 robosuite.macros.IMAGE_CONVENTION = "opencv"
 
-# OSC gain: kp 1500 tracks a smooth path to ~0.5-0.8 cm mean (kp 500: 1.1-1.9 cm, mostly lag); see docs/RESULTS.md for per-robot numbers.
-DEFAULT_KP = 1500.0
 TABLE_FULL_SIZE = (0.8, 0.8, 0.05)
 TABLE_OFFSET = (0.0, 0.0, 0.8)
-# How the arm looks in the images: as rendered, or as its segmentation mask composited in one flat colour
-# (robot, gripper and mount), the Shadow way of hiding an arm's appearance (../shared/ANCHORS.md).
-ROBOT_APPEARANCES = ("rendered", "silhouette")
 SILHOUETTE_RGB = (255, 255, 255)
 ROBOT_BODY_PREFIXES = ("robot0_", "gripper0_", "fixed_mount0_")  # robosuite's names for the arm's parts
 # Procedural textures for the `textures` randomization part, built into every scene (unused otherwise).

@@ -15,55 +15,14 @@ specular, shininess and emission. robosuite's arm meshes have no texture coordin
 would render as its mean colour: the arm gets the material draws, not the patterns.
 """
 
-from dataclasses import dataclass
-
 import mujoco
 import numpy as np
 from robosuite.utils.mjmod import CameraModder, LightingModder
 
-from rtcn.errors import RtcnError
 from rtcn.sim.env import TEXTURE_BUILTINS, robot_geom_mask
+from rtcn.sim.settings import DEFAULT_PARTS, check_parts
 
-
-@dataclass(frozen=True)
-class RandomizeSchedule:
-    """When to re-randomize: every frame, every N frames, or never (`every` = 0)."""
-
-    every: int
-
-    @classmethod
-    def parse(cls, text: str) -> "RandomizeSchedule":
-        """Parse `every-frame`, `every:N` or `none`."""
-        if text == "every-frame":
-            return cls(1)
-        if text == "none":
-            return cls(0)
-        if text.startswith("every:"):
-            try:
-                n = int(text.removeprefix("every:"))
-            except ValueError:
-                n = 0
-            if n > 0:
-                return cls(n)
-        raise RtcnError(f"unknown randomize mode {text!r}; valid: every-frame, every:N (N >= 1), none")
-
-    def due(self, frame: int) -> bool:
-        return self.every > 0 and frame % self.every == 0
-
-
-DEFAULT_PARTS = ("colours", "lighting", "camera")
-PARTS = (*DEFAULT_PARTS, "colours-per-camera", "textures")  # what `DomainRandomizer` can perturb
 MATERIAL_RANGES = {"mat_specular": (0.0, 1.0), "mat_shininess": (0.0, 1.0), "mat_emission": (0.0, 0.3)}
-
-
-def check_parts(parts: list[str]) -> list[str]:
-    """The randomization parts, each checked against `PARTS` (none given means no randomization at all)."""
-    for part in parts:
-        if part not in PARTS:
-            raise RtcnError(f"unknown randomization part {part!r}; valid: {', '.join(PARTS)}")
-    if {"colours", "colours-per-camera"} <= set(parts):
-        raise RtcnError("randomization parts colours and colours-per-camera exclude each other; choose one")
-    return list(parts)
 
 
 class DomainRandomizer:

@@ -13,9 +13,10 @@ from dataclasses import dataclass
 import numpy as np
 from tqdm.auto import tqdm
 
-from rtcn.sim.env import DEFAULT_KP, ArmSim
+from rtcn.sim.env import ArmSim
 from rtcn.sim.lead import lead_path, resolve_lead
-from rtcn.sim.randomization import DomainRandomizer, RandomizeSchedule
+from rtcn.sim.randomization import DomainRandomizer
+from rtcn.sim.settings import DEFAULT_KP, RandomizeSchedule
 from rtcn.sim.trajectory import min_jerk
 
 SETTLE_S = 1.0  # unrecorded move from the arm's home pose to the path's first point

@@ -7,6 +7,7 @@ from lerobot.configs.types import FeatureType
 from lerobot.optim import AdamWConfig
 from lerobot.optim.schedulers import CosineAnnealingWithWarmupSchedulerConfig
 
+from rtcn.configs.train import TCN_LOSSES
 from rtcn.data.features import EEF_POS, STATE
 from rtcn.errors import RtcnError, check_choice, check_positive
 
@@ -14,7 +15,6 @@ BACKBONES: tuple[str, ...] = ("conv_softargmax", "resnet18")
 CONV_NORMS: tuple[str, ...] = ("batch", "group", "none")
 FUSIONS: tuple[str, ...] = ("concat", "mean")
 SCHEDULERS: tuple[str, ...] = ("cosine", "constant")
-TCN_LOSSES: tuple[str, ...] = ("triplet", "mv_triplet", "npairs")
 MULTI_VIEW_LOSSES: tuple[str, ...] = ("mv_triplet", "npairs")
 
 

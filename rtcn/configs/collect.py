@@ -1,0 +1,109 @@
+"""`rtcn collect`'s settings and their checks (rtcn.collect.collect_dataset runs them)."""
+
+import json
+import os
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+from rtcn.data.layout import UNFINISHED_PATH, is_dataset
+from rtcn.errors import RtcnError, check_choice, check_positive
+from rtcn.robots import ROBOTS
+from rtcn.sim.cameras import CAMERAS
+from rtcn.sim.settings import DEFAULT_KP, DEFAULT_PARTS, ROBOT_APPEARANCES, RandomizeSchedule, check_parts
+from rtcn.sim.trajectory import MotionConfig
+
+# Inside the root: plan.json, lock, one finished dataset per episode, tmp_* being written.
+PARTS_DIR, PLAN_FILE = Path(UNFINISHED_PATH).parts
+# Settings that do not change the episodes: a resume may use other values.
+RUN_ONLY = ("workers",)
+# LeRobot's video encoder (libsvtav1) dies with SIGFPE on frames under 25 px; 32 is the smallest size rtcn takes.
+MIN_IMAGE_SIZE = 32
+VIDEO_CODECS = ("libsvtav1", "h264", "hevc")  # LeRobot's software encoders
+GRIPPER_CHOICES = ("own", "mixed")
+
+
+@dataclass
+class CollectConfig:
+    """Everything that determines a collection; saved next to the dataset as meta/rtcn_collection.json."""
+
+    root: Path
+    repo_id: str
+    robots: list[str] = field(default_factory=lambda: list(ROBOTS))
+    episodes: int = 20  # per robot
+    frames: int = 120
+    cameras: list[str] = field(default_factory=lambda: ["front", "side"])
+    image_size: int = 128
+    randomize: str = "every-frame"
+    randomize_parts: list[str] = field(default_factory=lambda: list(DEFAULT_PARTS))  # what each randomization redraws
+    robot_appearance: str = "rendered"  # or "silhouette": the arm drawn as its mask (rtcn.sim.env)
+    grippers: str = "own"  # or "mixed": each episode's gripper drawn from every arm's own (rtcn.robots.GRIPPERS)
+    vcodec: str = "libsvtav1"  # LeRobot's default AV1, or h264/hevc (training speed per codec: train_speed.py)
+    seed: int = 0
+    workers: int = 1
+    fps: int = 20
+    kp: float = DEFAULT_KP
+    motion: MotionConfig = field(default_factory=MotionConfig)
+    shard: int = 0  # this collection is part `shard` of `num_shards` disjoint parts of the plan
+    num_shards: int = 1
+
+    def validate(self, resume: bool = False, check_root: bool = True) -> None:
+        """Raise one RtcnError naming the first bad setting; `check_root` False leaves the root unchecked."""
+        for robot in self.robots:
+            check_choice("robot", robot, ROBOTS)
+        if not self.robots:
+            raise RtcnError(f"no robots given; valid: {', '.join(ROBOTS)}")
+        if len(set(self.robots)) != len(self.robots):
+            raise RtcnError(f"--robots must be distinct, got {' '.join(self.robots)}")
+        for cam in self.cameras:
+            check_choice("camera", cam, list(CAMERAS))
+        if len(set(self.cameras)) != len(self.cameras) or not self.cameras:
+            raise RtcnError(f"--cameras must be distinct and non-empty, got {' '.join(self.cameras)}")
+        for name in ("episodes", "frames", "image_size", "workers", "fps", "kp", "num_shards"):
+            check_positive(f"--{name.replace('_', '-')}", getattr(self, name))
+        if self.image_size < MIN_IMAGE_SIZE:
+            raise RtcnError(
+                f"--image-size must be at least {MIN_IMAGE_SIZE} pixels (LeRobot's AV1 video encoder, libsvtav1, "
+                f"cannot encode smaller frames), got {self.image_size}"
+            )
+        if self.seed < 0:
+            raise RtcnError(f"--seed must be >= 0 (it seeds numpy's SeedSequence), got {self.seed}")
+        if not 0 <= self.shard < self.num_shards:
+            raise RtcnError(f"--shard must be in 0..{self.num_shards - 1} for --num-shards {self.num_shards}")
+        if self.num_shards > len(self.robots) * self.episodes:
+            raise RtcnError(
+                f"--num-shards {self.num_shards} is more than the {len(self.robots) * self.episodes} episodes "
+                "of the plan; every shard needs at least one"
+            )
+        RandomizeSchedule.parse(self.randomize)
+        check_parts(self.randomize_parts)
+        check_choice("--robot-appearance", self.robot_appearance, ROBOT_APPEARANCES)
+        check_choice("--vcodec", self.vcodec, VIDEO_CODECS)
+        check_choice("--grippers", self.grippers, GRIPPER_CHOICES)
+        from rtcn.hub_access import check_repo_id  # huggingface_hub and httpx: loaded once the rest passed
+
+        check_repo_id(self.repo_id)
+        if check_root:
+            self._check_root(resume)
+
+    def _check_root(self, resume: bool) -> None:
+        root = Path(self.root)
+        if resume:
+            if not root.is_dir() or not ((root / PARTS_DIR / PLAN_FILE).is_file() or is_dataset(root)):
+                raise RtcnError(f"--resume: {root} holds no rtcn collection to continue; drop --resume to start one")
+        elif root.exists() and not root.is_dir():
+            raise RtcnError(f"--root {root} is a file; choose a new folder for the dataset")
+        elif root.exists() and any(root.iterdir()):
+            hint = "; add --resume to continue it" if (root / PARTS_DIR / PLAN_FILE).is_file() else ""
+            what = "holds a dataset" if is_dataset(root) else "exists and is not empty"
+            raise RtcnError(f"--root {root} {what}; choose a new folder{hint}")
+        parent = next(p for p in [root, *root.parents] if p.exists())
+        if not parent.is_dir() or not os.access(parent, os.W_OK):
+            raise RtcnError(f"--root {root} is not writable ({parent} denies writing)")
+
+    def settings(self) -> dict[str, Any]:
+        """What a resume must repeat: every setting but the root (a local path) and the worker count."""
+        out = asdict(self)
+        for key in ("root", *RUN_ONLY):
+            del out[key]
+        return json.loads(json.dumps(out))  # tuples become lists, as in the JSON file they are compared with

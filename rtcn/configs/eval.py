@@ -1,0 +1,30 @@
+"""`rtcn eval`'s settings (rtcn.eval.cross_robot.run_eval runs them)."""
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from rtcn.robots import ROBOTS
+
+
+@dataclass
+class CrossRobotEvalConfig:
+    policy: str  # tcn checkpoint: local folder or Hub repo id (see rtcn.runs.checkpoint.resolve_checkpoint)
+    out: Path
+    root: Path | None = None  # LeRobot dataset written by `rtcn collect`; or give repo_id alone
+    repo_id: str | None = None
+    # Source episodes; default: those the policy did not train on (all, if it trained on every one).
+    episodes: list[int] | None = None
+    sources: list[str] | None = None  # source robots; default: every robot in the chosen episodes
+    targets: list[str] = field(default_factory=lambda: list(ROBOTS))
+    baseline_policy: str | None = None  # supervised-only checkpoint (tcn_weight=0), local or Hub
+    holdout_robot: str | None = None  # leave-one-robot-out: this robot is the only source
+    # Low-pass cutoff (Hz) of the predicted path handed to robot B; 0 hands over the raw per-frame path.
+    # The raw path is always evaluated too, as the `unsmoothed` baseline.
+    smoothing_hz: float = 2.0
+    # Frames ahead on its path every replay on robot B is commanded (rtcn.sim.lead); None: each target arm's
+    # measured controller lag; 0: the path as it is (uncompensated).
+    lead: float | None = None
+    device: str = "cpu"
+    # Processes the source episodes are spread over (each with its own policy copy and simulators); None: one
+    # per CPU core, at most rtcn.workers.AUTO_WORKERS; never more than the episodes. The numbers do not depend on it.
+    workers: int | None = None
