@@ -24,7 +24,7 @@ import time
 from collections import deque
 from collections.abc import Callable, Iterator
 from concurrent.futures import Future, ThreadPoolExecutor
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from multiprocessing.connection import Connection, wait
 from pathlib import Path
 from typing import Any
@@ -45,6 +45,7 @@ from rtcn.sim.env import ArmSim
 from rtcn.sim.randomization import DomainRandomizer
 from rtcn.sim.settings import RandomizeSchedule
 from rtcn.sim.trajectory import random_path
+from rtcn.workers import worker_count
 
 COLLECTION_META = COLLECTION_PATH
 EPISODE_FILE = "rtcn_episode.json"  # in each episode part: its job and tracking error
@@ -457,6 +458,7 @@ def collect_dataset(
     created under `config.root` (benchmarks/collect_speed.py times this as the floor of a collection).
     """
     config.validate(resume)
+    config = replace(config, workers=worker_count(config.workers, len(plan_jobs(config))))  # as recorded
     root = Path(config.root)
     parts = root / PARTS_DIR
     if not write:

@@ -44,8 +44,10 @@ TINY_FRAMES = 20
 
 
 def collect_tiny(root: Path, repo_id: str = TINY_REPO_ID, **overrides) -> tuple[str, Path]:
-    """A few real frames per arm at 64 px, two cameras; overrides go to CollectConfig."""
-    params = dict(episodes=1, frames=TINY_FRAMES, image_size=64, cameras=["front", "side"], seed=0) | overrides
+    """A few real frames per arm at 64 px, two cameras, in one process (the suite already keeps both cores busy:
+    the unset `workers`, one per core, would only add worker start-ups); overrides go to CollectConfig."""
+    params = dict(episodes=1, frames=TINY_FRAMES, image_size=64, cameras=["front", "side"], seed=0, workers=1)
+    params |= overrides
     collect_dataset(CollectConfig(root=root, repo_id=repo_id, **params), show_progress=False)
     return repo_id, root
 

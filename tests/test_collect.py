@@ -9,7 +9,9 @@ from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
 from rtcn.data.episodes import load_episode
 from rtcn.data.features import ACTION, EEF_POS, EEF_QUAT, ROBOT_INDEX, STATE
+from rtcn.data.layout import read_collection
 from rtcn.robots import ROBOTS, robot_from_task
+from rtcn.workers import worker_count
 
 
 def test_tiny_dataset_loads_with_lerobot(tiny_dataset):
@@ -96,6 +98,15 @@ def test_two_workers_give_one_dataset_with_the_same_episodes(tmp_path, tiny_data
     # Per-episode seeds do not depend on the worker split: same actions as the single-process collection.
     serial = load_episode(tiny_dataset[1], ROBOTS.index("IIWA"))
     np.testing.assert_array_equal(par[1].action, serial.action)
+
+
+def test_unset_workers_is_the_count_the_eval_would_take_and_is_recorded(tmp_path):
+    """`--workers` unset: one process per core, at most AUTO_WORKERS, never more than the episodes (the eval's
+    rule, rtcn.workers.worker_count); meta/rtcn_collection.json records the count that ran, not the unset value."""
+    _, root = collect_tiny(
+        tmp_path / "auto", robots=["Panda"], frames=2, image_size=32, cameras=["front"], workers=None
+    )
+    assert read_collection(root)["workers"] == worker_count(None, 1) == 1
 
 
 @pytest.fixture(scope="module")

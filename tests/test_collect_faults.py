@@ -39,6 +39,9 @@ from rtcn.errors import RtcnError
 ROBOTS = ["Panda", "IIWA"]
 PLAN = ["--robots", *ROBOTS, "--episodes", "2", "--frames", "4", "--image-size", "32", "--cameras", "front"]
 PLAN += ["--repo-id", "local/faults", "--seed", "3"]
+# One process unless a test passes its own --workers after PLAN (argparse keeps the last): the unset count (one per
+# core) would add worker start-ups to a suite that already keeps both cores busy.
+PLAN += ["--workers", "1"]
 N_EPISODES = 4
 # A run takes 20-60 s on 2 idle cores; generous, because `nice -n 19` beside a training job gets little CPU.
 TIMEOUT_S = 1800

@@ -8,9 +8,10 @@ from pathlib import Path
 import pytest
 
 from rtcn.cli.main import main as rtcn_main
-from rtcn.eval.cross_robot import AUTO_WORKERS, METRICS_FILE, CrossRobotEvalConfig, run_eval, worker_count
+from rtcn.eval.cross_robot import METRICS_FILE, CrossRobotEvalConfig, run_eval
 from rtcn.eval.floor_cache import FloorCache
 from rtcn.pretrained import DEFAULT_POLICY
+from rtcn.workers import AUTO_WORKERS, worker_count
 
 # Three source episodes over two workers: one worker takes two, so they arrive out of episode order.
 EPISODES = ["0", "1", "2"]  # the tiny dataset's Panda, Sawyer and IIWA episodes

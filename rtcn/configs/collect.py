@@ -40,7 +40,9 @@ class CollectConfig:
     grippers: str = "own"  # or "mixed": each episode's gripper drawn from every arm's own (rtcn.robots.GRIPPERS)
     vcodec: str = "libsvtav1"  # LeRobot's default AV1, or h264/hevc (training speed per codec: train_speed.py)
     seed: int = 0
-    workers: int = 1
+    # Processes the episodes are spread over; None: one per CPU core, at most rtcn.workers.AUTO_WORKERS (the
+    # collector records the count it ran with). The episodes do not depend on it.
+    workers: int | None = None
     fps: int = 20
     kp: float = DEFAULT_KP
     motion: MotionConfig = field(default_factory=MotionConfig)
@@ -60,7 +62,8 @@ class CollectConfig:
         if len(set(self.cameras)) != len(self.cameras) or not self.cameras:
             raise RtcnError(f"--cameras must be distinct and non-empty, got {' '.join(self.cameras)}")
         for name in ("episodes", "frames", "image_size", "workers", "fps", "kp", "num_shards"):
-            check_positive(f"--{name.replace('_', '-')}", getattr(self, name))
+            if getattr(self, name) is not None:
+                check_positive(f"--{name.replace('_', '-')}", getattr(self, name))
         if self.image_size < MIN_IMAGE_SIZE:
             raise RtcnError(
                 f"--image-size must be at least {MIN_IMAGE_SIZE} pixels (LeRobot's AV1 video encoder, libsvtav1, "
