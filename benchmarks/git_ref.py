@@ -30,11 +30,19 @@ def checkout(ref: str) -> Iterator[tuple[Path, str]]:
             subprocess.run(["git", "worktree", "remove", "--force", str(code)], cwd=REPO, check=True)
 
 
-def timed_rtcn(code: Path, args: list[str]) -> float:
-    """Wall seconds of one `rtcn ARGS` from the code at `code`, process start to exit."""
+def timed_rtcn(code: Path, args: list[str], exit_status: int = 0) -> float:
+    """Wall seconds of one `rtcn ARGS` from the code at `code`, process start to exit; it must exit with
+    `exit_status` (2: a bad-input run, its one line left on stderr)."""
     env = os.environ | {"PYTHONPATH": str(code), "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
     start = time.perf_counter()
-    subprocess.run(
-        [sys.executable, "-m", "rtcn.cli.main", *args], cwd=code, env=env, check=True, stdout=subprocess.DEVNULL
+    run = subprocess.run(
+        [sys.executable, "-m", "rtcn.cli.main", *args],
+        cwd=code,
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL if exit_status else None,
     )
-    return time.perf_counter() - start
+    seconds = time.perf_counter() - start
+    if run.returncode != exit_status:
+        raise RuntimeError(f"rtcn {' '.join(args)} at {code} exited {run.returncode}, not {exit_status}")
+    return seconds

@@ -458,7 +458,8 @@ def collect_dataset(
     created under `config.root` (benchmarks/collect_speed.py times this as the floor of a collection).
     """
     config.validate(resume)
-    config = replace(config, workers=worker_count(config.workers, len(plan_jobs(config))))  # as recorded
+    # Unset workers: one per core (the eval's rule); the count that runs is the one meta/rtcn_collection.json records.
+    config = replace(config, workers=worker_count(config.workers, len(plan_jobs(config))))
     root = Path(config.root)
     parts = root / PARTS_DIR
     if not write:

@@ -25,6 +25,6 @@ class CrossRobotEvalConfig:
     # measured controller lag; 0: the path as it is (uncompensated).
     lead: float | None = None
     device: str = "cpu"
-    # Processes the source episodes are spread over (each with its own policy copy and simulators); None: one
-    # per CPU core, at most rtcn.workers.AUTO_WORKERS; never more than the episodes. The numbers do not depend on it.
+    # Processes the source episodes are spread over (each with its own policy copy and simulators); None: one per
+    # CPU core, at most rtcn.workers.AUTO_WORKERS; never more than the episodes. The numbers do not depend on it.
     workers: int | None = None

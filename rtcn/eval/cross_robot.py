@@ -9,9 +9,9 @@ Every replay on B, the imitation, the floor and the baselines' alike, is command
 its path (rtcn.sim.lead: B's measured controller lag by default), so imitation / floor compares like with
 like; the floor at lead 0 is reported beside it, and every error is measured against A's recorded path.
 
-With several workers (by default one per CPU core, at most rtcn.workers.AUTO_WORKERS) the source episodes (each with all
-its targets) are spread over that many processes, each with its own policy copy and simulators; their results
-are merged in episode order, so metrics.json is the same as from one process.
+With several workers (by default one per CPU core, at most rtcn.workers.AUTO_WORKERS) the source episodes (each
+with all its targets) are spread over that many processes, each with its own policy copy and simulators; their
+results are merged in episode order, so metrics.json is the same as from one process.
 """
 
 import multiprocessing as mp
