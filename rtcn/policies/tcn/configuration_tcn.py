@@ -8,6 +8,7 @@ from lerobot.configs.types import FeatureType
 from lerobot.optim import AdamWConfig
 from lerobot.optim.schedulers import CosineAnnealingWithWarmupSchedulerConfig
 
+from rtcn.configs.train import TCN_LOSSES
 from rtcn.data.features import CAMERA_LABEL_NAMES, EEF_POS, IMAGE_KEY_PREFIX, STATE, camera_label_key
 from rtcn.errors import RtcnError, check_choice, check_positive
 
@@ -15,7 +16,6 @@ BACKBONES: tuple[str, ...] = ("conv_softargmax", "resnet18")
 CONV_NORMS: tuple[str, ...] = ("batch", "group", "none")
 FUSIONS: tuple[str, ...] = ("concat", "mean")
 SCHEDULERS: tuple[str, ...] = ("cosine", "constant")
-TCN_LOSSES: tuple[str, ...] = ("triplet", "mv_triplet", "npairs")
 MULTI_VIEW_LOSSES: tuple[str, ...] = ("mv_triplet", "npairs")
 # How the end-effector position is read: a head regressing xyz from the embeddings, or a heatmap per camera at
 # the gripper's pixel, triangulated through the recorded cameras (needs the datasets' camera labels).
