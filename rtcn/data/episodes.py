@@ -8,6 +8,8 @@ import numpy as np
 from rtcn.data.features import ACTION, EEF_POS, IMAGE_KEY_PREFIX, STATE, camera_from_key
 from rtcn.data.index import check_episode, episode_robots, require_features
 from rtcn.data.locate import locate_dataset
+from rtcn.data.validate import episode_video_problems
+from rtcn.errors import DamagedFileError
 
 
 @dataclass
@@ -46,7 +48,10 @@ class EpisodeReader:
         meta = self.dataset.meta
         check_episode(episode_index, meta.total_episodes)
         start, end = (int(meta.episodes[k][episode_index]) for k in ("dataset_from_index", "dataset_to_index"))
-        items = [self.dataset[i] for i in range(start, end)]
+        try:
+            items = [self.dataset[i] for i in range(start, end)]
+        except Exception as err:  # PyAV, torchcodec and LeRobot's timestamp checks raise several types
+            raise self._damaged(episode_index, err) from err
         images = {
             camera_from_key(k): (np.stack([it[k].permute(1, 2, 0).numpy() for it in items]) * 255)
             .round()
@@ -62,6 +67,21 @@ class EpisodeReader:
             state=np.stack([it[STATE].numpy() for it in items]),
             fps=meta.fps,
         )
+
+    def _damaged(self, episode_index: int, err: Exception) -> Exception:
+        """A DamagedFileError naming the first of the episode's video files that does not decode; `err` itself
+        when they all do (then it is no file's fault). LeRobot's decoding errors do not say which file."""
+        root = Path(self.dataset.root)
+        problems = episode_video_problems(root, episode_index)
+        if not problems:
+            return err
+        rel, problem = problems[0]
+        what = problem.removeprefix(rel).strip() if problem.startswith(rel) else f"is damaged ({problem})"
+        fix = (
+            f"episode {episode_index} cannot be read: `rtcn validate --root {root}` lists every problem; "
+            "collect or download the dataset again"
+        )
+        return DamagedFileError(root / rel, what, fix)
 
 
 def load_episode(root: Path | None, episode_index: int, repo_id: str | None = None) -> Episode:

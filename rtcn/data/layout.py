@@ -32,7 +32,7 @@ def read_collection(root: Path) -> dict[str, Any] | None:
         return None
     try:
         record = json.loads(path.read_text())
-    except json.JSONDecodeError as err:
+    except (json.JSONDecodeError, UnicodeDecodeError) as err:  # cut short, or overwritten with bytes
         raise RtcnError(f"{path} is not valid JSON ({err}); collect the dataset again with `rtcn collect`") from None
     if not isinstance(record, dict):
         raise RtcnError(f"{path} is not a collection record (a JSON object); collect the dataset again")

@@ -72,8 +72,10 @@ def _read_info(root: Path, report: Report) -> dict[str, Any]:
         raise _Stop(f"{INFO} is missing: not a LeRobot dataset (an unfinished collection? see rtcn collect --resume)")
     try:
         info = json.loads(path.read_text())
-    except json.JSONDecodeError as err:
+    except (json.JSONDecodeError, UnicodeDecodeError) as err:  # cut short, or overwritten with bytes
         raise _Stop(f"{INFO} is not valid JSON ({err})") from None
+    if not isinstance(info, dict):
+        raise _Stop(f"{INFO} is not valid JSON (an object expected)")
     for key in ("codebase_version", "fps", "features", "total_episodes", "total_frames", "data_path", "video_path"):
         if key not in info:
             raise _Stop(f"{INFO} lacks {key!r}")
@@ -226,17 +228,28 @@ def stat_agrees(name: str, stored: np.ndarray, computed: dict[str, np.ndarray]) 
     return bool(np.allclose(stored, computed[name], rtol=STATS_RTOL, atol=STATS_ATOL))
 
 
-def _check_stats(root: Path, report: Report) -> None:
-    """meta/stats.json agrees with the data (`stat_agrees`): LeRobot aggregates it from per-episode stats, at
-    collection and when lerobot-edit-dataset deletes, splits or merges episodes."""
+def _read_stats_file(root: Path, report: Report) -> dict[str, Any] | None:
+    """meta/stats.json parsed, or None with the problem reported (missing, cut short, not JSON)."""
     path = root / STATS
     if not path.is_file():
         report.problems.append(f"{STATS} is missing")
-        return
+        return None
     try:
         recorded = json.loads(path.read_text())
-    except json.JSONDecodeError as err:
+    except (json.JSONDecodeError, UnicodeDecodeError) as err:
         report.problems.append(f"{STATS} is not valid JSON ({err})")
+        return None
+    if not isinstance(recorded, dict):
+        report.problems.append(f"{STATS} is not valid JSON (an object expected)")
+        return None
+    return recorded
+
+
+def _check_stats(root: Path, report: Report) -> None:
+    """meta/stats.json agrees with the data (`stat_agrees`): LeRobot aggregates it from per-episode stats, at
+    collection and when lerobot-edit-dataset deletes, splits or merges episodes."""
+    recorded = _read_stats_file(root, report)
+    if recorded is None:
         return
     for key, computed in report.stats.items():
         for name, value in computed.items():
@@ -282,7 +295,8 @@ def _check_episode_values(rows: pd.DataFrame, where: str, task_names: dict[int, 
             report.problems.append(f"{where}: gripper state outside [0, 1]")
 
 
-def _decode_times(path: Path, report: Report, rel: str, size: int) -> np.ndarray | None:
+def _decode_times(path: Path, report: Report, rel: str, size: int | None) -> np.ndarray | None:
+    """The timestamp of every frame of the video at `path`, checking each is `size` square (None: any size)."""
     import av
 
     try:
@@ -294,7 +308,7 @@ def _decode_times(path: Path, report: Report, rel: str, size: int) -> np.ndarray
             times, bad = [], None
             for frame in container.decode(stream):
                 times.append(float(frame.time))
-                if bad is None and (frame.height, frame.width) != (size, size):
+                if bad is None and size is not None and (frame.height, frame.width) != (size, size):
                     bad = f"{rel}: frames are {frame.width}x{frame.height}, the feature says {size}x{size}"
     except Exception as err:  # PyAV raises InvalidDataError and others for a broken file
         report.problems.append(f"{rel} does not decode ({str(err).splitlines()[0]})")
@@ -305,7 +319,9 @@ def _decode_times(path: Path, report: Report, rel: str, size: int) -> np.ndarray
     return np.asarray(times)
 
 
-def _check_videos(root: Path, info: dict[str, Any], episodes: pd.DataFrame, keys: list[str], size: int, report: Report):
+def _check_videos(
+    root: Path, info: dict[str, Any], episodes: pd.DataFrame, keys: list[str], size: int | None, report: Report
+) -> None:
     half_frame = 0.5 / float(info["fps"])
     for key in keys:
         if not _has_video_files(episodes, key, report):
@@ -345,9 +361,36 @@ def validate_dataset(root: Path, decode_videos: bool = True) -> Report:
     return report
 
 
+def episode_video_problems(root: Path, episode: int) -> list[tuple[str, str]]:
+    """(file, problem) for each video file of episode `episode` that `rtcn validate` finds wrong (missing,
+    cut, not decoding, too few of the episode's frames), the file relative to `root`, the problem worded as
+    the validator words it; empty when they are sound. For a reader whose decoding failed, to name the file:
+    LeRobot's error does not say which."""
+    report = Report(root)
+    try:
+        info = _read_info(root, report)
+        episodes = _read_episodes(root, info, report)
+    except _Stop as stop:
+        return [(INFO, str(stop))]
+    row = episodes[episodes["episode_index"] == episode]
+    found = []
+    for key in [key for key, ft in info["features"].items() if ft.get("dtype") == "video"]:
+        videos = Report(root)
+        _check_videos(root, info, row, [key], None, videos)
+        if not videos.problems:
+            continue
+        if f"videos/{key}/chunk_index" not in row:
+            found.append((EPISODES_DIR, videos.problems[0]))
+            continue
+        chunk, file = (int(row[f"videos/{key}/{part}_index"].iloc[0]) for part in ("chunk", "file"))
+        found.append((info["video_path"].format(video_key=key, chunk_index=chunk, file_index=file), videos.problems[0]))
+    return found
+
+
 def _readable_problems(root: Path) -> list[str]:
-    """The structural checks only (no values read, no frames decoded): metadata parses and agrees with its
-    totals, and every parquet and mp4 file it references is there and opens. What LeRobot needs to load."""
+    """The structural checks only (no values read, no frames decoded): metadata (info, episodes, tasks, stats)
+    parses and agrees with its totals, and every parquet and mp4 file it references is there and opens. What
+    LeRobot needs to load."""
     import av
 
     report = Report(root)
@@ -370,6 +413,8 @@ def _readable_problems(root: Path) -> list[str]:
             report.problems.append(
                 f"{rel} holds {rows} frames, {EPISODES_DIR}/ gives its episodes {eps['length'].sum()}"
             )
+    _read_parquet(root, TASKS, report)
+    _read_stats_file(root, report)
     video_keys = [key for key, ft in info["features"].items() if ft.get("dtype") == "video"]
     for key in video_keys:
         if not _has_video_files(episodes, key, report):

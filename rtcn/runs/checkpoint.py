@@ -22,9 +22,9 @@ from lerobot.datasets.utils import EPISODES_DIR
 from rtcn.data.features import ACTION, EEF_POS, STATE
 from rtcn.data.index import DatasetIndex, read_index, read_stats
 from rtcn.data.locate import is_dataset
-from rtcn.errors import RtcnError
+from rtcn.errors import DamagedFileError, RtcnError, read_json
 from rtcn.hub_access import check_repo_id, hub_error, is_offline
-from rtcn.policies.tcn.inference import CONFIG_FILE, TCNRunner, load_tcn
+from rtcn.policies.tcn.inference import CONFIG_FILE, MODEL_FILE, TCNRunner, checkpoint_fix, load_tcn
 
 CHECKPOINTS_DIR = "checkpoints"
 LAST = "last"
@@ -49,7 +49,12 @@ class Checkpoint:
     def train_config(self) -> dict[str, Any]:
         """lerobot-train's saved TrainPipelineConfig ({} when the checkpoint has none)."""
         path = self.path / TRAIN_CONFIG_FILE
-        return json.loads(path.read_text()) if path.is_file() else {}
+        if not path.is_file():
+            return {}
+        config = read_json(path, checkpoint_fix(self.path))
+        if not isinstance(config, dict):
+            raise DamagedFileError(path, "is not a lerobot-train config (a JSON object)", checkpoint_fix(self.path))
+        return config
 
     @property
     def train_log(self) -> Path | None:
@@ -119,6 +124,9 @@ def resolve_checkpoint(spec: str | Path) -> Checkpoint:
     if path.exists():
         found = _local(path)
         if found is None:
+            for folder in (path, path / PRETRAINED_DIR):
+                if (folder / MODEL_FILE).is_file():  # the weights without their config: a damaged checkpoint
+                    raise DamagedFileError(folder / CONFIG_FILE, "is missing", checkpoint_fix(folder))
             raise RtcnError(
                 f"no policy checkpoint at {path}: expected {CONFIG_FILE} there, in {PRETRAINED_DIR}/, "
                 f"or in {CHECKPOINTS_DIR}/{LAST}/{PRETRAINED_DIR}/"

@@ -1,6 +1,5 @@
 """Load a trained `tcn` checkpoint and run it on whole episodes of numpy frames (the eval's entry point)."""
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -12,11 +11,14 @@ from lerobot.policies.factory import make_pre_post_processors
 from lerobot.processor import NormalizerProcessorStep, PolicyProcessorPipeline
 
 from rtcn.data.features import STATE, camera_from_key, image_key
-from rtcn.errors import RtcnError
+from rtcn.errors import DamagedFileError, RtcnError, read_json
 
 from .modeling_tcn import TCNPolicy
 
 CONFIG_FILE = "config.json"
+MODEL_FILE = "model.safetensors"
+# The processor pipelines LeRobot saves next to the weights; each names its steps' state files.
+PROCESSOR_FILES = ("policy_preprocessor.json", "policy_postprocessor.json")
 
 
 @dataclass
@@ -111,6 +113,44 @@ class TCNRunner:
         return np.concatenate(out)
 
 
+def checkpoint_fix(folder: Path) -> str:
+    """What to run for a damaged checkpoint folder: the same words wherever one of its files is bad."""
+    return (
+        f"the checkpoint {folder} is damaged: export it again from its training run (`rtcn export-policy`) "
+        "or download it again"
+    )
+
+
+def _check_safetensors(path: Path, fix: str) -> None:
+    """The header of a safetensors file parses and its tensors fill the file exactly (what a cut or
+    overwritten file fails); reads the header only."""
+    from safetensors import SafetensorError, safe_open
+
+    if not path.is_file():
+        raise DamagedFileError(path, "is missing", fix)
+    try:
+        with safe_open(str(path), framework="pt"):
+            pass
+    except SafetensorError as err:
+        raise DamagedFileError(path, f"is not a safetensors file (truncated or corrupt: {err})", fix) from err
+
+
+def check_checkpoint_files(path: Path) -> None:
+    """Every file `load_tcn` reads is there and well formed (JSON that parses, safetensors whose header
+    parses and whose size fits it), else one DamagedFileError naming the first bad one; LeRobot itself raises
+    FileNotFoundError, SafetensorError or a Hub lookup of the folder's name from deep inside its loaders."""
+    fix = checkpoint_fix(path)
+    state_files = [MODEL_FILE]
+    for name in PROCESSOR_FILES:
+        pipeline = read_json(path / name, fix)
+        steps = pipeline.get("steps") if isinstance(pipeline, dict) else None
+        if not isinstance(steps, list):
+            raise DamagedFileError(path / name, "is not a LeRobot processor pipeline (no list of steps)", fix)
+        state_files += [step["state_file"] for step in steps if isinstance(step, dict) and "state_file" in step]
+    for name in state_files:
+        _check_safetensors(path / name, fix)
+
+
 def load_tcn(checkpoint: str | Path, device: str = "cpu") -> TCNRunner:
     """Load the tcn policy saved in the folder `checkpoint` (it holds config.json) onto `device`.
 
@@ -122,9 +162,11 @@ def load_tcn(checkpoint: str | Path, device: str = "cpu") -> TCNRunner:
             f"no {CONFIG_FILE} in {path}: pass a pretrained_model folder, or resolve a run folder or Hub "
             "repo id with rtcn.runs.checkpoint.load_checkpoint"
         )
-    policy_type = json.loads((path / CONFIG_FILE).read_text()).get("type")
+    config_json = read_json(path / CONFIG_FILE, checkpoint_fix(path))
+    policy_type = config_json.get("type") if isinstance(config_json, dict) else None
     if policy_type != TCNPolicy.name:
         raise RtcnError(f"{path} holds a {policy_type!r} policy, not a {TCNPolicy.name!r} one")
+    check_checkpoint_files(path)
     config = PreTrainedConfig.from_pretrained(path)
     config.device = device
     policy = TCNPolicy.from_pretrained(path, config=config)
