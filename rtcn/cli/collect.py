@@ -55,7 +55,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         action="store_true",
         help="continue the interrupted collection at --root (same arguments; --workers may differ)",
     )
-    p.add_argument("--verbose", action="store_true", help="show the libraries' own progress bars and logs")
     p.set_defaults(func=handle_collect)
 
     m = add_command(
@@ -68,7 +67,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     m.add_argument("--roots", type=Path, nargs="+", required=True, metavar="DIR", help="datasets to join")
     m.add_argument("--out", type=Path, required=True, metavar="DIR", help="new, empty folder for the result")
     m.add_argument("--repo-id", default=None, metavar="USER/NAME", help="repo id of the result (unset: the shards')")
-    m.add_argument("--verbose", action="store_true", help="show the libraries' own progress bars")
     m.set_defaults(func=handle_merge)
 
 

@@ -50,6 +50,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "lead": LEAD_HELP,
             "device": "torch device for the policy",
             "workers": WORKERS_HELP,
+            "resume": "continue the eval that failed, was interrupted or killed in --out: measure only the pairs "
+            "its OUT/partial/ lacks (same arguments; --workers may differ)",
+            "skip_bad_episodes": "leave out a source episode whose video does not decode (listed in metrics.json "
+            "and the report) instead of stopping",
         },
         policy={"metavar": "CKPT"},
         baseline_policy={"metavar": "CKPT"},
@@ -73,4 +77,6 @@ def handle_eval(args: argparse.Namespace) -> None:
     means = {"prediction": overall.prediction_cm, "imitation": overall.imitation_cm, "floor": overall.floor_cm}
     means["floor at lead 0"] = overall.floor_uncompensated_cm
     print(", ".join(f"{k} {v.mean:.2f} cm" for k, v in means.items()) + " (means over frames)")
+    if metrics.skipped_episodes:
+        print(f"skipped {len(metrics.skipped_episodes)} episode(s) whose video does not decode (see metrics.json)")
     print(f"wrote {args.out / METRICS_FILE} and {args.out / metrics.outputs['report_md']}")

@@ -25,6 +25,11 @@ LEAD_HELP = (
     "interpolated, the path's end held); unset: each arm's measured lead (rtcn.sim.lead); 0: off"
 )
 
+VERBOSE_HELP = (
+    "on an error, print its traceback above the one-line message; collect and merge: also the libraries' own "
+    "progress bars and logs"
+)
+
 
 class DefaultsHelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
     """Every flag's default in --help, but for an unset (None) default: "(default: None)" would be a second,
@@ -49,8 +54,11 @@ class Parser(argparse.ArgumentParser):
 def add_command(
     subparsers: argparse._SubParsersAction, name: str, help: str, description: str
 ) -> argparse.ArgumentParser:
-    """A subcommand parser (a `Parser`): --help shows every flag's default, a bad flag is one line."""
-    return subparsers.add_parser(name, help=help, description=description, formatter_class=DefaultsHelpFormatter)
+    """A subcommand parser (a `Parser`): --help shows every flag's default, a bad flag is one line; with
+    `--verbose`, an error's traceback too."""
+    parser = subparsers.add_parser(name, help=help, description=description, formatter_class=DefaultsHelpFormatter)
+    parser.add_argument("--verbose", action="store_true", help=VERBOSE_HELP)
+    return parser
 
 
 def add_dataset_flags(parser: argparse.ArgumentParser) -> None:

@@ -1,10 +1,11 @@
 """`rtcn` console script: one subcommand per job, each a thin layer over a library function.
 
-Bad input raises `RtcnError`, printed here as one line.
+Bad input and damaged files raise `RtcnError`, printed here as one line (after its traceback with --verbose).
 """
 
 import argparse
 import sys
+import traceback
 
 from rtcn import __version__
 from rtcn.cli import collect, compare, demo, eval, hub, replay, train, validate
@@ -33,6 +34,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         args.func(args)
     except RtcnError as err:
+        if args.verbose:
+            traceback.print_exception(err)
         print(f"rtcn {args.command}: error: {err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

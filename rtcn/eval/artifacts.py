@@ -107,6 +107,14 @@ def build_report(metrics: EvalMetrics, figures: dict) -> Report:
             "Errors are Euclidean end-effector distances in cm, pooled over frames."
         )
     )
+    if metrics.skipped_episodes:
+        listed = "; ".join(f"episode {s.episode} ({s.robot}): {s.error}" for s in metrics.skipped_episodes)
+        report.add(
+            Paragraph(
+                f"Skipped (--skip-bad-episodes): {len(metrics.skipped_episodes)} source episode(s) whose video "
+                f"does not decode, in none of the numbers below: {listed}"
+            )
+        )
     if seen:
         report.add(
             Paragraph(

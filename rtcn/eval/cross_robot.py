@@ -12,16 +12,23 @@ like; the floor at lead 0 is reported beside it, and every error is measured aga
 With several workers (by default one per CPU core, at most AUTO_WORKERS) the source episodes (each with all
 its targets) are spread over that many processes, each with its own policy copy and simulators; their results
 are merged in episode order, so metrics.json is the same as from one process.
+
+Each finished step (a source episode's predictions, then each of its pairs) is kept in OUT/partial/ as it
+finishes (rtcn.eval.partial); `resume` measures only the steps not there, and the metrics are those of an
+uninterrupted run. A source episode whose video does not decode stops the eval (its finished steps kept),
+or, with `skip_bad_episodes`, is left out and listed in metrics.json's `skipped_episodes`.
 """
 
 import multiprocessing as mp
 import os
 import queue
+import sys
 from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import asdict, dataclass, field, fields, replace
 from multiprocessing.queues import Queue
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -30,7 +37,7 @@ from tqdm import tqdm
 from rtcn.data.episodes import Episode, EpisodeReader
 from rtcn.data.features import EEF_POS
 from rtcn.data.index import DatasetIndex, check_robots, read_index
-from rtcn.errors import RtcnError, check_positive
+from rtcn.errors import DamagedFileError, RtcnError, check_positive
 from rtcn.eval.artifacts import write_artifacts
 from rtcn.eval.embedding_metrics import alignment_stats
 from rtcn.eval.floor_cache import FloorCache, FloorKey
@@ -57,8 +64,10 @@ from rtcn.eval.metrics_schema import (
     PairErrors,
     PairRecord,
     PolicyRecord,
+    SkippedEpisode,
     pair_key,
 )
+from rtcn.eval.partial import PARTIAL_DIR, PartialResults
 from rtcn.eval.smoothing import check_cutoff, smooth_path
 from rtcn.metrics import error_stats_cm
 from rtcn.policies.tcn.inference import TCNRunner, load_tcn
@@ -95,6 +104,10 @@ class CrossRobotEvalConfig:
     # Processes the source episodes are spread over (each with its own policy copy and simulators); None: one
     # per CPU core, at most AUTO_WORKERS; never more than the episodes. The numbers do not depend on it.
     workers: int | None = None
+    # Continue the eval interrupted in `out`: measure only the steps its OUT/partial/ lacks (same settings).
+    resume: bool = False
+    # Leave out a source episode whose video does not decode (listed in metrics.json) instead of stopping.
+    skip_bad_episodes: bool = False
 
 
 def source_robots(cfg: CrossRobotEvalConfig) -> list[str]:
@@ -150,6 +163,22 @@ class PathErrors:
         """Append `other`'s entries after this one's, in their order."""
         self._entries.extend(other._entries)
 
+    def to_parts(self) -> tuple[list, dict[str, np.ndarray]]:
+        """(tags, arrays): the entries as JSON and arrays, for `from_parts` (rtcn.eval.partial keeps them)."""
+        arrays = {}
+        for i, (_, _, _, achieved, reference) in enumerate(self._entries):
+            arrays |= {f"errors_{i}_achieved": np.asarray(achieved), f"errors_{i}_reference": np.asarray(reference)}
+        return [[kind, source, target] for kind, source, target, _, _ in self._entries], arrays
+
+    @classmethod
+    def from_parts(cls, tags: list, arrays: dict[str, np.ndarray]) -> "PathErrors":
+        errors = cls()
+        for i, (kind, source, target) in enumerate(tags):
+            errors._entries.append(
+                (kind, source, target, arrays[f"errors_{i}_achieved"], arrays[f"errors_{i}_reference"])
+            )
+        return errors
+
 
 @dataclass
 class _Tally:
@@ -164,6 +193,17 @@ class _Tally:
         self.errors.extend(other.errors)
         for key, records in other.align.items():
             self.align.setdefault(key, []).extend(records)
+
+    def to_parts(self) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+        """(JSON, arrays) that `from_parts` rebuilds it from bit for bit (floats survive JSON exactly)."""
+        tags, arrays = self.errors.to_parts()
+        align = [[list(key), [record.to_json() for record in records]] for key, records in self.align.items()]
+        return {"errors": tags, "align": align}, arrays
+
+    @classmethod
+    def from_parts(cls, meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> "_Tally":
+        align = {tuple(key): [Alignment.from_json(r) for r in records] for key, records in meta["align"]}
+        return cls(errors=PathErrors.from_parts(meta["errors"], arrays), align=align)
 
 
 def _mean_alignment(records: list[Alignment]) -> Alignment | None:
@@ -202,6 +242,7 @@ class _EvalPlan:
     # Side of the imitation's renders: the size the policy reads them at (its image_size) when that is
     # smaller than the recording, so no pixel is rendered only to be resized away (docs/eval.md).
     render_size: int
+    partial: PartialResults  # where every process keeps the steps it finishes
 
 
 @dataclass
@@ -281,10 +322,9 @@ class _Episode:
     predictions: dict[str, np.ndarray]  # baseline name -> its path
 
 
-def _evaluate_episode(ctx: _EvalContext, ep_index: int, tally: _Tally) -> tuple[EpisodeRecord, _Episode]:
+def _evaluate_episode(ctx: _EvalContext, ep: Episode, tally: _Tally) -> tuple[EpisodeRecord, _Episode]:
     """Predict the episode's path with the policy and the baselines; score the predictions and cross-view."""
-    cfg, index, errors = ctx.cfg, ctx.index, tally.errors
-    ep = ctx.episode(ep_index)
+    cfg, index, errors, ep_index = ctx.cfg, ctx.index, tally.errors, ep.index
     source, true = ep.robot, np.asarray(ep.eef_pos, dtype=np.float64)
     images = {cam: ep.images[cam] for cam in ctx.cameras}
     raw = ctx.runner.predict_eef(images)
@@ -350,33 +390,135 @@ def _evaluate_pair(ctx: _EvalContext, episode: _Episode, target: str, tally: _Ta
     return record, imitation
 
 
+def _episode_step(ep_index: int) -> str:
+    return f"episode_{ep_index:06d}"
+
+
+def _pair_step(ep_index: int, target: str) -> str:
+    return f"pair_{ep_index:06d}_{target}"
+
+
+@dataclass
+class _KeptEpisode:
+    """A source episode's predictions as rtcn.eval.partial kept them: all a pair needs but the frames."""
+
+    record: EpisodeRecord
+    tally: _Tally
+    true: np.ndarray
+    predicted: np.ndarray
+    predictions: dict[str, np.ndarray]
+    embeddings: dict[str, np.ndarray]
+
+    def save(self, partial: PartialResults) -> None:
+        meta, arrays = self.tally.to_parts()
+        names, cameras = list(self.predictions), list(self.embeddings)
+        meta |= {"record": self.record.to_json(), "predictions": names, "cameras": cameras}
+        arrays |= {"true": self.true, "predicted": self.predicted}
+        arrays |= {f"prediction_{i}": np.asarray(self.predictions[name]) for i, name in enumerate(names)}
+        arrays |= {f"embedding_{i}": self.embeddings[cam] for i, cam in enumerate(cameras)}
+        partial.save(_episode_step(self.record.episode), meta, arrays)
+
+    @classmethod
+    def load(cls, partial: PartialResults, ep_index: int) -> "_KeptEpisode | None":
+        kept = partial.load(_episode_step(ep_index))
+        if kept is None:
+            return None
+        meta, arrays = kept
+        return cls(
+            record=EpisodeRecord.from_json(meta["record"]),
+            tally=_Tally.from_parts(meta, arrays),
+            true=arrays["true"],
+            predicted=arrays["predicted"],
+            predictions={name: arrays[f"prediction_{i}"] for i, name in enumerate(meta["predictions"])},
+            embeddings={cam: arrays[f"embedding_{i}"] for i, cam in enumerate(meta["cameras"])},
+        )
+
+    def episode(self, ep: Episode) -> _Episode:
+        result = EpisodeResult(episode=ep, predicted=self.predicted, embeddings=self.embeddings)
+        return _Episode(result=result, true=self.true, predictions=self.predictions)
+
+
+def _kept_pair(partial: PartialResults, ep_index: int, target: str) -> tuple[PairRecord, _Tally] | None:
+    kept = partial.load(_pair_step(ep_index, target))
+    if kept is None:
+        return None
+    meta, arrays = kept
+    return PairRecord.from_json(meta["record"]), _Tally.from_parts(meta, arrays)
+
+
 @dataclass
 class _SourceOutcome:
     """What one source episode, with all its targets, adds to the eval; merged in episode order."""
 
-    record: EpisodeRecord
+    record: EpisodeRecord | None  # None: skipped
     pairs: list[PairRecord]
     tally: _Tally
     baselines: list[str]  # the baseline names it predicted, in order
     result: EpisodeResult | None  # its arrays, kept for the report's sample only
     floors: dict[str, np.ndarray] = field(default_factory=dict)  # the floors a worker process replayed
+    skipped: SkippedEpisode | None = None  # with skip_bad_episodes: why its video could not be read
 
 
 def _evaluate_source(
     ctx: _EvalContext, ep_index: int, keep_arrays: bool, on_pair: Callable[[], object]
 ) -> _SourceOutcome:
-    """One source episode: its predictions, then every target's pair; `on_pair` after each pair."""
+    """One source episode: its predictions, then every target's pair, each step kept (rtcn.eval.partial) as it
+    finishes; the steps an earlier run kept are read back, not measured again, and an episode with every step
+    kept is not even decoded. `on_pair` after each pair measured."""
+    kept = _KeptEpisode.load(ctx.partial, ep_index)
+    todo = [t for t in ctx.cfg.targets if not ctx.partial.has(_pair_step(ep_index, t))]
+    episode = None
+    if kept is None or todo:
+        try:
+            ep = ctx.episode(ep_index)
+        except DamagedFileError as err:
+            if not ctx.cfg.skip_bad_episodes:
+                raise
+            skipped = SkippedEpisode(
+                episode=ep_index, robot=ctx.index.robots[ep_index], file=str(err.path), error=str(err)
+            )
+            return _SourceOutcome(None, [], _Tally(), [], None, skipped=skipped)
+        if kept is None:
+            tally = _Tally()
+            record, episode = _evaluate_episode(ctx, ep, tally)
+            kept = _KeptEpisode(
+                record, tally, episode.true, episode.result.predicted, episode.predictions, episode.result.embeddings
+            )
+            kept.save(ctx.partial)
+        else:
+            episode = kept.episode(ep)
     tally = _Tally()
-    record, episode = _evaluate_episode(ctx, ep_index, tally)
+    tally.merge(kept.tally)
     pairs = []
     for target in ctx.cfg.targets:
-        pair, imitation = _evaluate_pair(ctx, episode, target, tally)
+        found = None if target in todo else _kept_pair(ctx.partial, ep_index, target)
+        if found is None:
+            pair_tally = _Tally()
+            pair, imitation = _evaluate_pair(ctx, episode, target, pair_tally)
+            meta, arrays = pair_tally.to_parts()
+            ctx.partial.save(_pair_step(ep_index, target), {"record": pair.to_json(), **meta}, arrays)
+            if keep_arrays:
+                episode.result.imitations[target] = imitation
+            on_pair()
+        else:
+            pair, pair_tally = found
+        tally.merge(pair_tally)
         pairs.append(pair)
-        if keep_arrays:
-            episode.result.imitations[target] = imitation
-        on_pair()
-    result = episode.result if keep_arrays else None
-    return _SourceOutcome(record, pairs, tally, list(episode.predictions), result)
+    # The sample needs every target's imitation; one read back was not rendered here (see `_sample`).
+    whole = episode is not None and len(episode.result.imitations) == len(ctx.cfg.targets)
+    return _SourceOutcome(
+        kept.record, pairs, tally, list(kept.predictions), episode.result if keep_arrays and whole else None
+    )
+
+
+def _sample(ctx: _EvalContext, ep_index: int) -> EpisodeResult:
+    """The report's sample arrays of episode `ep_index` when the eval did not keep them as it went (its pairs
+    were read back on a resume, or the first episode was skipped): decoded again, with each target's imitation
+    replayed again as its pair did."""
+    episode = _KeptEpisode.load(ctx.partial, ep_index).episode(ctx.episode(ep_index))
+    for target in ctx.cfg.targets:
+        episode.result.imitations[target] = ctx.replay(target, episode.result.predicted, render=True)
+    return episode.result
 
 
 _WORKER: tuple[_EvalContext, Queue] | None = None  # in a worker process: its context and the pair queue
@@ -402,14 +544,19 @@ def _worker_source(ep_index: int, keep_arrays: bool) -> _SourceOutcome:
     return outcome
 
 
-def _in_workers(ctx: _EvalContext, episodes: list[int], workers: int, progress: tqdm) -> Iterator[_SourceOutcome]:
-    """The source episodes' outcomes from `workers` processes, yielded in episode order as they come in."""
+def _in_workers(
+    ctx: _EvalContext, episodes: list[int], workers: int, progress: tqdm, sample: int
+) -> Iterator[_SourceOutcome]:
+    """The source episodes' outcomes from `workers` processes, yielded in episode order as they come in; the
+    arrays of episode `sample` kept."""
     spawn = mp.get_context("spawn")  # MuJoCo's EGL contexts and torch do not survive a fork
     pairs_done = spawn.Queue()
     init = (ctx.plan(), ctx.floors.known(), pairs_done)
     pool = ProcessPoolExecutor(workers, mp_context=spawn, initializer=_start_worker, initargs=init)
     try:
-        futures: dict[Future, int] = {pool.submit(_worker_source, ep, pos == 0): pos for pos, ep in enumerate(episodes)}
+        futures: dict[Future, int] = {
+            pool.submit(_worker_source, ep, ep == sample): pos for pos, ep in enumerate(episodes)
+        }
         arrived: dict[int, _SourceOutcome] = {}
         next_pos = 0
         while next_pos < len(episodes):
@@ -434,6 +581,24 @@ def _drain(pairs_done: Queue, progress: tqdm) -> None:
         except queue.Empty:
             return
         progress.update()
+
+
+def _outcomes(ctx: _EvalContext, episodes: list[int], workers: int, progress: tqdm) -> Iterator[_SourceOutcome]:
+    """Every source episode's outcome, in episode order: those with every step kept read back here, the others
+    measured, in `workers` processes when there are several to measure."""
+    todo = [ep for ep in episodes if not _all_kept(ctx, ep)]
+    workers = min(workers, len(todo))
+    if workers > 1:
+        measured = _in_workers(ctx, todo, workers, progress, sample=episodes[0])
+    else:
+        measured = (_evaluate_source(ctx, ep, ep == episodes[0], progress.update) for ep in todo)
+    for ep in episodes:
+        yield next(measured) if ep in todo else _evaluate_source(ctx, ep, False, progress.update)
+
+
+def _all_kept(ctx: _EvalContext, ep_index: int) -> bool:
+    steps = [_episode_step(ep_index), *(_pair_step(ep_index, t) for t in ctx.cfg.targets)]
+    return all(ctx.partial.has(step) for step in steps)
 
 
 def worker_count(requested: int | None, episodes: int) -> int:
@@ -484,6 +649,7 @@ def _prepare(
         trained=trained,
         leads=leads,
         render_size=render_size(runner.policy.config.image_size, index.image_size),
+        partial=PartialResults.open(cfg.out, _settings(cfg, main, baseline, episodes), cfg.resume),
         runner=runner,
         baseline_runner=baseline_runner,
         floors=floors,
@@ -491,22 +657,39 @@ def _prepare(
     return ctx, episodes, main, baseline
 
 
+def _config_record(cfg: CrossRobotEvalConfig) -> dict[str, Any]:
+    """The config as metrics.json records it (paths as strings); `resume` is how it ran, not what it measured."""
+    return {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(cfg).items() if k != "resume"}
+
+
+def _settings(
+    cfg: CrossRobotEvalConfig, main: Checkpoint, baseline: Checkpoint | None, episodes: list[int]
+) -> dict[str, Any]:
+    """What the kept steps were measured under (OUT/partial/plan.json): every setting but the worker count
+    (the numbers do not depend on it) and skip_bad_episodes (a stopped eval resumes with it, a skipping one
+    without it once the files are fixed), the checkpoints as resolved and the episodes as chosen."""
+    record = {k: v for k, v in _config_record(cfg).items() if k not in ("workers", "skip_bad_episodes")}
+    checkpoints = {"policy_path": str(main.path), "baseline_path": None if baseline is None else str(baseline.path)}
+    return record | checkpoints | {"evaluated_episodes": episodes}
+
+
 def evaluate(cfg: CrossRobotEvalConfig, floors: FloorCache | None = None) -> tuple[EvalMetrics, EpisodeResult]:
     """Run every (source episode, target robot) pair; return metrics.json's content and the first episode's
     arrays (the report's sample; the others are dropped as they go, to bound memory). `floors` may be shared
     by several evals of one dataset (`rtcn compare`): the true-path replays do not depend on the policy."""
-    ctx, episodes, main, baseline = _prepare(cfg, FloorCache() if floors is None else floors)
+    ctx, chosen, main, baseline = _prepare(cfg, FloorCache() if floors is None else floors)
     sample: EpisodeResult | None = None
-    episode_records, pair_records, predictions = [], [], []
+    episode_records, pair_records, predictions, skipped = [], [], [], []
     tally = _Tally()
-    progress = tqdm(total=len(episodes) * len(cfg.targets), desc="eval (episode x target)", unit="pair")
-    workers = worker_count(cfg.workers, len(episodes))
-    with ctx.sims:  # the simulators close when the last pair is done, or on an error
-        if workers > 1:
-            outcomes = _in_workers(ctx, episodes, workers, progress)
-        else:
-            outcomes = (_evaluate_source(ctx, ep, pos == 0, progress.update) for pos, ep in enumerate(episodes))
-        for outcome in outcomes:
+    total = len(chosen) * len(cfg.targets)
+    initial = ctx.partial.finished_pairs()  # kept by the run this one resumes
+    workers = worker_count(cfg.workers, len(chosen))
+    # Closed on an error too, so the error line starts a line of its own below the bar.
+    with tqdm(total=total, initial=initial, desc="eval (episode x target)", unit="pair") as progress, ctx.sims:
+        for outcome in _outcomes(ctx, chosen, workers, progress):
+            if outcome.skipped is not None:
+                skipped.append(outcome.skipped)
+                continue
             ctx.floors.add_replayed(outcome.floors)
             tally.merge(outcome.tally)
             episode_records.append(outcome.record)
@@ -514,16 +697,21 @@ def evaluate(cfg: CrossRobotEvalConfig, floors: FloorCache | None = None) -> tup
             predictions = outcome.baselines
             if outcome.result is not None:
                 sample = outcome.result
-    progress.close()
+        episodes = [record.episode for record in episode_records]
+        if not episodes:
+            raise RtcnError(f"every source episode was skipped: none of {chosen} decodes (first: {skipped[0].error})")
+        if sample is None:
+            sample = _sample(ctx, episodes[0])
 
     index, trained = ctx.index, ctx.trained
     sources = sorted({index.robots[ep] for ep in episodes}, key=ROBOTS.index)
     metrics = EvalMetrics(
-        config={k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(replace(cfg, workers=workers)).items()},
+        config=_config_record(replace(cfg, workers=workers)),
         dataset=DatasetRecord.of(index),
         policy=_policy_record(main, ctx),
         baseline_policy=None if baseline is None else str(baseline.path),
         evaluated_episodes=episodes,
+        skipped_episodes=skipped,
         episodes_seen_in_training=sorted(set(episodes) & trained),
         mean_position_m=ctx.mean_position.tolist(),
         mean_position_source=_mean_position_source(main),
@@ -555,10 +743,23 @@ def _policy_record(main: Checkpoint, ctx: _EvalContext) -> PolicyRecord:
 def run_eval(cfg: CrossRobotEvalConfig, floors: FloorCache | None = None) -> EvalMetrics:
     """`rtcn eval`: evaluate, then write OUT/metrics.json, the figures, the videos and report.md/.html."""
     out = Path(cfg.out)
-    metrics, sample = evaluate(cfg, floors)
+    try:
+        metrics, sample = evaluate(cfg, floors)
+    except (RtcnError, KeyboardInterrupt) as err:
+        kept = PartialResults(out / PARTIAL_DIR).finished_pairs()
+        if not kept:
+            raise
+        where = f"the {kept} finished pair(s) are kept in {out / PARTIAL_DIR}"
+        if isinstance(err, KeyboardInterrupt):
+            print(f"rtcn eval: stopped; {where}: run the same command with --resume to finish", file=sys.stderr)
+            raise
+        skip = " (add --skip-bad-episodes to leave that episode out)" if isinstance(err, DamagedFileError) else ""
+        raise RtcnError(f"{err}; {where}: fix that and run the same command with --resume{skip}") from err
     out.mkdir(parents=True, exist_ok=True)
     metrics.outputs = write_artifacts(metrics, sample, out)
     metrics.save(out / METRICS_FILE)
+    if not metrics.skipped_episodes:  # else kept: once the files are fixed, --resume measures only those
+        PartialResults(out / PARTIAL_DIR).remove()  # metrics.json holds everything the kept steps measured
     return metrics
 
 

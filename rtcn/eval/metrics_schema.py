@@ -18,6 +18,7 @@ from rtcn.errors import RtcnError
 
 # 2: every replay on robot B is commanded at a lead (rtcn.sim.lead), so `floor_cm` and the imitation errors
 # are compensated ones; `lead_frames` says which lead, `floor_uncompensated_cm` is the floor at lead 0.
+# `skipped_episodes` came later without a bump: a new key, empty by default, and no key changed meaning.
 SCHEMA_VERSION = 2
 PREDICTION = "prediction_cm"
 IMITATION = "imitation_cm"
@@ -365,6 +366,16 @@ def pair_key(source: str, target: str) -> str:
 
 
 @dataclass
+class SkippedEpisode(Record):
+    """A source episode `--skip-bad-episodes` left out: its video file did not decode."""
+
+    episode: int
+    robot: str
+    file: str  # the damaged file
+    error: str  # the one-line message that names it and says what to run
+
+
+@dataclass
 class DatasetRecord(Record):
     root: str
     repo_id: str
@@ -412,6 +423,8 @@ class EvalMetrics(Record):
     policy: PolicyRecord
     baseline_policy: str | None  # the --baseline-policy checkpoint folder
     evaluated_episodes: list[int]
+    # With --skip-bad-episodes, the chosen episodes left out (not in evaluated_episodes); without, always empty.
+    skipped_episodes: list[SkippedEpisode] = field(default_factory=list)
     episodes_seen_in_training: list[int]
     mean_position_m: list[float]  # the mean-position baseline's one prediction
     lead_frames: dict[str, float]  # target robot -> frames ahead its replays were commanded (0: uncompensated)
