@@ -85,7 +85,7 @@ def check_complete(root: Path, allow_partial: bool = False) -> None:
     require_dataset(root)
     try:
         info = json.loads((root / INFO_PATH).read_text())
-    except json.JSONDecodeError as err:
+    except (json.JSONDecodeError, UnicodeDecodeError) as err:  # cut short, or overwritten with bytes
         raise RtcnError(f"{root} is damaged: {INFO_PATH} is not valid JSON ({err}); {RECOLLECT}") from None
     collection = read_collection(root)
 
