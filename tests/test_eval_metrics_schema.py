@@ -98,6 +98,7 @@ def test_json_keeps_the_keys_readers_use_and_round_trips(tmp_path: Path):
         "policy",
         "baseline_policy",
         "evaluated_episodes",
+        "skipped_episodes",
         "episodes_seen_in_training",
         "mean_position_m",
         "lead_frames",
