@@ -28,3 +28,7 @@ class CrossRobotEvalConfig:
     # Processes the source episodes are spread over (each with its own policy copy and simulators); None: one per
     # CPU core, at most rtcn.workers.AUTO_WORKERS; never more than the episodes. The numbers do not depend on it.
     workers: int | None = None
+    # Continue the eval interrupted in `out`: measure only the steps its OUT/partial/ lacks (same settings).
+    resume: bool = False
+    # Leave out a source episode whose video does not decode (listed in metrics.json) instead of stopping.
+    skip_bad_episodes: bool = False
