@@ -22,6 +22,11 @@ machine, and measures the held-out end-effector error as it trains. Stages:
   the labelled arms only), at the seed's weight and a lower one, single-view triplet and multi-view n-pairs;
   and colour channels shuffled per image, regression only.
 
+- `reader`: how the end-effector is read, on the five arms other than UR5e and on UR5e never trained on:
+  today's regressor (a head over the embeddings) against the keypoint reader (a heatmap per camera at the
+  recorded gripper pixel, triangulated through the recorded cameras), each with today's trunk and a dilated
+  one (wider receptive field); the left-out arm's and the seen arms' held-out errors in the same row.
+
 Each stage owns a section of docs/learning.md (between its BEGIN/END markers) and a figure; every number
 there is written by this script, with the command line that ran it. Per-variant results are saved as JSON
 under --results-dir as they finish, so an interrupted study resumes where it stopped.
@@ -49,7 +54,7 @@ from lerobot.utils.feature_utils import dataset_to_policy_features
 from tqdm.auto import tqdm
 
 from rtcn.data.episodes import EpisodeReader
-from rtcn.data.features import EEF_POS, image_key
+from rtcn.data.features import CAMERA_KEY_PREFIX, EEF_IN_VIEW, EEF_PIXEL, EEF_POS, camera_label_key, image_key
 from rtcn.data.index import read_index
 from rtcn.data.locate import dataset_repo_id, read_collection
 from rtcn.eval.embedding_metrics import alignment_error, nn_kendall_tau
@@ -296,12 +301,45 @@ UNSEEN_ARM = [  # most telling first: the baseline, then the TCN verdict's pair,
         unlabelled_robot=UNSEEN,
     ),
 ]
+DILATED = {"conv_dilation": 2}
+KEYPOINT = {"reader": "keypoint"}
+READER = [
+    Variant(
+        "regression",
+        "reader",
+        f"today's regressor on the five arms other than {UNSEEN}",
+        SUPERVISED,
+        exclude_robot=UNSEEN,
+    ),
+    Variant(
+        "regression-dilated",
+        "reader",
+        "the same, conv layers 2-4 dilated by 2",
+        SUPERVISED | DILATED,
+        exclude_robot=UNSEEN,
+    ),
+    Variant(
+        "keypoint",
+        "reader",
+        "keypoint reader: heatmaps triangulated through the recorded cameras",
+        SUPERVISED | KEYPOINT,
+        exclude_robot=UNSEEN,
+    ),
+    Variant(
+        "keypoint-dilated",
+        "reader",
+        "the keypoint reader on the dilated trunk",
+        SUPERVISED | KEYPOINT | DILATED,
+        exclude_robot=UNSEEN,
+    ),
+]
 STAGES = {
     "screen": SCREEN,
     "tcn": TCN,
     "randomization": RANDOMIZATION,
     "colours-per-camera": VIEW_COLOURS,
     "unseen-arm": UNSEEN_ARM,
+    "reader": READER,
 }
 STAGE_NOTES = {  # what a stage's data sentence does not say
     "randomization": "The data above is the `all` variant's; each other variant trains and is held out on its own "
@@ -328,6 +366,8 @@ class StudyData:
     stats: dict  # the dataset's own stats (what lerobot-train normalises with)
     features: dict
     collection: dict
+    # `observation.cameras.<cam>.<label>` -> (N, n): the recorded camera labels (empty for older datasets)
+    camera_labels: dict[str, torch.Tensor] = field(default_factory=dict)
 
 
 def load_study_data(root: Path, cache: Path, exclude: list[int] = ()) -> StudyData:
@@ -345,6 +385,8 @@ def load_study_data(root: Path, cache: Path, exclude: list[int] = ()) -> StudyDa
             for cam, frames in episode.images.items():
                 parts.setdefault(cam, []).append(frames)
             parts.setdefault("eef", []).append(episode.eef_pos.astype(np.float32))
+            for key, values in episode.camera_labels.items():
+                parts.setdefault(key, []).append(values.astype(np.float32))
             parts.setdefault("episode", []).append(np.full(len(episode), ep))
         arrays = {key: np.concatenate(value) for key, value in parts.items()}
         cache.parent.mkdir(parents=True, exist_ok=True)
@@ -367,6 +409,7 @@ def load_study_data(root: Path, cache: Path, exclude: list[int] = ()) -> StudyDa
         stats=meta.stats,
         features=meta.features,
         collection=read_collection(root) or {},
+        camera_labels={k: torch.from_numpy(v) for k, v in arrays.items() if k.startswith(CAMERA_KEY_PREFIX)},
     )
 
 
@@ -403,6 +446,7 @@ class BatchSampler:
         rows = torch.maximum(torch.minimum(wanted, end[:, None]), start[:, None])
         batch = {image_key(cam): frames[rows].float() / 255.0 for cam, frames in self.data.images.items()}
         batch[EEF_POS] = self.eef_norm[rows]
+        batch |= {key: values[rows] for key, values in self.data.camera_labels.items()}
         batch[f"{EEF_POS}_is_pad"] = rows != wanted
         batch["episode_index"] = episode
         return batch
@@ -410,7 +454,8 @@ class BatchSampler:
 
 @torch.no_grad()
 def evaluate(policy: TCNPolicy, data: StudyData, episodes: list[int], final: bool = False) -> dict:
-    """Held-out end-effector errors (cm): all cameras fused and each camera alone; embedding alignment.
+    """Held-out end-effector errors (cm): all cameras fused and each camera alone; embedding alignment; for the
+    keypoint reader, each camera's median pixel error where the gripper is in view.
 
     Points on the learning curve use every 4th held-out frame (cheap); the `final` one uses all.
     """
@@ -420,14 +465,28 @@ def evaluate(policy: TCNPolicy, data: StudyData, episodes: list[int], final: boo
     truth = data.eef[rows]
     cams = list(data.images)
     views = {"fused": cams} | ({cam: [cam] for cam in cams} if final else {})
+    keypoint = policy.config.reader == "keypoint"
     out: dict = {}
     for name, keep in views.items():
-        preds = []
+        preds, pixels = [], []
         for chunk in rows.split(256):
             batch = {image_key(cam): data.images[cam][chunk].float() / 255.0 for cam in keep}
-            preds.append(policy.predict_targets(batch)[:, :3])
+            batch |= {key: values[chunk] for key, values in data.camera_labels.items()}
+            if keypoint:
+                xyz, read = policy.read_keypoints(batch)
+                preds.append(xyz)
+                pixels.append(read)
+            else:
+                preds.append(policy.predict_targets(batch)[:, :3])
         err = (torch.cat(preds) - truth).norm(dim=-1).numpy() * 100.0
         out[name] = {"median": float(np.median(err)), "mean": float(err.mean()), "p95": float(np.percentile(err, 95))}
+        if keypoint and final and name == "fused":
+            out["pixel_median_px"] = {}
+            for cam in cams:
+                read = torch.cat([p[cam] for p in pixels])
+                shown = data.camera_labels[camera_label_key(cam, EEF_IN_VIEW)][rows, 0] > 0.5
+                dist = (read - data.camera_labels[camera_label_key(cam, EEF_PIXEL)][rows]).norm(dim=-1)[shown]
+                out["pixel_median_px"][cam] = float(dist.median())
     if final and len(cams) >= 2:
         align, tau = [], []
         for ep in episodes:
@@ -448,8 +507,9 @@ def mean_position_baseline(data: StudyData, train: list[int], held_out: list[int
     return float(err.median())
 
 
-def run_variant(data: StudyData, variant: Variant, budget_s: float, n_evals: int, seed: int) -> dict:
-    """Train one variant for `budget_s` seconds of optimisation (evaluation time excluded)."""
+def run_variant(data: StudyData, variant: Variant, budget_s: float, n_evals: int, seed: int) -> tuple[dict, TCNPolicy]:
+    """Train one variant for `budget_s` seconds of optimisation (evaluation time excluded); its results and
+    the trained policy."""
     torch.manual_seed(seed)
     train = [ep for ep in data.train if data.robots[ep] != variant.exclude_robot]
     if variant.only_robots is not None:
@@ -502,6 +562,9 @@ def run_variant(data: StudyData, variant: Variant, budget_s: float, n_evals: int
             metrics = evaluate(policy, data, held_out)
             curve.append({"step": i, "images": i * images_per_step, "wall_s": wall, **metrics["fused"]})
     final = evaluate(policy, data, held_out, final=True)
+    if variant.exclude_robot:  # the same policy on its own arms' held-out episodes
+        seen = [ep for ep in data.held_out if ep not in set(held_out)]
+        final["seen"] = evaluate(policy, data, seen, final=True)["fused"]
     return {
         "variant": asdict(variant),
         "steps": steps,
@@ -512,7 +575,45 @@ def run_variant(data: StudyData, variant: Variant, budget_s: float, n_evals: int
         "final": final,
         "curve": curve,
         "parameters": sum(p.numel() for p in policy.parameters()),
-    }
+    }, policy
+
+
+@torch.no_grad()
+def keypoint_figure(policy: TCNPolicy, data: StudyData, episodes: list[int], title: str, path: Path) -> None:
+    """Where the keypoint reader's heatmap lands (red cross) beside the recorded gripper pixel (green circle), on
+    evenly spaced frames of `episodes`, every camera: the picture of where it fails."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    policy.eval()
+    rows = torch.cat([torch.arange(data.starts[ep], data.starts[ep] + data.lengths[ep]) for ep in episodes])
+    rows = rows[torch.linspace(0, len(rows) - 1, 6).round().long()]
+    cams = list(data.images)
+    batch = {image_key(cam): data.images[cam][rows].float() / 255.0 for cam in cams}
+    batch |= {key: values[rows] for key, values in data.camera_labels.items()}
+    _, read = policy.read_keypoints(batch)
+    fig, axes = plt.subplots(len(cams), len(rows), figsize=(2.2 * len(rows), 2.3 * len(cams)), squeeze=False)
+    for i, cam in enumerate(cams):
+        true = data.camera_labels[camera_label_key(cam, EEF_PIXEL)][rows]
+        for j in range(len(rows)):
+            ax = axes[i, j]
+            ax.imshow(
+                data.images[cam][rows[j]].permute(1, 2, 0).numpy(),
+                extent=(0, data.images[cam].shape[-1], data.images[cam].shape[-2], 0),
+            )
+            ax.plot(*true[j].tolist(), "o", mfc="none", mec="lime", ms=9, mew=1.5)
+            ax.plot(*read[cam][j].tolist(), "x", color="red", ms=8, mew=1.5)
+            error = float((read[cam][j] - true[j]).norm())
+            ax.set_title(f"{cam}, frame {int(rows[j])}: {error:.1f} px", fontsize=7)
+            ax.axis("off")
+    fig.suptitle(f"{title}: recorded gripper pixel (green) and the keypoint reader's (red)", fontsize=9)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    policy.train()
 
 
 def plot_stage(stage: str, results: list[dict], baseline: float, path: Path) -> None:
@@ -545,12 +646,20 @@ def _fmt(x: float) -> str:
     return f"{x:.2f}" if x < 10 else f"{x:.1f}"
 
 
+def _seen_cells(final: dict) -> str:
+    if "seen" not in final:
+        return " - | - |"
+    return f" {_fmt(final['seen']['median'])} | {final['fused']['median'] / final['seen']['median']:.2f} |"
+
+
 def stage_section(stage: str, results: list[dict], data: StudyData, command: str, budget_s: float) -> str:
     """The Markdown this script owns in docs/learning.md for `stage`."""
     col = data.collection
     cams = list(data.images)
     baseline = mean_position_baseline(data, data.train, data.held_out)
     commands = list(dict.fromkeys(r.get("command", command) for r in results))
+    seen_col = any("seen" in r["final"] for r in results)
+    pixel_cams = cams if any("pixel_median_px" in r["final"] for r in results) else []
     lines = [
         *(f"Command: `{c}`" + ("" if len(commands) == 1 else "  ") for c in commands),
         "",
@@ -568,8 +677,10 @@ def stage_section(stage: str, results: list[dict], data: StudyData, command: str
         "",
         "| variant | axis | change | steps | images seen | held-out median (cm) | mean (cm) | p95 (cm) | "
         + " | ".join(f"{cam} only median (cm)" for cam in cams)
-        + " | cross-camera alignment error | cross-camera Kendall's tau | held-out set | baseline (cm) |",
-        "|" + "---|" * (12 + len(cams)),
+        + " | cross-camera alignment error | cross-camera Kendall's tau | held-out set | baseline (cm) |"
+        + (" seen arms' held-out median (cm) | unseen / seen |" if seen_col else "")
+        + "".join(f" {cam} pixel error, median (px) |" for cam in pixel_cams),
+        "|" + "---|" * (12 + len(cams) + 2 * seen_col + len(pixel_cams)),
     ]
     for res in sorted(results, key=lambda r: (r["variant"]["axis"] != "-", r["final"]["fused"]["median"])):
         v, f = res["variant"], res["final"]
@@ -581,6 +692,10 @@ def stage_section(stage: str, results: list[dict], data: StudyData, command: str
             + " | ".join(_fmt(f[cam]["median"]) for cam in cams)
             + f" | {cross.get('alignment_error', float('nan')):.3f} | {cross.get('kendall_tau', float('nan')):.3f} | "
             f"{held + ' held-out' if held else 'all arms held-out'} | {_fmt(res['baseline_median_cm'])} |"
+            + (_seen_cells(f) if seen_col else "")
+            + "".join(
+                f" {_fmt(f['pixel_median_px'][cam])} |" if "pixel_median_px" in f else " - |" for cam in pixel_cams
+            )
         )
     best = min(results, key=lambda r: r["final"]["fused"]["median"])
     lines += [
@@ -659,8 +774,11 @@ def main() -> None:
         if (args.only and variant.name not in args.only) or path.exists():
             continue
         own = study_data(Path(roots[variant.name])) if variant.own_dataset else data
-        result = run_variant(own, variant, args.budget_s, args.evals, args.seed)
+        result, policy = run_variant(own, variant, args.budget_s, args.evals, args.seed)
         result |= {"command": command, "collection": own.collection}
+        if policy.config.reader == "keypoint":
+            figure = args.doc.parent / "figures" / f"learning_{args.stage}_{variant.name}.png"
+            keypoint_figure(policy, own, result["held_out_episodes"], f"{variant.name}, held out", figure)
         path.write_text(json.dumps(result, indent=1))
         f = result["final"]["fused"]
         print(

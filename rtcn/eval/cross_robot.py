@@ -69,7 +69,7 @@ from rtcn.eval.metrics_schema import (
 )
 from rtcn.eval.partial import PARTIAL_DIR, PartialResults
 from rtcn.eval.smoothing import check_cutoff, smooth_path
-from rtcn.metrics import error_stats_cm
+from rtcn.metrics import distance_stats, error_stats_cm
 from rtcn.policies.tcn.inference import TCNRunner, load_tcn
 from rtcn.robots import ROBOTS, check_robots
 from rtcn.runs.checkpoint import Checkpoint, episodes_seen_in_training, load_checkpoint
@@ -319,6 +319,9 @@ def _evaluate_episode(ctx: _EvalContext, ep: Episode, tally: _Tally) -> tuple[Ep
             for name, path in predictions.items()
         },
     )
+    if ctx.runner.reads_keypoints:
+        for cam, distances in ctx.runner.pixel_errors(images, ep.camera_labels).items():
+            record.pixel_px[cam] = ErrorStats(**distance_stats(distances))
     if len(ctx.cameras) >= 2:
         first, second = ctx.cameras[:2]
         cross = Alignment(**alignment_stats(embeddings[first], embeddings[second]))

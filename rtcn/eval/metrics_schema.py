@@ -149,11 +149,15 @@ class EpisodeRecord(Record):
     baselines: dict[str, BaselinePrediction]
     # "<cam0>_vs_<cam1>" -> alignment of two cameras' embeddings of this episode; empty with one camera.
     embedding: dict[str, Alignment] = field(default_factory=dict)
+    # Keypoint reader only: camera -> its read pixel's distance to the recorded eef pixel (pixels of the recorded
+    # image, the frames where that pixel is in view; ErrorStats' fields, in px).
+    pixel_px: dict[str, ErrorStats] = field(default_factory=dict)
 
     def to_json(self) -> dict[str, Any]:
         data = super().to_json()
-        if not self.embedding:
-            del data["embedding"]  # as metrics.json always had it: no key with one camera
+        for key in ("embedding", "pixel_px"):
+            if not getattr(self, key):
+                del data[key]  # as metrics.json always had it: no key with one camera, none for the regressor
         return data
 
 

@@ -11,7 +11,7 @@ from lerobot.configs import PreTrainedConfig
 from lerobot.policies.factory import make_pre_post_processors
 from lerobot.processor import NormalizerProcessorStep, PolicyProcessorPipeline
 
-from rtcn.data.features import STATE, camera_from_key, image_key
+from rtcn.data.features import EEF_IN_VIEW, EEF_PIXEL, STATE, camera_from_key, camera_label_key, image_key
 from rtcn.errors import DamagedFileError, RtcnError, read_json
 
 from .modeling_tcn import TCNPolicy
@@ -132,6 +132,17 @@ class TCNRunner:
             raise RtcnError("predict_pixels needs a policy with policy.reader=keypoint")
         parts = [self.policy.read_keypoints(batch)[1] for batch in self._batches(images, None, camera_labels)]
         return {cam: np.concatenate([p[cam].cpu().numpy() for p in parts]).astype(np.float64) for cam in parts[0]}
+
+    def pixel_errors(
+        self, images: dict[str, np.ndarray], camera_labels: dict[str, np.ndarray]
+    ) -> dict[str, np.ndarray]:
+        """Keypoint reader only: camera -> the distances (pixels of the recorded image) between the pixel it reads
+        and the recorded eef pixel, on the frames where that pixel is in the image."""
+        errors = {}
+        for cam, read in self.predict_pixels(images, camera_labels).items():
+            shown = camera_labels[camera_label_key(cam, EEF_IN_VIEW)][:, 0] > 0.5
+            errors[cam] = np.linalg.norm(read - camera_labels[camera_label_key(cam, EEF_PIXEL)], axis=1)[shown]
+        return errors
 
     @torch.no_grad()
     def embed(self, frames: np.ndarray, camera: str) -> np.ndarray:
