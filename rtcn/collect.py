@@ -55,6 +55,7 @@ from rtcn.geometry import in_view, project
 from rtcn.metrics import error_stats_cm
 from rtcn.output_dir import sync_dir, sync_tree
 from rtcn.robots import ARM_JOINTS, GRIPPERS, OWN_GRIPPERS, WORKSPACE, robot_index, robot_task
+from rtcn.sim.embodiment import draw_link_scales
 from rtcn.sim.env import ArmSim
 from rtcn.sim.randomization import DomainRandomizer
 from rtcn.sim.settings import RandomizeSchedule
@@ -83,6 +84,13 @@ class EpisodeJob:
             return OWN_GRIPPERS[self.robot]
         seq = np.random.SeedSequence([config.seed, robot_index(self.robot), self.episode, 1])
         return GRIPPERS[np.random.default_rng(seq).integers(len(GRIPPERS))]
+
+    def link_scales(self, config: "CollectConfig") -> list[float] | None:
+        """With `--embodiment scaled`, the episode's link scales drawn from its seed (rtcn.sim.embodiment)."""
+        if config.embodiment == "own":
+            return None
+        seq = np.random.SeedSequence([config.seed, robot_index(self.robot), self.episode, 2])
+        return draw_link_scales(np.random.default_rng(seq))
 
     @property
     def name(self) -> str:
@@ -182,8 +190,12 @@ class _Recorder:
         config = self.config
         try:
             _injected_fault(job, attempt)
-            gripper = job.gripper(config)
-            if self.sim is None or (self.sim.robot, self.sim.gripper) != (job.robot, gripper):
+            gripper, scales = job.gripper(config), job.link_scales(config)
+            if self.sim is None or (self.sim.robot, self.sim.gripper, self.sim.link_scales) != (
+                job.robot,
+                gripper,
+                scales,
+            ):
                 self.close()
                 self.sim = ArmSim(
                     job.robot,
@@ -193,12 +205,16 @@ class _Recorder:
                     kp=config.kp,
                     appearance=config.robot_appearance,
                     gripper=gripper,
+                    link_scales=scales,
                 )
             rows, err = record_episode(self.sim, job, config)
         except BaseException:
             self.close()  # a failed episode may leave the simulator in any state: start the next one fresh
             raise
-        return rows, {"robot": job.robot, "episode": job.episode, "gripper": self.sim.gripper} | err
+        record = {"robot": job.robot, "episode": job.episode, "gripper": self.sim.gripper}
+        if scales is not None:  # the arm of this episode: one scale per arm body, in robosuite's tree order
+            record["link_scales"] = self.sim.env.link_scales_used
+        return rows, record | err
 
     def save(self, job: EpisodeJob, rows: list[dict], tracking: dict[str, Any]) -> dict[str, Any]:
         """Write `rows` as the dataset `parts/<job.name>`; on any failure nothing of it is left behind.

@@ -14,6 +14,17 @@ def tile_views(views: list[np.ndarray]) -> np.ndarray:
     return np.concatenate(views, axis=2)
 
 
+def mark_pixel(frame: np.ndarray, pixel: np.ndarray, rgb: tuple[int, int, int] = (255, 0, 255)) -> np.ndarray:
+    """A copy of the (H, W, 3) frame with a small cross at `pixel` (u, v: rtcn.geometry's continuous pixels)."""
+    image = Image.fromarray(np.ascontiguousarray(frame))
+    u, v = float(pixel[0]), float(pixel[1])
+    arm = max(2.0, frame.shape[0] / 32)
+    draw = ImageDraw.Draw(image)
+    draw.line([(u - arm, v), (u + arm, v)], fill=rgb)
+    draw.line([(u, v - arm), (u, v + arm)], fill=rgb)
+    return np.asarray(image)
+
+
 def resize_frames(frames: np.ndarray, size: int) -> np.ndarray:
     """(T, H, W, 3) uint8 -> (T, size, size, 3): bilinear, unchanged when already that size."""
     frames = np.asarray(frames, dtype=np.uint8)

@@ -11,6 +11,7 @@ from rtcn.collect import camera_labels
 from rtcn.data.features import EEF_IN_VIEW, EEF_PIXEL, EEF_POS, EXTRINSICS, INTRINSICS, camera_label_key
 from rtcn.geometry import project, triangulate
 from rtcn.robots import ROBOTS, WORKSPACE
+from rtcn.sim.embodiment import draw_link_scales
 from rtcn.sim.env import ArmSim
 from rtcn.sim.randomization import DomainRandomizer
 from rtcn.sim.trajectory import MotionConfig, random_path
@@ -28,12 +29,13 @@ def _gripper_pixels(sim: ArmSim, camera: str) -> np.ndarray:
     return (seg[..., 0] == mujoco.mjtObj.mjOBJ_GEOM) & gripper[np.maximum(seg[..., 1], 0)]
 
 
-@pytest.mark.parametrize("robot", ROBOTS)
-def test_the_recorded_pixel_lies_on_the_gripper_of_every_arm_under_camera_jitter(robot):
+@pytest.mark.parametrize(("robot", "scale_seed"), [*((r, None) for r in ROBOTS), ("Panda", 1), ("UR5e", 2)])
+def test_the_recorded_pixel_lies_on_the_gripper_of_every_arm_under_camera_jitter(robot, scale_seed):
     """The grip site sits between the fingers, at about their tips, so the pixel must fall inside the box the
     gripper's own pixels span, give or take one pixel (a mirrored axis, a flipped row order or a stale camera
-    pose puts it tens of pixels away)."""
-    with ArmSim(robot, CAMERAS, SIZE) as sim:
+    pose puts it tens of pixels away). Procedural arms too (`--embodiment scaled`: every link rescaled)."""
+    scales = None if scale_seed is None else draw_link_scales(np.random.default_rng(scale_seed))
+    with ArmSim(robot, CAMERAS, SIZE, link_scales=scales) as sim:
         frame = sim.reset()
         randomizer = DomainRandomizer(sim.sim, CAMERAS, seed=3)
         targets, grip = random_path(frame.eef_pos, 12, 20, WORKSPACE, np.random.default_rng(3), MotionConfig())

@@ -10,6 +10,7 @@ from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from rtcn.data.episodes import load_episode
 from rtcn.data.features import ACTION, EEF_POS, EEF_QUAT, ROBOT_INDEX, STATE
 from rtcn.data.layout import read_collection
+from rtcn.data.validate import validate_dataset
 from rtcn.robots import ROBOTS, robot_from_task
 from rtcn.workers import worker_count
 
@@ -192,3 +193,20 @@ def test_mixed_grippers_put_other_arms_grippers_on_an_arm(tmp_path):
     np.testing.assert_array_equal(own.action[:, 3], other.action[:, 3])  # the same plan's gripper commands
     # Another gripper, another grip site: the path starts from another home position.
     assert np.linalg.norm(own.eef_pos[0] - other.eef_pos[0]) > 0.01
+
+
+def test_scaled_embodiment_gives_every_episode_an_arm_of_its_own(tmp_path):
+    """`--embodiment scaled`: each episode's links rescaled from its seed and recorded; the dataset validates
+    (its camera labels included) and the arm moves differently from the unscaled one on the same path."""
+    params = dict(robots=["Panda"], episodes=2, frames=6, image_size=32, cameras=["front"])
+    _, scaled = collect_tiny(tmp_path / "scaled", embodiment="scaled", **params)
+    _, plain = collect_tiny(tmp_path / "plain", **params)
+    assert validate_dataset(scaled).ok, validate_dataset(scaled).problems
+    records = json.loads((scaled / "meta" / "rtcn_collection.json").read_text())["episode_tracking_cm"]
+    first, second = (r["link_scales"] for r in records)
+    assert len(first) == len(second) > 5 and first != second
+    assert all(0.75 <= s <= 1.3 for s in first + second)
+    assert (
+        "link_scales" not in json.loads((plain / "meta" / "rtcn_collection.json").read_text())["episode_tracking_cm"][0]
+    )
+    assert not np.allclose(load_episode(scaled, 0).state, load_episode(plain, 0).state)

@@ -44,11 +44,18 @@ class DemoConfig:
 
 
 def contact_sheet(root: Path, out: Path, frames_per_robot: int = 4) -> Path:
-    """One row per robot (first episode of each), a few frames across, all cameras side by side."""
+    """One row per robot (first episode of each), a few frames across, all cameras side by side, each with the
+    end-effector's recorded pixel marked (the camera labels, where the dataset has them)."""
     import imageio.v3 as iio
 
     from rtcn.data.episodes import EpisodeReader
+    from rtcn.data.features import EEF_PIXEL, camera_label_key
     from rtcn.data.index import read_index
+    from rtcn.video import mark_pixel
+
+    def view(ep, cam: str, t: int) -> np.ndarray:
+        pixel = ep.camera_labels.get(camera_label_key(cam, EEF_PIXEL))
+        return ep.images[cam][t] if pixel is None else mark_pixel(ep.images[cam][t], pixel[t])
 
     firsts: dict[str, int] = {}
     for ep, robot in enumerate(read_index(root).robots):
@@ -61,7 +68,7 @@ def contact_sheet(root: Path, out: Path, frames_per_robot: int = 4) -> Path:
         ep = reader.read(firsts[robot])
         picks = np.linspace(0, len(ep) - 1, frames_per_robot).round().astype(int)
         rows.append(
-            np.concatenate([np.concatenate([ep.images[c][t] for c in ep.cameras], axis=1) for t in picks], axis=1)
+            np.concatenate([np.concatenate([view(ep, c, t) for c in ep.cameras], axis=1) for t in picks], axis=1)
         )
     iio.imwrite(out, np.concatenate(rows, axis=0))
     return out
@@ -192,6 +199,9 @@ A small run ({config.episodes} episodes x {config.frames} frames per arm, {confi
 randomization `{collection["randomize"]}`, seed {collection["seed"]}.
 
 ![contact sheet]({sheet.name})
+
+The magenta cross on each frame is the end-effector's recorded pixel in that camera
+(`observation.cameras.<cam>.eef_pixel`, the keypoint reader's label).
 
 Tracking error of the collecting arm (commanded vs achieved end-effector, cm):
 

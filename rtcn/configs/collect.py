@@ -21,6 +21,7 @@ RUN_ONLY = ("workers",)
 MIN_IMAGE_SIZE = 32
 VIDEO_CODECS = ("libsvtav1", "h264", "hevc")  # LeRobot's software encoders
 GRIPPER_CHOICES = ("own", "mixed")
+EMBODIMENTS = ("own", "scaled")  # scaled: every episode's arm with its links rescaled (rtcn.sim.embodiment)
 
 
 @dataclass
@@ -38,6 +39,7 @@ class CollectConfig:
     randomize_parts: list[str] = field(default_factory=lambda: list(DEFAULT_PARTS))  # what each randomization redraws
     robot_appearance: str = "rendered"  # or "silhouette": the arm drawn as its mask (rtcn.sim.env)
     grippers: str = "own"  # or "mixed": each episode's gripper drawn from every arm's own (rtcn.robots.GRIPPERS)
+    embodiment: str = "own"  # or "scaled": each episode's arm with every link rescaled, an arm of its own
     vcodec: str = "libsvtav1"  # LeRobot's default AV1, or h264/hevc (training speed per codec: train_speed.py)
     seed: int = 0
     # Processes the episodes are spread over; None: one per CPU core, at most rtcn.workers.AUTO_WORKERS (the
@@ -83,6 +85,7 @@ class CollectConfig:
         check_choice("--robot-appearance", self.robot_appearance, ROBOT_APPEARANCES)
         check_choice("--vcodec", self.vcodec, VIDEO_CODECS)
         check_choice("--grippers", self.grippers, GRIPPER_CHOICES)
+        check_choice("--embodiment", self.embodiment, EMBODIMENTS)
         from rtcn.hub_access import check_repo_id  # huggingface_hub and httpx: loaded once the rest passed
 
         check_repo_id(self.repo_id)

@@ -28,6 +28,7 @@ from rtcn.errors import RtcnError, check_choice, check_positive  # noqa: E402
 from rtcn.geometry import mujoco_camera  # noqa: E402
 from rtcn.robots import ARM_JOINTS, GRIPPERS, OWN_GRIPPERS, ROBOTS  # noqa: E402
 from rtcn.sim.cameras import CAMERAS, camera_pose  # noqa: E402
+from rtcn.sim.embodiment import scale_links  # noqa: E402
 from rtcn.sim.settings import DEFAULT_KP, ROBOT_APPEARANCES  # noqa: E402
 
 # Images upright (OpenCV convention) instead of OpenGL's bottom-up rows.
@@ -44,7 +45,9 @@ TEXTURE_BUILTINS = ("checker", "gradient", "flat")
 class RtcnTable(ManipulationEnv):
     """Single arm at a bare table, with rtcn's cameras and fast render settings baked into the MJCF."""
 
-    def __init__(self, robots, **kwargs):
+    def __init__(self, robots, link_scales: list[float] | None = None, **kwargs):
+        self.link_scales = link_scales  # rtcn.sim.embodiment: every arm link rescaled; None: the arm as it is
+        self.link_scales_used: list[float] = []  # one per arm body, once the model is built
         self.table_full_size = TABLE_FULL_SIZE
         self.table_offset = np.array(TABLE_OFFSET)
         super().__init__(robots=robots, **kwargs)
@@ -56,6 +59,8 @@ class RtcnTable(ManipulationEnv):
         super()._load_model()
         robot_model = self.robots[0].robot_model
         robot_model.set_base_xpos(robot_model.base_xpos_offset["table"](self.table_full_size[0]))
+        if self.link_scales is not None:
+            self.link_scales_used = scale_links(robot_model, self.link_scales)
         exclude_base_contacts(robot_model)
         arena = TableArena(table_full_size=self.table_full_size, table_offset=self.table_offset)
         arena.set_origin([0, 0, 0])
@@ -130,7 +135,8 @@ class ArmSim:
     `gripper` puts another of rtcn.robots.GRIPPERS on the arm (None: its own), as `collect --grippers mixed` does.
     `reflections=False` turns off MuJoCo's planar reflections, which draw the scene a second time mirrored:
     a quarter to 40% of a render on the software renderer, for about 2% of the pixels (docs/RESULTS.md,
-    "Render cost: planar reflections").
+    "Render cost: planar reflections"). `link_scales` rescales every link of the arm (rtcn.sim.embodiment), as
+    `collect --embodiment scaled` does per episode.
     """
 
     def __init__(
@@ -144,6 +150,7 @@ class ArmSim:
         appearance: str = "rendered",
         gripper: str | None = None,
         reflections: bool = True,
+        link_scales: list[float] | None = None,
     ):
         check_choice("robot", robot, ROBOTS)
         check_choice("robot appearance", appearance, ROBOT_APPEARANCES)
@@ -153,6 +160,7 @@ class ArmSim:
         check_positive("image size", image_size)
         check_positive("control frequency", control_freq)
         self.robot, self.cameras, self.image_size = robot, list(cameras), image_size
+        self.link_scales = link_scales
         self.render = render and bool(cameras)
 
         config = load_composite_controller_config(controller="BASIC", robot=robot)
@@ -175,6 +183,7 @@ class ArmSim:
             ignore_done=True,
             hard_reset=False,
             initialization_noise=None,
+            link_scales=link_scales,
         )
         self._obs = self.env.reset()
         self._arm = self.env.robots[0]
