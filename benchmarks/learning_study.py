@@ -83,6 +83,9 @@ class Variant:
     label_fraction: float | None = None  # regress only this share of each arm's training episodes
     labelled_only: bool = False  # with label_fraction: sample only the labelled episodes (supervised baseline)
     own_dataset: bool = False  # trains and evaluates on the dataset given as --variant-roots NAME=DIR
+    # With own_dataset and exclude_robot: the left-out arm is watched in the main dataset (--root), so a variant
+    # trained on other arms (e.g. procedural ones) is scored on the very episodes the other rows are
+    unseen_from_root: bool = False
 
 
 SUPERVISED = {"tcn_weight": 0.0}
@@ -326,6 +329,24 @@ READER = [
         exclude_robot=UNSEEN,
     ),
     Variant(
+        "regression-scaled",
+        "training arms",
+        "today's regressor on procedural arms: the five others, every episode's links rescaled (--embodiment scaled)",
+        SUPERVISED,
+        exclude_robot=UNSEEN,
+        own_dataset=True,
+        unseen_from_root=True,
+    ),
+    Variant(
+        "keypoint-scaled",
+        "training arms",
+        "the keypoint reader on the same procedural arms",
+        SUPERVISED | KEYPOINT,
+        exclude_robot=UNSEEN,
+        own_dataset=True,
+        unseen_from_root=True,
+    ),
+    Variant(
         "keypoint-dilated",
         "reader",
         "the keypoint reader on the dilated trunk",
@@ -342,6 +363,10 @@ STAGES = {
     "reader": READER,
 }
 STAGE_NOTES = {  # what a stage's data sentence does not say
+    "reader": f"Every row leaves {UNSEEN} out of training and watches the same held-out {UNSEEN} episodes of the "
+    "dataset above. The `training arms` rows train on their own collection (`--variant-roots`: the other five arms "
+    "with `--embodiment scaled`, the same plan and seed), and their seen-arm column is that collection's held-out "
+    "procedural arms.",
     "randomization": "The data above is the `all` variant's; each other variant trains and is held out on its own "
     "dataset (`--variant-roots`), collected with the same plan and seed, so the same motions and the same "
     "baseline, and only the randomization of its row.",
@@ -499,17 +524,23 @@ def evaluate(policy: TCNPolicy, data: StudyData, episodes: list[int], final: boo
     return out
 
 
-def mean_position_baseline(data: StudyData, train: list[int], held_out: list[int]) -> float:
-    """Median error (cm) of predicting the training frames' mean position for every held-out frame."""
+def mean_position_baseline(
+    data: StudyData, train: list[int], held_out: list[int], watched: StudyData | None = None
+) -> float:
+    """Median error (cm) of predicting the training frames' mean position for every held-out frame (of
+    `watched`, default `data`)."""
+    watched = watched or data
     train_rows = torch.cat([torch.arange(data.starts[e], data.starts[e] + data.lengths[e]) for e in train])
-    rows = torch.cat([torch.arange(data.starts[e], data.starts[e] + data.lengths[e]) for e in held_out])
-    err = (data.eef[rows] - data.eef[train_rows].mean(0)).norm(dim=-1) * 100.0
+    rows = torch.cat([torch.arange(watched.starts[e], watched.starts[e] + watched.lengths[e]) for e in held_out])
+    err = (watched.eef[rows] - data.eef[train_rows].mean(0)).norm(dim=-1) * 100.0
     return float(err.median())
 
 
-def run_variant(data: StudyData, variant: Variant, budget_s: float, n_evals: int, seed: int) -> tuple[dict, TCNPolicy]:
+def run_variant(
+    data: StudyData, variant: Variant, budget_s: float, n_evals: int, seed: int, unseen: StudyData | None = None
+) -> tuple[dict, TCNPolicy]:
     """Train one variant for `budget_s` seconds of optimisation (evaluation time excluded); its results and
-    the trained policy."""
+    the trained policy. `unseen`: the dataset the left-out arm is watched in (default: `data`)."""
     torch.manual_seed(seed)
     train = [ep for ep in data.train if data.robots[ep] != variant.exclude_robot]
     if variant.only_robots is not None:
@@ -526,10 +557,11 @@ def run_variant(data: StudyData, variant: Variant, budget_s: float, n_evals: int
     offsets = variant.offsets or config.frame_offsets
     sample = BatchSampler(data, train, offsets, seed)
     optimizer = config.get_optimizer_preset().build(policy.get_optim_params())
-    held_out = data.held_out
+    watched = unseen or data
+    held_out = watched.held_out
     if variant.exclude_robot or variant.unlabelled_robot:
         held_out = [
-            ep for ep in data.held_out if data.robots[ep] == (variant.exclude_robot or variant.unlabelled_robot)
+            ep for ep in watched.held_out if watched.robots[ep] == (variant.exclude_robot or variant.unlabelled_robot)
         ]
 
     def step() -> float:
@@ -559,11 +591,11 @@ def run_variant(data: StudyData, variant: Variant, budget_s: float, n_evals: int
     for i in tqdm(range(1, steps + 1), desc=variant.name, unit="step", leave=False):
         wall += step()
         if i in eval_at:
-            metrics = evaluate(policy, data, held_out)
+            metrics = evaluate(policy, watched, held_out)
             curve.append({"step": i, "images": i * images_per_step, "wall_s": wall, **metrics["fused"]})
-    final = evaluate(policy, data, held_out, final=True)
+    final = evaluate(policy, watched, held_out, final=True)
     if variant.exclude_robot:  # the same policy on its own arms' held-out episodes
-        seen = [ep for ep in data.held_out if ep not in set(held_out)]
+        seen = [ep for ep in data.held_out if data.robots[ep] != variant.exclude_robot]
         final["seen"] = evaluate(policy, data, seen, final=True)["fused"]
     return {
         "variant": asdict(variant),
@@ -571,7 +603,7 @@ def run_variant(data: StudyData, variant: Variant, budget_s: float, n_evals: int
         "images_per_step": images_per_step,
         "wall_s": wall,
         "held_out_episodes": held_out,
-        "baseline_median_cm": mean_position_baseline(data, train, held_out),
+        "baseline_median_cm": mean_position_baseline(data, train, held_out, watched),
         "final": final,
         "curve": curve,
         "parameters": sum(p.numel() for p in policy.parameters()),
@@ -774,11 +806,13 @@ def main() -> None:
         if (args.only and variant.name not in args.only) or path.exists():
             continue
         own = study_data(Path(roots[variant.name])) if variant.own_dataset else data
-        result, policy = run_variant(own, variant, args.budget_s, args.evals, args.seed)
+        unseen = data if variant.unseen_from_root else None
+        result, policy = run_variant(own, variant, args.budget_s, args.evals, args.seed, unseen)
         result |= {"command": command, "collection": own.collection}
         if policy.config.reader == "keypoint":
             figure = args.doc.parent / "figures" / f"learning_{args.stage}_{variant.name}.png"
-            keypoint_figure(policy, own, result["held_out_episodes"], f"{variant.name}, held out", figure)
+            watched = unseen or own
+            keypoint_figure(policy, watched, result["held_out_episodes"], f"{variant.name}, held out", figure)
         path.write_text(json.dumps(result, indent=1))
         f = result["final"]["fused"]
         print(
