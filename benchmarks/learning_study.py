@@ -821,10 +821,12 @@ def main() -> None:
         results = [
             json.loads((out / f"{v.name}.json").read_text()) for v in variants if (out / f"{v.name}.json").exists()
         ]
+        # The mean position on the variants' own held-out frames where they share them (a left-out arm's)
+        shared = len({tuple(r["held_out_episodes"]) for r in results}) == 1
         plot_stage(
             args.stage,
             results,
-            mean_position_baseline(data, data.train, data.held_out),
+            results[0]["baseline_median_cm"] if shared else mean_position_baseline(data, data.train, data.held_out),
             args.doc.parent / "figures" / f"learning_{args.stage}.png",
         )
         write_section(args.doc, args.stage, stage_section(args.stage, results, data, command, args.budget_s))

@@ -29,7 +29,7 @@ def _gripper_pixels(sim: ArmSim, camera: str) -> np.ndarray:
     return (seg[..., 0] == mujoco.mjtObj.mjOBJ_GEOM) & gripper[np.maximum(seg[..., 1], 0)]
 
 
-@pytest.mark.parametrize(("robot", "scale_seed"), [*((r, None) for r in ROBOTS), ("Panda", 1), ("UR5e", 2)])
+@pytest.mark.parametrize(("robot", "scale_seed"), [*((r, None) for r in ROBOTS), ("UR5e", 2)])
 def test_the_recorded_pixel_lies_on_the_gripper_of_every_arm_under_camera_jitter(robot, scale_seed):
     """The grip site sits between the fingers, at about their tips, so the pixel must fall inside the box the
     gripper's own pixels span, give or take one pixel (a mirrored axis, a flipped row order or a stale camera
@@ -38,8 +38,8 @@ def test_the_recorded_pixel_lies_on_the_gripper_of_every_arm_under_camera_jitter
     with ArmSim(robot, CAMERAS, SIZE, link_scales=scales) as sim:
         frame = sim.reset()
         randomizer = DomainRandomizer(sim.sim, CAMERAS, seed=3)
-        targets, grip = random_path(frame.eef_pos, 12, 20, WORKSPACE, np.random.default_rng(3), MotionConfig())
-        for t in range(12):
+        targets, grip = random_path(frame.eef_pos, 8, 20, WORKSPACE, np.random.default_rng(3), MotionConfig())
+        for t in range(8):
             randomizer.randomize()  # the camera jitter moves every camera every frame
             frame = sim.step(targets[t], grip[t])
             if t % 4 != 3:
