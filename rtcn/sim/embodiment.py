@@ -10,7 +10,7 @@ import numpy as np
 
 # Each link's scale is drawn uniformly from this range: arms from three quarters to 1.3 times their own size.
 LINK_SCALE_RANGE = (0.75, 1.3)
-MAX_LINKS = 16  # scales drawn per episode; an arm uses as many as it has bodies (robosuite's arms: 9-11)
+MAX_LINKS = 32  # scales drawn per episode; an arm uses as many as it has bodies (robosuite's arms: 9-20)
 ARM_PREFIX = "robot0_"  # robosuite's name prefix of the arm's own bodies (the gripper's is gripper0_)
 
 
