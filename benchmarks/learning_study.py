@@ -729,6 +729,20 @@ def stage_section(stage: str, results: list[dict], data: StudyData, command: str
                 f" {_fmt(f['pixel_median_px'][cam])} |" if "pixel_median_px" in f else " - |" for cam in pixel_cams
             )
         )
+    if seen_col:  # the left-out arm against the same policy's own arms, row by row
+        lines += ["", "Left-out arm against seen arms (held-out medians):"]
+        for res in sorted(results, key=lambda r: r["final"]["fused"]["median"]):
+            f = res["final"]
+            if "seen" in f:
+                lines.append(
+                    f"- {res['variant']['name']}: {_fmt(f['fused']['median'])} cm unseen, "
+                    f"{_fmt(f['seen']['median'])} cm seen, {f['fused']['median'] / f['seen']['median']:.2f}x"
+                    + (
+                        "; pixels " + ", ".join(f"{cam} {f['pixel_median_px'][cam]:.2f} px" for cam in cams)
+                        if "pixel_median_px" in f
+                        else ""
+                    )
+                )
     best = min(results, key=lambda r: r["final"]["fused"]["median"])
     lines += [
         "",
@@ -778,6 +792,9 @@ def main() -> None:
         "--exclude", type=int, nargs="+", default=[], metavar="EP", help="leave these episodes out (e.g. damaged ones)"
     )
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--rewrite", action="store_true", help="write the stage's section and figure again from the saved results"
+    )
     parser.add_argument("--results-dir", type=Path, default=Path("outputs/learning_study"))
     parser.add_argument("--doc", type=Path, default=DOC, help="Markdown file whose stage section is rewritten")
     args = parser.parse_args()
@@ -818,18 +835,24 @@ def main() -> None:
         print(
             f"{variant.name}: held-out median {f['median']:.2f} cm, mean {f['mean']:.2f} cm ({result['steps']} steps)"
         )
-        results = [
-            json.loads((out / f"{v.name}.json").read_text()) for v in variants if (out / f"{v.name}.json").exists()
-        ]
-        # The mean position on the variants' own held-out frames where they share them (a left-out arm's)
-        shared = len({tuple(r["held_out_episodes"]) for r in results}) == 1
-        plot_stage(
-            args.stage,
-            results,
-            results[0]["baseline_median_cm"] if shared else mean_position_baseline(data, data.train, data.held_out),
-            args.doc.parent / "figures" / f"learning_{args.stage}.png",
-        )
-        write_section(args.doc, args.stage, stage_section(args.stage, results, data, command, args.budget_s))
+        write_stage(args, variants, data, command)
+    if args.rewrite:
+        write_stage(args, variants, data, command)
+
+
+def write_stage(args: argparse.Namespace, variants: list[Variant], data: StudyData, command: str) -> None:
+    """The stage's figure and docs section from every variant's saved results."""
+    out = args.results_dir / args.stage
+    results = [json.loads((out / f"{v.name}.json").read_text()) for v in variants if (out / f"{v.name}.json").exists()]
+    # The mean position on the variants' own held-out frames where they share them (a left-out arm's)
+    shared = len({tuple(r["held_out_episodes"]) for r in results}) == 1
+    plot_stage(
+        args.stage,
+        results,
+        results[0]["baseline_median_cm"] if shared else mean_position_baseline(data, data.train, data.held_out),
+        args.doc.parent / "figures" / f"learning_{args.stage}.png",
+    )
+    write_section(args.doc, args.stage, stage_section(args.stage, results, data, command, args.budget_s))
 
 
 if __name__ == "__main__":

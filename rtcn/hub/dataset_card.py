@@ -13,9 +13,14 @@ from lerobot.datasets.utils import create_lerobot_dataset_card
 from rtcn.configs.hub import CardConfig
 from rtcn.data.features import (
     ACTION,
+    CAMERA_KEY_PREFIX,
+    EEF_IN_VIEW,
+    EEF_PIXEL,
     EEF_POS,
     EEF_QUAT,
+    EXTRINSICS,
     IMAGE_KEY_PREFIX,
+    INTRINSICS,
     ROBOT_INDEX,
     STATE,
     camera_from_key,
@@ -44,6 +49,15 @@ FEATURE_MEANINGS: dict[str, str] = {
 }
 
 
+# The per-camera labels (`observation.cameras.<camera>.<label>`), as rendered that frame; {} is the camera.
+CAMERA_LABEL_MEANINGS: dict[str, str] = {
+    EEF_PIXEL: "end-effector's projected pixel (u, v) in camera `{}`'s image (u right, v down, from the top-left corner)",
+    EEF_IN_VIEW: "1 where that pixel is inside camera `{}`'s image, else 0",
+    INTRINSICS: "camera `{}`'s intrinsics (fx, fy, cx, cy), pixels",
+    EXTRINSICS: "camera `{}`'s world-to-camera [R | t], row-major 3 x 4, OpenCV axes (x right, y down, z forward)",
+}
+
+
 def randomization(collection: dict) -> str:
     """The schedule and, where the collection records them, its parts: `every-frame (colours, lighting, camera)`."""
     if collection["randomize"] == "none" or not collection.get("randomize_parts"):
@@ -58,6 +72,9 @@ def feature_rows(summary: DatasetSummary) -> list[dict[str, str]]:
             meaning = f"RGB frames of camera `{camera_from_key(key)}` (height, width, channels)"
         elif key in FEATURE_MEANINGS:
             meaning = FEATURE_MEANINGS[key]
+        elif key.startswith(CAMERA_KEY_PREFIX) and key.rsplit(".", 1)[1] in CAMERA_LABEL_MEANINGS:
+            camera, label = key.removeprefix(CAMERA_KEY_PREFIX).rsplit(".", 1)
+            meaning = CAMERA_LABEL_MEANINGS[label].format(camera)
         else:
             raise RtcnError(
                 f"{summary.root}: feature {key!r} is not an rtcn feature; valid: {sorted(FEATURE_MEANINGS)}"

@@ -4,7 +4,8 @@ lerobot-train logs only the held-out total loss; what matters for imitation is t
 cm, so each saved checkpoint is loaded and run on the episodes `--dataset.eval_split` held out.
 """
 
-from dataclasses import dataclass
+import json
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -58,3 +59,20 @@ def pixel_errors(runner: TCNRunner, images: list[dict[str, np.ndarray]], episode
         for cam, distances in runner.pixel_errors(frames, ep.camera_labels).items():
             errors.setdefault(cam, []).append(distances)
     return {cam: float(np.median(np.concatenate(parts))) for cam, parts in errors.items()}
+
+
+def select_best_checkpoint(
+    run_dir: str | Path, episodes: list[int] | None = None
+) -> tuple[CheckpointScore, list[CheckpointScore]]:
+    """The checkpoint with the lowest held-out eef error (earliest on ties), and all the scores."""
+    scores = score_checkpoints(run_dir, episodes)
+    return min(scores, key=lambda s: (s.eef_err_cm, s.step)), scores
+
+
+def write_scores(run_dir: str | Path, best: CheckpointScore, scores: list[CheckpointScore]) -> Path:
+    """Save the selection as `<run_dir>/best_checkpoint.json` (best first); from then on `resolve_checkpoint`
+    (so `rtcn eval --policy RUN_DIR`, `rtcn push-policy`) takes that checkpoint for the run folder."""
+    path = Path(run_dir) / SCORES_FILE
+    rows = [asdict(s) | {"path": str(s.path)} for s in scores]
+    path.write_text(json.dumps({"best": asdict(best) | {"path": str(best.path)}, "scores": rows}, indent=2))
+    return path
