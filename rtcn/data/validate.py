@@ -118,8 +118,8 @@ def _check_cameras(root: Path, cameras: list[str], report: Report) -> None:
         )
 
 
-def _check_features(root: Path, info: dict[str, Any], report: Report) -> tuple[list[str], int]:
-    """(video keys, image size); a missing or misshapen documented feature is a problem (its values are
+def _check_features(root: Path, info: dict[str, Any], report: Report) -> tuple[list[str], list[str], int]:
+    """(video keys, their cameras, image size); a missing or misshapen documented feature is a problem (its values are
     then not checked: they are not what the checks expect)."""
     features = info["features"]
     video_keys = [k for k, f in features.items() if f.get("dtype") == "video"]
@@ -143,7 +143,7 @@ def _check_features(root: Path, info: dict[str, Any], report: Report) -> tuple[l
             )
         else:
             report.documented.add(key)
-    return video_keys, size
+    return video_keys, cameras, size
 
 
 def _read_parquet(root: Path, rel: str, report: Report) -> pd.DataFrame | None:
@@ -399,9 +399,8 @@ def validate_dataset(root: Path, decode_videos: bool = True) -> Report:
     report = Report(root)
     try:
         info = _read_info(root, report)
-        keys, size = _check_features(root, info, report)
+        keys, cameras, size = _check_features(root, info, report)
         episodes = _read_episodes(root, info, report)
-        cameras = [camera_from_key(key) for key in keys if key.startswith(IMAGE_KEY_PREFIX)]
         _check_data(root, info, episodes, cameras, size, report)
         if report.ok:  # stats of bad values would disagree too: each bad value is one problem, as itself
             _check_stats(root, report)

@@ -263,7 +263,8 @@ class TCNPolicy(PreTrainedPolicy):
         scale = torch.tensor(size, dtype=fractions.dtype, device=fractions.device)
         in_view = label(EEF_IN_VIEW)[..., 0]
         weight = in_view * regressed[..., None]
-        pixel_error = (fractions - label(EEF_PIXEL) / scale).abs().sum(-1)  # (B, K, V), fractions of the image
+        offset = fractions - label(EEF_PIXEL) / scale  # (B, K, V, 2), fractions of the image
+        pixel_error = offset.abs().sum(-1)
         pixel_loss = (pixel_error * weight).sum() / weight.sum().clamp(min=1)
         bce = F.binary_cross_entropy_with_logits(in_view_logit, in_view, reduction="none")
         view_loss = (bce * regressed[..., None]).sum() / (regressed.sum().clamp(min=1) * v)
@@ -271,7 +272,7 @@ class TCNPolicy(PreTrainedPolicy):
         xyz = triangulate(fractions * scale, label(INTRINSICS), label(EXTRINSICS), weights, self.target_mean[:3])
         normalised = ((xyz - self.target_mean[:3]) / self.target_std[:3])[:, :, None]
         with torch.no_grad():
-            pixels = ((fractions - label(EEF_PIXEL) / scale) * scale).norm(dim=-1)[:, 0]  # (B, V) anchors, px
+            pixels = (offset * scale).norm(dim=-1)[:, 0]  # (B, V) anchors, px
             shown = in_view[:, 0]
             stats = {
                 f"pixel_err_{key.removeprefix(IMAGE_KEY_PREFIX)}": (
