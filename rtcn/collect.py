@@ -204,6 +204,7 @@ class _Recorder:
                     config.fps,
                     kp=config.kp,
                     appearance=config.robot_appearance,
+                    mesh_detail=config.mesh_detail,
                     gripper=gripper,
                     link_scales=scales,
                 )

@@ -41,6 +41,7 @@ def test_collection_meta_records_config_and_tracking(tiny_dataset):
     assert meta["controller"]["input_type"] == "absolute" and meta["controller"]["input_ref_frame"] == "world"
     assert set(meta["tracking_error_cm"]) == set(ROBOTS)
     assert meta["arm_joints"] == {"Panda": 7, "Sawyer": 7, "IIWA": 7, "Jaco": 7, "Kinova3": 7, "UR5e": 6}
+    assert meta["mesh_detail"] == "simplified"  # the default, recorded for the card and for merges
 
 
 @pytest.mark.parametrize("robot", ROBOTS)

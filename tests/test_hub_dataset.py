@@ -90,6 +90,7 @@ def test_push_uploads_a_loadable_copy_with_its_card(hub, tiny_dataset, tmp_path:
     parts = ", ".join(collection["randomize_parts"])
     assert f"| Domain randomization | {collection['randomize']} ({parts}) |" in card.text
     assert f"| Collection seed | {collection['seed']} |" in card.text
+    assert f"(`--mesh-detail {collection['mesh_detail']}`)" in card.text
     assert f"x [{collection['workspace']['low'][0]:.3f}, {collection['workspace']['high'][0]:.3f}]" in card.text
     assert f'LeRobotDataset("{REPO_ID}")' in card.text
     assert "Time-Contrastive Networks" in card.text and "robosuite" in card.text

@@ -10,7 +10,7 @@ from rtcn.cli.flags import add_command, add_config_flags, config_from_args
 from rtcn.configs.collect import CollectConfig
 from rtcn.robots import ROBOTS
 from rtcn.sim.cameras import CAMERAS
-from rtcn.sim.settings import PARTS, ROBOT_APPEARANCES
+from rtcn.sim.settings import MESH_DETAILS, PARTS, ROBOT_APPEARANCES
 from rtcn.workers import AUTO_WORKERS
 
 
@@ -39,6 +39,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "surfaces and random material properties)",
             "robot_appearance": f"how the arm looks: {', '.join(ROBOT_APPEARANCES)} (silhouette: its segmentation "
             "mask in one flat colour, hiding which arm it is)",
+            "mesh_detail": f"how finely the arms are drawn: {', '.join(MESH_DETAILS)} (simplified: each visual mesh "
+            "reduced to a fifth of its triangles, for cheaper renders (docs/RESULTS.md); full: robosuite's own meshes; the "
+            "physics is the same)",
             "grippers": "each arm with its own gripper (own), or every episode with one drawn from all six arms' own "
             "grippers (mixed)",
             "embodiment": "each arm as robosuite builds it (own), or every episode's arm with each link rescaled by "

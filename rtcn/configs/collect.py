@@ -10,7 +10,14 @@ from rtcn.data.layout import UNFINISHED_PATH, is_dataset
 from rtcn.errors import RtcnError, check_choice, check_positive
 from rtcn.robots import ROBOTS
 from rtcn.sim.cameras import CAMERAS
-from rtcn.sim.settings import DEFAULT_KP, DEFAULT_PARTS, ROBOT_APPEARANCES, RandomizeSchedule, check_parts
+from rtcn.sim.settings import (
+    DEFAULT_KP,
+    DEFAULT_PARTS,
+    MESH_DETAILS,
+    ROBOT_APPEARANCES,
+    RandomizeSchedule,
+    check_parts,
+)
 from rtcn.sim.trajectory import MotionConfig
 
 # Inside the root: plan.json, lock, one finished dataset per episode, tmp_* being written.
@@ -38,6 +45,7 @@ class CollectConfig:
     randomize: str = "every-frame"
     randomize_parts: list[str] = field(default_factory=lambda: list(DEFAULT_PARTS))  # what each randomization redraws
     robot_appearance: str = "rendered"  # or "silhouette": the arm drawn as its mask (rtcn.sim.env)
+    mesh_detail: str = "simplified"  # or "full": robosuite's own visual meshes (rtcn.sim.meshes)
     grippers: str = "own"  # or "mixed": each episode's gripper drawn from every arm's own (rtcn.robots.GRIPPERS)
     embodiment: str = "own"  # or "scaled": each episode's arm with every link rescaled, an arm of its own
     vcodec: str = "libsvtav1"  # LeRobot's default AV1, or h264/hevc (training speed per codec: train_speed.py)
@@ -83,6 +91,7 @@ class CollectConfig:
         RandomizeSchedule.parse(self.randomize)
         check_parts(self.randomize_parts)
         check_choice("--robot-appearance", self.robot_appearance, ROBOT_APPEARANCES)
+        check_choice("--mesh-detail", self.mesh_detail, MESH_DETAILS)
         check_choice("--vcodec", self.vcodec, VIDEO_CODECS)
         check_choice("--grippers", self.grippers, GRIPPER_CHOICES)
         check_choice("--embodiment", self.embodiment, EMBODIMENTS)

@@ -116,6 +116,7 @@ def describe(summary: DatasetSummary, config: CardConfig) -> str:
         video_codec=summary.video_codec,
         randomize=randomization(collection),
         robot_appearance=collection.get("robot_appearance", "rendered"),  # recorded since silhouettes exist
+        mesh_detail=collection.get("mesh_detail", "full"),  # recorded since simplified meshes exist
         workspace_low=collection["workspace"]["low"],
         workspace_high=collection["workspace"]["high"],
         eef_low=summary.eef_pos_range[0],

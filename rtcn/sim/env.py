@@ -29,7 +29,8 @@ from rtcn.geometry import mujoco_camera  # noqa: E402
 from rtcn.robots import ARM_JOINTS, GRIPPERS, OWN_GRIPPERS, ROBOTS  # noqa: E402
 from rtcn.sim.cameras import CAMERAS, camera_pose  # noqa: E402
 from rtcn.sim.embodiment import scale_links  # noqa: E402
-from rtcn.sim.settings import DEFAULT_KP, ROBOT_APPEARANCES  # noqa: E402
+from rtcn.sim.meshes import simplify_visual_meshes  # noqa: E402
+from rtcn.sim.settings import DEFAULT_KP, MESH_DETAILS, ROBOT_APPEARANCES  # noqa: E402
 
 # Images upright (OpenCV convention) instead of OpenGL's bottom-up rows.
 robosuite.macros.IMAGE_CONVENTION = "opencv"
@@ -45,8 +46,9 @@ TEXTURE_BUILTINS = ("checker", "gradient", "flat")
 class RtcnTable(ManipulationEnv):
     """Single arm at a bare table, with rtcn's cameras and fast render settings baked into the MJCF."""
 
-    def __init__(self, robots, link_scales: list[float] | None = None, **kwargs):
+    def __init__(self, robots, link_scales: list[float] | None = None, mesh_detail: str = "simplified", **kwargs):
         self.link_scales = link_scales  # rtcn.sim.embodiment: every arm link rescaled; None: the arm as it is
+        self.mesh_detail = mesh_detail  # rtcn.sim.meshes: "simplified" draws the arm from a fifth of its triangles
         self.link_scales_used: list[float] = []  # one per arm body, once the model is built
         self.table_full_size = TABLE_FULL_SIZE
         self.table_offset = np.array(TABLE_OFFSET)
@@ -68,6 +70,8 @@ class RtcnTable(ManipulationEnv):
             pos, quat_wxyz = camera_pose(name)
             arena.set_camera(name, pos, quat_wxyz, camera_attribs={"fovy": str(CAMERAS[name].fovy)})
         self.model = ManipulationTask(mujoco_arena=arena, mujoco_robots=[robot_model])
+        if self.mesh_detail == "simplified":
+            simplify_visual_meshes(self.model.root)
         # Rendering dominates collection (software EGL, llvmpipe): no multisampling and no shadow maps. Measured
         # once on robosuite's Panda Lift scene, one 128 px camera: about 14 frames/s with the defaults, 36 without.
         visual = self.model.root.find("visual")
@@ -136,7 +140,8 @@ class ArmSim:
     `reflections=False` turns off MuJoCo's planar reflections, which draw the scene a second time mirrored:
     a quarter to 40% of a render on the software renderer, for about 2% of the pixels (docs/RESULTS.md,
     "Render cost: planar reflections"). `link_scales` rescales every link of the arm (rtcn.sim.embodiment), as
-    `collect --embodiment scaled` does per episode.
+    `collect --embodiment scaled` does per episode. `mesh_detail="full"` draws robosuite's own visual meshes
+    instead of their simplified copies (rtcn.sim.meshes); the physics is the same either way.
     """
 
     def __init__(
@@ -151,8 +156,10 @@ class ArmSim:
         gripper: str | None = None,
         reflections: bool = True,
         link_scales: list[float] | None = None,
+        mesh_detail: str = "simplified",
     ):
         check_choice("robot", robot, ROBOTS)
+        check_choice("mesh detail", mesh_detail, MESH_DETAILS)
         check_choice("robot appearance", appearance, ROBOT_APPEARANCES)
         self.gripper = OWN_GRIPPERS[robot] if gripper is None else check_choice("gripper", gripper, GRIPPERS)
         for cam in cameras:
@@ -184,6 +191,7 @@ class ArmSim:
             hard_reset=False,
             initialization_noise=None,
             link_scales=link_scales,
+            mesh_detail=mesh_detail,
         )
         self._obs = self.env.reset()
         self._arm = self.env.robots[0]

@@ -1,5 +1,5 @@
 """The simulator settings a command takes as flags, with their checks: the controller gain, how the arm
-looks, the randomization schedule and parts.
+looks and how finely it is drawn, the randomization schedule and parts.
 
 Light on purpose (no robosuite or MuJoCo), so that `rtcn collect --help` and a bad value answer at once;
 rtcn.sim.env and rtcn.sim.randomization, which act on them, import them from here.
@@ -14,6 +14,8 @@ DEFAULT_KP = 1500.0
 # How the arm looks in the images: as rendered, or as its segmentation mask composited in one flat colour
 # (robot, gripper and mount), the Shadow way of hiding an arm's appearance (../shared/ANCHORS.md).
 ROBOT_APPEARANCES = ("rendered", "silhouette")
+# How finely the arms are drawn: from a fifth of their visual triangles (rtcn.sim.meshes), or robosuite's own.
+MESH_DETAILS = ("simplified", "full")
 
 
 @dataclass(frozen=True)
