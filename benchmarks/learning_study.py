@@ -26,6 +26,9 @@ machine, and measures the held-out end-effector error as it trains. Stages:
   today's regressor (a head over the embeddings) against the keypoint reader (a heatmap per camera at the
   recorded gripper pixel, triangulated through the recorded cameras), each with today's trunk and a dilated
   one (wider receptive field); the left-out arm's and the seen arms' held-out errors in the same row.
+- `meshes`: the quality guard of the simplified meshes (rtcn.sim.meshes): the keypoint reader trained on
+  robosuite's full meshes (`--root`) and on a collection of the same plan and seed drawn from the simplified
+  ones (`--variant-roots`), each also reading the other's held-out episodes: the same motions, other renders.
 
 Each stage owns a section of docs/learning.md (between its BEGIN/END markers) and a figure; every number
 there is written by this script, with the command line that ran it. Per-variant results are saved as JSON
@@ -86,6 +89,9 @@ class Variant:
     # With own_dataset and exclude_robot: the left-out arm is watched in the main dataset (--root), so a variant
     # trained on other arms (e.g. procedural ones) is scored on the very episodes the other rows are
     unseen_from_root: bool = False
+    # Also read the held-out episodes of this dataset ("root", or a variant's --variant-roots DIR) with the
+    # trained policy: the same plan and seed rendered another way
+    also_reads: str | None = None
 
 
 SUPERVISED = {"tcn_weight": 0.0}
@@ -354,6 +360,23 @@ READER = [
         exclude_robot=UNSEEN,
     ),
 ]
+MESHES = [
+    Variant(
+        "keypoint-full",
+        "meshes",
+        "the keypoint reader trained on robosuite's full meshes (--root)",
+        SUPERVISED | KEYPOINT,
+        also_reads="keypoint-simplified",
+    ),
+    Variant(
+        "keypoint-simplified",
+        "meshes",
+        "the same, trained on the simplified meshes (--mesh-detail simplified)",
+        SUPERVISED | KEYPOINT,
+        own_dataset=True,
+        also_reads="root",
+    ),
+]
 STAGES = {
     "screen": SCREEN,
     "tcn": TCN,
@@ -361,8 +384,12 @@ STAGES = {
     "colours-per-camera": VIEW_COLOURS,
     "unseen-arm": UNSEEN_ARM,
     "reader": READER,
+    "meshes": MESHES,
 }
 STAGE_NOTES = {  # what a stage's data sentence does not say
+    "meshes": "The data above is drawn from robosuite's full meshes; `keypoint-simplified` trains and is held out "
+    "on a collection of the same plan and seed drawn from the simplified meshes (`--variant-roots`): the same "
+    "motions, cameras and colours, frame for frame, other renders.",
     "reader": f"Every row leaves {UNSEEN} out of training and watches the same held-out {UNSEEN} episodes of the "
     "dataset above. The `training arms` rows train on their own collection (`--variant-roots`: the other five arms "
     "with `--embodiment scaled`, the same plan and seed), and their seen-arm column is that collection's held-out "
@@ -537,10 +564,17 @@ def mean_position_baseline(
 
 
 def run_variant(
-    data: StudyData, variant: Variant, budget_s: float, n_evals: int, seed: int, unseen: StudyData | None = None
+    data: StudyData,
+    variant: Variant,
+    budget_s: float,
+    n_evals: int,
+    seed: int,
+    unseen: StudyData | None = None,
+    other: StudyData | None = None,
 ) -> tuple[dict, TCNPolicy]:
     """Train one variant for `budget_s` seconds of optimisation (evaluation time excluded); its results and
-    the trained policy. `unseen`: the dataset the left-out arm is watched in (default: `data`)."""
+    the trained policy. `unseen`: the dataset the left-out arm is watched in (default: `data`); `other`: a
+    dataset whose held-out episodes the trained policy also reads (Variant.also_reads)."""
     torch.manual_seed(seed)
     train = [ep for ep in data.train if data.robots[ep] != variant.exclude_robot]
     if variant.only_robots is not None:
@@ -597,6 +631,8 @@ def run_variant(
     if variant.exclude_robot:  # the same policy on its own arms' held-out episodes
         seen = [ep for ep in data.held_out if data.robots[ep] != variant.exclude_robot]
         final["seen"] = evaluate(policy, data, seen, final=True)["fused"]
+    if other is not None:
+        final["other_renders"] = evaluate(policy, other, held_out, final=True)["fused"]
     return {
         "variant": asdict(variant),
         "steps": steps,
@@ -743,6 +779,16 @@ def stage_section(stage: str, results: list[dict], data: StudyData, command: str
                         else ""
                     )
                 )
+    if any("other_renders" in r["final"] for r in results):  # the same policy on the other renders, row by row
+        lines += ["", "Each policy on the other renders of its own held-out episodes (medians):"]
+        for res in results:
+            f = res["final"]
+            if "other_renders" in f:
+                change = f["other_renders"]["median"] / f["fused"]["median"] - 1
+                lines.append(
+                    f"- {res['variant']['name']}: {_fmt(f['fused']['median'])} cm on its own renders, "
+                    f"{_fmt(f['other_renders']['median'])} cm on the other's, {change:+.1%}"
+                )
     best = min(results, key=lambda r: r["final"]["fused"]["median"])
     lines += [
         "",
@@ -805,7 +851,11 @@ def main() -> None:
         if name not in names:
             parser.error(f"unknown variant {name!r} for stage {args.stage}; valid: {', '.join(names)}")
     roots = dict(spec.split("=", 1) for spec in args.variant_roots if "=" in spec)
-    missing = [v.name for v in variants if v.own_dataset and v.name not in roots and v.name in (args.only or names)]
+    wanted = [v for v in variants if v.name in (args.only or names)]
+    needed = [v.name for v in wanted if v.own_dataset] + [
+        v.also_reads for v in wanted if v.also_reads not in (None, "root")
+    ]
+    missing = [name for name in dict.fromkeys(needed) if name not in roots]
     if missing or len(roots) != len(args.variant_roots):
         parser.error(f"stage {args.stage} needs --variant-roots NAME=DIR for {', '.join(missing) or 'each entry'}")
 
@@ -824,7 +874,10 @@ def main() -> None:
             continue
         own = study_data(Path(roots[variant.name])) if variant.own_dataset else data
         unseen = data if variant.unseen_from_root else None
-        result, policy = run_variant(own, variant, args.budget_s, args.evals, args.seed, unseen)
+        other = None
+        if variant.also_reads is not None:
+            other = data if variant.also_reads == "root" else study_data(Path(roots[variant.also_reads]))
+        result, policy = run_variant(own, variant, args.budget_s, args.evals, args.seed, unseen, other)
         result |= {"command": command, "collection": own.collection}
         if policy.config.reader == "keypoint":
             figure = args.doc.parent / "figures" / f"learning_{args.stage}_{variant.name}.png"

@@ -1,11 +1,14 @@
-"""What MuJoCo's planar reflections cost a render, and what they change in the picture, on every arm.
+"""What a render costs on every arm, and what it changes in the picture, with and without one saving:
+MuJoCo's planar reflections (`--compare reflections`) or robosuite's full visual meshes against rtcn's
+simplified ones (`--compare meshes`, rtcn.sim.meshes).
 
-    python benchmarks/render_cost.py [--robots ROBOT ...] [--image-size 64] [--renders 60]
+    python benchmarks/render_cost.py [--compare reflections|meshes] [--robots ROBOT ...] [--image-size 64]
+                                     [--renders 60]
 
-Each arm runs in a process of its own (one GL context each), at its home pose in the default scene: every
-camera is rendered `--renders` times with reflections and as many without, interleaved in halves so that the
-machine's drift falls on both; the table gives the mean milliseconds per render and the share of pixels
-the reflections change. `rtcn eval` renders robot B without them (docs/eval.md).
+Each arm runs in a process of its own (its GL contexts), at its home pose in the default scene: every camera
+is rendered `--renders` times in each setting, interleaved in halves so that the machine's drift falls on
+both; the table gives the mean milliseconds per render, the share of pixels the saving changes and, for the
+meshes, the intersection over union of the arm's silhouette (its segmentation mask) in the two settings.
 """
 
 import argparse
@@ -13,72 +16,123 @@ import json
 import subprocess
 import sys
 import time
+from collections.abc import Callable
+from contextlib import ExitStack
 
 import numpy as np
 from results import markdown_table, write_section
 
-TITLE = "Render cost: planar reflections"
+TITLES = {"reflections": "Render cost: planar reflections", "meshes": "Render cost: simplified meshes"}
+SETTINGS = {"reflections": ("reflections", "without"), "meshes": ("full meshes", "simplified")}
+CHANGED_LEVELS = 32  # a pixel counts as changed (meshes) when a channel moves by more than this, of 255
 
 
-def measure(robot: str, image_size: int, renders: int) -> dict:
-    """In this process: per camera, ms per render with and without reflections, and the pixels they change."""
+def renderers(stack: ExitStack, compare: str, robot: str, image_size: int) -> dict[str, tuple[Callable, Callable]]:
+    """Per setting, (render(camera) -> image, robot_mask(camera) -> (H, W) bool), the arm at its home pose."""
     import mujoco
 
-    from rtcn.sim.env import ArmSim
+    from rtcn.sim.env import ArmSim, robot_geom_mask
 
+    def mask(sim: ArmSim) -> Callable:
+        robot_geoms = robot_geom_mask(sim.sim.model._model)
+
+        def robot_pixels(camera: str) -> np.ndarray:
+            seg = sim.sim.render(camera_name=camera, width=image_size, height=image_size, segmentation=True)
+            return (seg[..., 0] == mujoco.mjtObj.mjOBJ_GEOM) & robot_geoms[np.maximum(seg[..., 1], 0)]
+
+        return robot_pixels
+
+    def render(sim: ArmSim, before: Callable[[], None] = lambda: None) -> Callable:
+        def image(camera: str) -> np.ndarray:
+            before()
+            return sim.sim.render(camera_name=camera, width=image_size, height=image_size, depth=False)
+
+        return image
+
+    if compare == "meshes":
+        sims = {d: stack.enter_context(ArmSim(robot, ["front", "side"], image_size, mesh_detail=d)) for d in SETTINGS}
+        full, simple = sims["full"], sims["simplified"]
+        return {"a": (render(full), mask(full)), "b": (render(simple), mask(simple))}
+    sim = stack.enter_context(ArmSim(robot, ["front", "side"], image_size))
+    flags = sim.sim._render_context_offscreen.scn.flags
+
+    def reflections(on: bool) -> Callable[[], None]:
+        return lambda: flags.__setitem__(mujoco.mjtRndFlag.mjRND_REFLECTION, int(on))
+
+    return {"a": (render(sim, reflections(True)), mask(sim)), "b": (render(sim, reflections(False)), mask(sim))}
+
+
+def measure(compare: str, robot: str, image_size: int, renders: int) -> dict:
+    """In this process: per camera, ms per render in settings a and b, the pixels b changes, the masks' IoU."""
     out = {}
-    with ArmSim(robot, ["front", "side"], image_size) as sim:
-        flags = sim.sim._render_context_offscreen.scn.flags
-        for camera in sim.cameras:
-            images, seconds = {}, {True: 0.0, False: 0.0}
+    with ExitStack() as stack:
+        settings = renderers(stack, compare, robot, image_size)
+        for camera in ("front", "side"):
+            images, seconds = {}, {"a": 0.0, "b": 0.0}
             for _ in range(2):  # in halves, interleaved
-                for reflections in (True, False):
-                    flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = int(reflections)
+                for key, (render, _) in settings.items():
                     start = time.perf_counter()
                     for _ in range(renders // 2):
-                        images[reflections] = sim.sim.render(
-                            camera_name=camera, width=image_size, height=image_size, depth=False
-                        )
-                    seconds[reflections] += time.perf_counter() - start
-            diff = np.abs(images[True].astype(int) - images[False].astype(int)).max(axis=-1)
+                        images[key] = render(camera)
+                    seconds[key] += time.perf_counter() - start
+            diff = np.abs(images["a"].astype(int) - images["b"].astype(int)).max(axis=-1)
+            masks = [robot_mask(camera) for _, robot_mask in settings.values()]
             out[camera] = {
-                "with_ms": seconds[True] / renders * 1000,
-                "without_ms": seconds[False] / renders * 1000,
+                "a_ms": seconds["a"] / renders * 1000,
+                "b_ms": seconds["b"] / renders * 1000,
                 "changed": float((diff > 0).mean()),
+                "changed_much": float((diff > CHANGED_LEVELS).mean()),
                 "max_levels": int(diff.max()),
+                "iou": float((masks[0] & masks[1]).sum() / max((masks[0] | masks[1]).sum(), 1)),
             }
     return out
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--compare", choices=list(TITLES), default="reflections")
     parser.add_argument("--robots", nargs="+", default=["Panda", "Sawyer", "IIWA", "Jaco", "Kinova3", "UR5e"])
     parser.add_argument("--image-size", type=int, default=64)
     parser.add_argument("--renders", type=int, default=60, help="renders per camera and setting")
     parser.add_argument("--one", help=argparse.SUPPRESS)  # internal: measure this robot, print JSON
     args = parser.parse_args()
     if args.one:
-        print(json.dumps(measure(args.one, args.image_size, args.renders)))
+        print(json.dumps(measure(args.compare, args.one, args.image_size, args.renders)))
         return
+    a, b = SETTINGS[args.compare]
     rows = []
     for robot in args.robots:
-        cmd = [sys.executable, __file__, "--one", robot, "--image-size", str(args.image_size)]
-        result = subprocess.run([*cmd, "--renders", str(args.renders)], capture_output=True, text=True, check=True)
+        cmd = [sys.executable, __file__, "--one", robot, "--compare", args.compare]
+        cmd += ["--image-size", str(args.image_size), "--renders", str(args.renders)]
+        result = subprocess.run(cmd, capture_output=True, text=True, check=True)
         for camera, m in json.loads(result.stdout.strip().splitlines()[-1]).items():
-            saved = 1 - m["without_ms"] / m["with_ms"]
-            rows.append(
-                [robot, camera, f"{m['with_ms']:.1f}", f"{m['without_ms']:.1f}", f"{saved:.0%}"]
-                + [f"{m['changed']:.1%}", str(m["max_levels"])]
-            )
+            row = [robot, camera, f"{m['a_ms']:.1f}", f"{m['b_ms']:.1f}"]
+            if args.compare == "meshes":
+                row += [f"{m['a_ms'] / m['b_ms']:.2f}x", f"{m['changed_much']:.1%}", f"{m['iou']:.3f}"]
+            else:
+                row += [f"{1 - m['b_ms'] / m['a_ms']:.0%}", f"{m['changed']:.1%}", str(m["max_levels"])]
+            rows.append(row)
         print(rows[-2:], flush=True)
-    header = ["robot", "camera", "ms per render, reflections", "without", "time saved", "pixels changed"]
+    if args.compare == "meshes":
+        header = ["robot", "camera", f"ms per render, {a}", b, "speed-up"]
+        header += [f"pixels changed > {CHANGED_LEVELS} levels", "silhouette IoU"]
+        changed = (
+            f"Pixels changed: the share of pixels whose colour moves by more than {CHANGED_LEVELS} of 255 levels in "
+            "a channel; silhouette IoU: the arm's segmentation masks (arm, gripper, mount) in the two renders."
+        )
+    else:
+        header = ["robot", "camera", f"ms per render, {a}", b, "time saved", "pixels changed"]
+        header += ["largest change (levels)"]
+        changed = (
+            "Pixels changed: the share of pixels whose colour differs with and without reflections; the last "
+            "column is the largest difference in any channel, of 255."
+        )
     body = (
         f"Each arm at its home pose in the default scene, {args.image_size} px, {args.renders} renders per camera "
-        "and setting (MuJoCo's software EGL renderer on this machine's CPUs). Pixels changed: the share of "
-        "pixels whose colour differs with and without reflections; the last column is the largest difference in "
-        "any channel, of 255.\n\n" + markdown_table([*header, "largest change (levels)"], rows)
+        f"and setting (MuJoCo's software EGL renderer on this machine's CPUs). {changed}\n\n"
+        + markdown_table(header, rows)
     )
-    write_section(TITLE, body)
+    write_section(TITLES[args.compare], body)
     print(body)
 
 
