@@ -138,8 +138,8 @@ def test_comparison_md_has_one_row_per_run_from_its_metrics(compared):
             "floor at lead 0 (cm)": overall.floor_uncompensated_cm.mean,
             "imitation / floor, smoothed 2 Hz": overall.imitation_over_floor,
             "mean-position prediction (cm)": overall.baselines["mean_position"].prediction_cm.mean,
-            "alignment error": emb.alignment_error,
-            "Kendall's tau": emb.kendall_tau,
+            "alignment error (rendered pairs)": emb.alignment_error,
+            "Kendall's tau (rendered pairs)": emb.kendall_tau,
         }
         shown = dict(zip(header[1:], rows[name][1:], strict=True))
         assert list(shown) == list(expected)

@@ -23,6 +23,7 @@ from rtcn.eval.metrics_schema import (
     PairEmbedding,
     PairRecord,
     PolicyRecord,
+    RenderedPair,
 )
 from rtcn.hub.policy_card import ErrorRow, evaluation_summary
 
@@ -82,6 +83,7 @@ def _metrics() -> EvalMetrics:
         lead_frames={"Sawyer": 0.71},
         episodes=[episode],
         pairs=[pair],
+        rendered_pairs=[RenderedPair(episode=0, source="Panda", target="Sawyer")],
         aggregate=_aggregate(errors, align, ["Panda"], ["Sawyer"], [MEAN_POSITION]),
         outputs={"report_md": "report.md"},
     )
@@ -105,6 +107,7 @@ def test_json_keeps_the_keys_readers_use_and_round_trips(tmp_path: Path):
         "mean_position_source",
         "episodes",
         "pairs",
+        "rendered_pairs",
         "aggregate",
         "outputs",
     ]  # no `holdout` key without --holdout-robot, as before the schema
@@ -146,6 +149,20 @@ def test_json_keeps_the_keys_readers_use_and_round_trips(tmp_path: Path):
     assert loaded == metrics
     assert loaded.aggregate.pair("Panda", "Sawyer").floor_cm.mean == pytest.approx(0.2 * np.sqrt(3))
     assert loaded.save(tmp_path / "again.json").read_text() == path.read_text()
+
+
+def test_a_file_from_before_render_reads_every_pair_as_rendered(tmp_path: Path):
+    """metrics.json gained `rendered_pairs` without a version bump: an older file rendered every pair, and
+    reads so; an unrendered pair's null `embedding` reads back as None."""
+    raw = _metrics().to_json()
+    del raw["rendered_pairs"]
+    path = tmp_path / "metrics.json"
+    path.write_text(json.dumps(raw))
+    assert EvalMetrics.load(path).rendered_pairs == [RenderedPair(episode=0, source="Panda", target="Sawyer")]
+    raw["pairs"][0]["embedding"], raw["rendered_pairs"] = None, []
+    path.write_text(json.dumps(raw))
+    loaded = EvalMetrics.load(path)
+    assert loaded.pairs[0].embedding is None and loaded.rendered_pairs == []
 
 
 def test_load_refuses_other_schema_versions(tmp_path: Path):

@@ -59,6 +59,7 @@ FLAG_ERRORS = [
     (["collect", "--repo-id", "me/ds"], "the following arguments are required: --root"),
     (["collect", "--root", "NEW", "--repo-id", "me/ds", "--randomize-parts", "colors"], "randomization part"),
     (["compare", "--out", "OUT", "--policy", "a=CKPT", "--targets", "UR5"], "unknown robot 'UR5'"),
+    (["eval", "--policy", "CKPT", "--out", "OUT", "--render", "some"], "unknown --render 'some'; valid: report, all"),
     (["train", "--root", "NEW", "--out", "OUT", "--steps", "0"], "--steps must be positive, got 0"),
     ([], "the following arguments are required: COMMAND"),
 ]

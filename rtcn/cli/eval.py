@@ -11,7 +11,7 @@ from rtcn.cli.flags import (
     add_config_flags,
     config_from_args,
 )
-from rtcn.configs.eval import CrossRobotEvalConfig
+from rtcn.configs.eval import RENDER_ALL, RENDER_CHOICES, CrossRobotEvalConfig
 from rtcn.robots import ROBOTS
 from rtcn.workers import AUTO_WORKERS
 
@@ -30,7 +30,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description=(
             "For every source episode and target robot: predict the source's end-effector path from its "
             "video, replay it on the target in robosuite, and measure prediction, imitation and floor "
-            "errors (cm), baselines, and embedding alignment. Writes OUT/metrics.json and OUT/report.md."
+            "errors (cm), baselines, and embedding alignment (of the pairs rendered, --render). Writes "
+            "OUT/metrics.json and OUT/report.md."
         ),
     )
     add_config_flags(
@@ -55,6 +56,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "its OUT/partial/ lacks (same arguments; --workers may differ)",
             "skip_bad_episodes": "leave out a source episode whose video does not decode (listed in metrics.json "
             "and the report) instead of stopping",
+            "render": f"pairs whose imitation robot B renders (video, source-vs-imitation alignment), of "
+            f"{', '.join(RENDER_CHOICES)}: report, each source robot's first episode onto every target; all, "
+            "every pair; the others replay unrendered, with the same cm numbers",
         },
         policy={"metavar": "CKPT"},
         baseline_policy={"metavar": "CKPT"},
@@ -66,20 +70,25 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         holdout_robot={"metavar": "ROBOT"},
         lead={"metavar": "FRAMES"},
         workers={"metavar": "N"},
+        render={"metavar": "WHICH"},
     )
     parser.set_defaults(func=handle_eval)
 
 
 def handle_eval(args: argparse.Namespace) -> None:
+    cfg = config_from_args(CrossRobotEvalConfig, args)
+    cfg.validate()  # a bad choice is one line before torch and LeRobot load
     from rtcn.eval.cross_robot import METRICS_FILE, run_eval
 
-    metrics = run_eval(config_from_args(CrossRobotEvalConfig, args))
+    metrics = run_eval(cfg)
     policy, overall = metrics.policy, metrics.aggregate.overall
     step = "unknown step" if policy.step is None else f"step {policy.step}"
     print(f"evaluated {policy.path} at {step} ({policy.selected_by})")
     means = {"prediction": overall.prediction_cm, "imitation": overall.imitation_cm, "floor": overall.floor_cm}
     means["floor at lead 0"] = overall.floor_uncompensated_cm
     print(", ".join(f"{k} {v.mean:.2f} cm" for k, v in means.items()) + " (means over frames)")
+    rendered = "every pair" if cfg.render == RENDER_ALL else "the report's pairs; --render all for every pair"
+    print(f"rendered robot B for {len(metrics.rendered_pairs)} of {len(metrics.pairs)} pairs ({rendered})")
     if metrics.skipped_episodes:
         print(f"skipped {len(metrics.skipped_episodes)} episode(s) whose video does not decode (see metrics.json)")
     print(f"wrote {args.out / METRICS_FILE} and {args.out / metrics.outputs['report_md']}")

@@ -3,7 +3,14 @@
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from rtcn.errors import check_choice
 from rtcn.robots import ROBOTS
+
+# Which (source episode, target) pairs robot B's imitation is rendered for (its video and the source-vs-imitation
+# alignment): `report`, the first evaluated episode of each source robot onto every target, what the report can
+# show; `all`, every pair. Every other pair is replayed unrendered, the same physics: no cm number changes.
+RENDER_REPORT, RENDER_ALL = "report", "all"
+RENDER_CHOICES = (RENDER_REPORT, RENDER_ALL)
 
 
 @dataclass
@@ -32,3 +39,8 @@ class CrossRobotEvalConfig:
     resume: bool = False
     # Leave out a source episode whose video does not decode (listed in metrics.json) instead of stopping.
     skip_bad_episodes: bool = False
+    render: str = RENDER_REPORT  # of RENDER_CHOICES
+
+    def validate(self) -> None:
+        """One RtcnError for a bad choice, before the heavy libraries load or any dataset or checkpoint is read."""
+        check_choice("--render", self.render, RENDER_CHOICES)

@@ -29,14 +29,11 @@ def _mean(stats: ErrorStats | None) -> str:
 
 def write_figures(metrics: EvalMetrics, result, out: Path) -> dict:
     """Draw every figure into OUT/figures from the metrics and the sample episode's arrays (an
-    `EpisodeResult`); returns name -> path relative to OUT."""
+    `EpisodeResult` of a rendered episode; None, when every rendered one was skipped: the heatmaps and the
+    loss curves only); returns name -> path relative to OUT."""
     fig_dir = out / FIGURES_DIR
     matrix = metrics.aggregate.matrix
     sources, targets = matrix.sources, matrix.targets
-    # The sample's imitator: the first target that is a different robot, if there is one.
-    target = next((t for t in targets if t != result.episode.robot), targets[0])
-    ep, cam = result.episode, metrics.policy.cameras[0]
-    fps = metrics.dataset.fps
     drawn = {
         "imitation_heatmap": plots.plot_error_heatmap(
             np.array(matrix.imitation_mean_cm, dtype=float),
@@ -52,6 +49,24 @@ def write_figures(metrics: EvalMetrics, result, out: Path) -> dict:
             fig_dir / "floor_heatmap.png",
             "floor: replaying the true path (cm)",
         ),
+    }
+    if result is not None:
+        drawn |= _sample_figures(metrics, result, out)
+    train_log = metrics.policy.train_log
+    curves = read_train_log(Path(train_log), metrics.policy.log_freq) if train_log else {}
+    if curves:
+        drawn["losses"] = plots.plot_loss_curves(curves, fig_dir / "losses.png")
+    return {name: str(path.relative_to(out)) for name, path in drawn.items()}
+
+
+def _sample_figures(metrics: EvalMetrics, result, out: Path) -> dict[str, Path]:
+    """The sample episode's paths, embedding figures and side-by-side video."""
+    fig_dir, targets = out / FIGURES_DIR, metrics.aggregate.matrix.targets
+    # The sample's imitator: the first target that is a different robot, if there is one.
+    target = next((t for t in targets if t != result.episode.robot), targets[0])
+    ep, cam = result.episode, metrics.policy.cameras[0]
+    fps = metrics.dataset.fps
+    drawn = {
         "paths": plots.plot_paths(
             {
                 f"{ep.robot} true": ep.eef_pos,
@@ -79,11 +94,7 @@ def write_figures(metrics: EvalMetrics, result, out: Path) -> dict:
     drawn["video_mp4"], drawn["video_gif"] = video.write_videos(
         frames, out / "side_by_side.mp4", fig_dir / "side_by_side.gif", fps
     )
-    train_log = metrics.policy.train_log
-    curves = read_train_log(Path(train_log), metrics.policy.log_freq) if train_log else {}
-    if curves:
-        drawn["losses"] = plots.plot_loss_curves(curves, fig_dir / "losses.png")
-    return {name: str(path.relative_to(out)) for name, path in drawn.items()}
+    return drawn
 
 
 def _step_phrase(policy: PolicyRecord) -> str:
@@ -163,8 +174,9 @@ def build_report(metrics: EvalMetrics, figures: dict) -> Report:
         Figure(figures["imitation_heatmap"], "Mean imitation error, source robot (rows) x target robot (columns)"),
         Figure(figures["floor_heatmap"], "Floor: the target robot replaying the source's true path"),
     )
-    emb = agg.embedding
-    rows = [["source video vs target's imitation video", *_alignment(emb.source_vs_imitation)]]
+    emb, rendered = agg.embedding, len(metrics.rendered_pairs)
+    label = f"source video vs target's imitation video (mean over the {rendered} rendered pair(s))"
+    rows = [[label, *_alignment(emb.source_vs_imitation)]]
     if emb.cross_view is not None:
         rows.append(["two cameras of one episode", *_alignment(emb.cross_view)])
     report.add(
@@ -174,22 +186,39 @@ def build_report(metrics: EvalMetrics, figures: dict) -> Report:
             "is the mean |t - nn(t)| / T (0 is perfect), Kendall's tau the rank correlation of the matched "
             "frames (1 is perfect)."
         ),
+        Paragraph(_render_phrase(metrics)),
         Table(["video pair", "alignment error", "Kendall's tau"], rows),
-        Figure(figures["pca"], "3-D PCA of one video's embeddings, coloured by frame"),
-        Figure(figures["similarity"], "Frame-by-frame cosine similarity of the same video"),
     )
-    report.add(
-        Heading("Sample episode"),
-        Figure(figures["paths"], "Predicted vs true end-effector path per axis, and the target's imitation"),
-        Figure(figures["video_gif"], "Source video (left) and the target robot's imitation (right)"),
-        Paragraph(f"Full-resolution video: [{figures['video_mp4']}]({figures['video_mp4']})."),
-    )
+    if "paths" not in figures:
+        report.add(Heading("Sample episode"), Paragraph("None: every rendered episode was skipped."))
+    else:
+        report.add(
+            Figure(figures["pca"], "3-D PCA of one video's embeddings, coloured by frame"),
+            Figure(figures["similarity"], "Frame-by-frame cosine similarity of the same video"),
+            Heading("Sample episode"),
+            Figure(figures["paths"], "Predicted vs true end-effector path per axis, and the target's imitation"),
+            Figure(figures["video_gif"], "Source video (left) and the target robot's imitation (right)"),
+            Paragraph(f"Full-resolution video: [{figures['video_mp4']}]({figures['video_mp4']})."),
+        )
     report.add(Heading("Training"))
     if "losses" in figures:
         report.add(Figure(figures["losses"], "lerobot-train losses: total, TCN and regression; held-out loss"))
     else:
         report.add(Paragraph(f"No lerobot-train log ({LOG_FILE}) next to the checkpoint: no loss curves."))
     return report
+
+
+def _render_phrase(metrics: EvalMetrics) -> str:
+    """Which pairs the target's imitation was rendered for: the only ones with a video and an alignment."""
+    rendered, total = len(metrics.rendered_pairs), len(metrics.pairs)
+    if rendered == total:
+        return f"The target's imitation was rendered, and aligned with the source video, for all {total} pairs."
+    episodes = ", ".join(str(ep) for ep in sorted({p.episode for p in metrics.rendered_pairs}))
+    return (
+        f"The target's imitation was rendered, and aligned with the source video, for {rendered} of the {total} "
+        f"pairs: source episode(s) {episodes or 'none'} (each source robot's first) onto every target. The "
+        "others were replayed unrendered, which changes no cm number; `rtcn eval --render all` renders every pair."
+    )
 
 
 def _lead_phrase(leads: dict[str, float]) -> str:

@@ -2,7 +2,8 @@
 
 The prediction and imitation columns say which path they measure: the one robot B is handed (smoothed at
 the runs' `--smoothing-hz`, or raw when it is 0) and, beside it, the raw per-frame prediction (the
-`unsmoothed` baseline), so a reader of RESULTS never has to guess which of the two a number is.
+`unsmoothed` baseline), so a reader of RESULTS never has to guess which of the two a number is. The alignment
+columns are over the pairs each eval rendered (its `--render`), and say so.
 """
 
 from rtcn.errors import RtcnError
@@ -34,8 +35,8 @@ def header(smoothing_hz: float) -> list[str]:
         "floor at lead 0 (cm)",
         f"imitation / floor, {handed}",
         "mean-position prediction (cm)",
-        "alignment error",
-        "Kendall's tau",
+        "alignment error (rendered pairs)",
+        "Kendall's tau (rendered pairs)",
     ]
 
 

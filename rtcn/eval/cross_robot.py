@@ -5,6 +5,10 @@ vs A's true path), the imitation error (B's achieved path vs A's true path) and 
 A's true path), plus the same for the baselines; and the embedding alignment between A's video and B's
 replay video, and between two cameras of one episode. `run_eval` writes metrics.json and the report.
 
+B's imitation is rendered only for the pairs `render` names (by default each source robot's first episode onto
+every target: what the report shows); the others replay unrendered, the same physics, so every cm number is
+that of a run rendering every pair (`render="all"`), and only their source-vs-imitation alignment is missing.
+
 Every replay on B, the imitation, the floor and the baselines' alike, is commanded the same lead ahead on
 its path (rtcn.sim.lead: B's measured controller lag by default), so imitation / floor compares like with
 like; the floor at lead 0 is reported beside it, and every error is measured against A's recorded path.
@@ -22,7 +26,7 @@ or, with `skip_bad_episodes`, is left out and listed in metrics.json's `skipped_
 import multiprocessing as mp
 import queue
 import sys
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import asdict, dataclass, field, fields, replace
 from multiprocessing.queues import Queue
@@ -33,7 +37,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from rtcn.configs.eval import CrossRobotEvalConfig
+from rtcn.configs.eval import RENDER_ALL, CrossRobotEvalConfig
 from rtcn.data.episodes import Episode, EpisodeReader
 from rtcn.data.features import EEF_POS
 from rtcn.data.index import DatasetIndex, read_index
@@ -64,6 +68,7 @@ from rtcn.eval.metrics_schema import (
     PairErrors,
     PairRecord,
     PolicyRecord,
+    RenderedPair,
     SkippedEpisode,
     pair_key,
 )
@@ -212,6 +217,7 @@ class _EvalPlan:
     # Side of the imitation's renders: the size the policy reads them at (its image_size) when that is
     # smaller than the recording, so no pixel is rendered only to be resized away (docs/eval.md).
     render_size: int
+    rendered: list[int]  # the source episodes whose imitations are rendered, onto every target (`rendered_episodes`)
     partial: PartialResults  # where every process keeps the steps it finishes
 
 
@@ -332,19 +338,24 @@ def _evaluate_episode(ctx: _EvalContext, ep: Episode, tally: _Tally) -> tuple[Ep
 
 
 def _evaluate_pair(ctx: _EvalContext, episode: _Episode, target: str, tally: _Tally) -> tuple[PairRecord, ReplayResult]:
-    """Robot `target` imitates the predicted path (rendered, to align its video with the source's), replays
-    the true path (the floor) and each baseline's path; returns the pair's numbers and the imitation."""
+    """Robot `target` imitates the predicted path (rendered for a rendered episode, to align its video with the
+    source's), replays the true path (the floor) and each baseline's path; returns the pair's numbers and the
+    imitation."""
     ep, true, errors = episode.result.episode, episode.true, tally.errors
-    imitation = ctx.replay(target, episode.result.predicted, render=True)
+    render = ep.index in ctx.rendered
+    imitation = ctx.replay(target, episode.result.predicted, render=render)
     floor = ctx.floor(ep.index, target, true)
     floor_uncompensated = ctx.floor(ep.index, target, true, compensated=False)
-    embeddings = episode.result.embeddings
-    alignment = {
-        cam: Alignment(**alignment_stats(embeddings[cam], ctx.runner.embed(imitation.images[cam], cam)))
-        for cam in ctx.cameras
-    }
-    mean_align = _mean_alignment(list(alignment.values()))
-    tally.align.setdefault(("imitation", ep.robot, target), []).append(mean_align)
+    embedding = None
+    if render:
+        embeddings = episode.result.embeddings
+        alignment = {
+            cam: Alignment(**alignment_stats(embeddings[cam], ctx.runner.embed(imitation.images[cam], cam)))
+            for cam in ctx.cameras
+        }
+        mean_align = _mean_alignment(list(alignment.values()))
+        tally.align.setdefault(("imitation", ep.robot, target), []).append(mean_align)
+        embedding = PairEmbedding(ImitationAlignment(cameras=alignment, mean=mean_align))
     imitation_cm = errors.add("imitation", ep.robot, target, imitation.achieved, true)
     floor_cm = errors.add("floor", ep.robot, target, floor, true)
     floor_uncompensated_cm = errors.add("floor_uncompensated", ep.robot, target, floor_uncompensated, true)
@@ -360,7 +371,7 @@ def _evaluate_pair(ctx: _EvalContext, episode: _Episode, target: str, tally: _Ta
         floor_cm=floor_cm,
         floor_uncompensated_cm=floor_uncompensated_cm,
         baselines=baselines,
-        embedding=PairEmbedding(ImitationAlignment(cameras=alignment, mean=mean_align)),
+        embedding=embedding,
     )
     return record, imitation
 
@@ -576,6 +587,17 @@ def _all_kept(ctx: _EvalContext, ep_index: int) -> bool:
     return all(ctx.partial.has(step) for step in steps)
 
 
+def rendered_episodes(render: str, episodes: list[int], robots: Sequence[str]) -> list[int]:
+    """The source episodes whose imitations are rendered: all of them, or (`report`) each source robot's first,
+    for the report's alignment table and its sample video (the first evaluated of these)."""
+    if render == RENDER_ALL:
+        return list(episodes)
+    first: dict[str, int] = {}
+    for ep in episodes:
+        first.setdefault(robots[ep], ep)
+    return sorted(first.values())
+
+
 def render_size(policy_size: int, recorded_size: int) -> int:
     """The imitation's render side: the policy's input size (0: it reads frames as recorded), at most the
     recorded one."""
@@ -585,7 +607,8 @@ def render_size(policy_size: int, recorded_size: int) -> int:
 def _prepare(
     cfg: CrossRobotEvalConfig, floors: FloorCache
 ) -> tuple[_EvalContext, list[int], Checkpoint, Checkpoint | None]:
-    """Load the dataset index and the checkpoints; choose the episodes and the cameras."""
+    """Load the dataset index and the checkpoints; choose the episodes, those rendered, and the cameras."""
+    cfg.validate()
     index = read_index(cfg.root, cfg.repo_id)
     source_robots(cfg)  # bad robot names, cutoffs, leads and worker counts fail before the slow checkpoint load
     check_cutoff(index.fps, cfg.smoothing_hz)
@@ -617,7 +640,11 @@ def _prepare(
         trained=trained,
         leads=leads,
         render_size=render_size(runner.policy.config.image_size, index.image_size),
-        partial=PartialResults.open(cfg.out, _settings(cfg, main, baseline, episodes), cfg.resume),
+        rendered=rendered_episodes(cfg.render, episodes, index.robots),
+        # A plan kept before `render` was a setting rendered every pair.
+        partial=PartialResults.open(
+            cfg.out, _settings(cfg, main, baseline, episodes), cfg.resume, implied={"render": RENDER_ALL}
+        ),
         runner=runner,
         baseline_runner=baseline_runner,
         floors=floors,
@@ -641,10 +668,11 @@ def _settings(
     return record | checkpoints | {"evaluated_episodes": episodes}
 
 
-def evaluate(cfg: CrossRobotEvalConfig, floors: FloorCache | None = None) -> tuple[EvalMetrics, EpisodeResult]:
-    """Run every (source episode, target robot) pair; return metrics.json's content and the first episode's
-    arrays (the report's sample; the others are dropped as they go, to bound memory). `floors` may be shared
-    by several evals of one dataset (`rtcn compare`): the true-path replays do not depend on the policy."""
+def evaluate(cfg: CrossRobotEvalConfig, floors: FloorCache | None = None) -> tuple[EvalMetrics, EpisodeResult | None]:
+    """Run every (source episode, target robot) pair; return metrics.json's content and the arrays of the first
+    evaluated episode of those rendered (the report's sample; None if every one was skipped; the others are
+    dropped as they go, to bound memory). `floors` may be shared by several evals of one dataset (`rtcn
+    compare`): the true-path replays do not depend on the policy."""
     ctx, chosen, main, baseline = _prepare(cfg, FloorCache() if floors is None else floors)
     sample: EpisodeResult | None = None
     episode_records, pair_records, predictions, skipped = [], [], [], []
@@ -669,7 +697,8 @@ def evaluate(cfg: CrossRobotEvalConfig, floors: FloorCache | None = None) -> tup
         if not episodes:
             raise RtcnError(f"every source episode was skipped: none of {chosen} decodes (first: {skipped[0].error})")
         if sample is None:
-            sample = _sample(ctx, episodes[0])
+            shown = [ep for ep in episodes if ep in ctx.rendered]
+            sample = _sample(ctx, shown[0]) if shown else None
 
     index, trained = ctx.index, ctx.trained
     sources = sorted({index.robots[ep] for ep in episodes}, key=ROBOTS.index)
@@ -686,6 +715,7 @@ def evaluate(cfg: CrossRobotEvalConfig, floors: FloorCache | None = None) -> tup
         lead_frames=ctx.leads,
         episodes=episode_records,
         pairs=pair_records,
+        rendered_pairs=[RenderedPair(p.episode, p.source, p.target) for p in pair_records if p.embedding is not None],
         aggregate=_aggregate(tally.errors, tally.align, sources, cfg.targets, predictions),
     )
     if cfg.holdout_robot is not None:

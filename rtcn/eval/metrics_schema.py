@@ -18,7 +18,9 @@ from rtcn.errors import RtcnError
 
 # 2: every replay on robot B is commanded at a lead (rtcn.sim.lead), so `floor_cm` and the imitation errors
 # are compensated ones; `lead_frames` says which lead, `floor_uncompensated_cm` is the floor at lead 0.
-# `skipped_episodes` came later without a bump: a new key, empty by default, and no key changed meaning.
+# `skipped_episodes` came later without a bump: a new key, empty by default, and no key changed meaning. So did
+# `rendered_pairs` (`rtcn eval --render`): a pair not rendered has a null `embedding`, and the alignments averaged
+# in `aggregate` are over the rendered pairs, as they always were (a file without the key rendered every pair).
 SCHEMA_VERSION = 2
 PREDICTION = "prediction_cm"
 IMITATION = "imitation_cm"
@@ -186,7 +188,7 @@ class PairEmbedding(Record):
 @dataclass
 class PairRecord(Record):
     """One (source episode, target robot) pair: the target imitating the prediction, and replaying the truth
-    (at its lead, and at lead 0)."""
+    (at its lead, and at lead 0). `embedding` is None for a pair whose imitation was not rendered."""
 
     episode: int
     source: str
@@ -195,7 +197,17 @@ class PairRecord(Record):
     floor_cm: ErrorStats
     floor_uncompensated_cm: ErrorStats
     baselines: dict[str, BaselineImitation]
-    embedding: PairEmbedding
+    embedding: PairEmbedding | None
+
+
+@dataclass(frozen=True)
+class RenderedPair(Record):
+    """A (source episode, target robot) pair whose imitation robot B rendered: its video was aligned with the
+    source's, and the report may show it."""
+
+    episode: int
+    source: str
+    target: str
 
 
 @dataclass
@@ -287,7 +299,8 @@ class PairErrors:
     floor_cm: ErrorStats | None
     floor_uncompensated_cm: ErrorStats | None
     baselines: dict[str, ErrorStats | None]  # baseline -> its imitation error
-    embedding: Alignment | None  # source video vs imitation video, mean over episodes and cameras
+    # Source video vs imitation video, mean over the pair's rendered episodes and the cameras; None: none rendered.
+    embedding: Alignment | None
 
     def to_json(self) -> dict[str, Any]:
         flat = {IMITATION: self.imitation_cm, FLOOR: self.floor_cm, FLOOR_UNCOMPENSATED: self.floor_uncompensated_cm}
@@ -345,7 +358,8 @@ class ErrorMatrix:
 
 @dataclass
 class EmbeddingSummary(Record):
-    """Alignments averaged over the run; None where there was nothing to align (one camera: no cross view)."""
+    """Alignments averaged over the run, source vs imitation over the rendered pairs only; None where there was
+    nothing to align (one camera: no cross view)."""
 
     source_vs_imitation: Alignment | None
     cross_view: Alignment | None
@@ -436,6 +450,8 @@ class EvalMetrics(Record):
     mean_position_source: str | None = None
     episodes: list[EpisodeRecord]
     pairs: list[PairRecord]
+    # The pairs whose imitation was rendered (`config.render`), in `pairs`' order; the others have no alignment.
+    rendered_pairs: list[RenderedPair] = field(default_factory=list)
     aggregate: Aggregate
     holdout: Holdout | None = None  # with --holdout-robot
     outputs: dict[str, str] = field(default_factory=dict)  # figure, video and report files, relative to OUT
@@ -443,6 +459,13 @@ class EvalMetrics(Record):
     def episodes_per_source(self) -> dict[str, int]:
         """Source arm -> how many of its episodes the eval watched, in `aggregate.by_source`'s order."""
         return {robot: sum(ep.robot == robot for ep in self.episodes) for robot in self.aggregate.by_source}
+
+    @classmethod
+    def from_json(cls, data: Any, where: str = "metrics") -> "EvalMetrics":
+        metrics = super().from_json(data, where)
+        if "rendered_pairs" not in data:  # written before `--render`: every pair was rendered
+            metrics.rendered_pairs = [RenderedPair(p.episode, p.source, p.target) for p in metrics.pairs]
+        return metrics
 
     def save(self, path: Path) -> Path:
         data = self.to_json()

@@ -50,10 +50,13 @@ class PartialResults:
     settings: dict[str, Any] = field(default_factory=dict)
 
     @classmethod
-    def open(cls, out: Path, settings: dict[str, Any], resume: bool) -> "PartialResults":
+    def open(
+        cls, out: Path, settings: dict[str, Any], resume: bool, implied: dict[str, Any] | None = None
+    ) -> "PartialResults":
         """The store for an eval into `out` under `settings` (JSON values). Without `resume`, the steps an
         interrupted eval kept there are refused (they are not thrown away unasked); with it, its settings
-        must be these. `resume` with nothing kept starts afresh."""
+        must be these, `implied` standing in for those its plan.json lacks (settings that came later, at the
+        value the code before them ran with). `resume` with nothing kept starts afresh."""
         store = cls(Path(out) / PARTIAL_DIR, settings)
         if not store.finished_pairs():
             # At most a plan and some episodes' predictions (seconds to redo): nothing to keep.
@@ -65,7 +68,9 @@ class PartialResults:
                 f"with skipped episodes) in {store.folder}: add --resume to continue it, or delete that folder to "
                 "start again"
             )
-        recorded = read_json(store.folder / PLAN_FILE, f"delete {store.folder} to start the eval again")
+        recorded = (implied or {}) | read_json(
+            store.folder / PLAN_FILE, f"delete {store.folder} to start the eval again"
+        )
         changed = [k for k in sorted(set(recorded) | set(settings)) if recorded.get(k) != settings.get(k)]
         if changed:
             key = changed[0]
