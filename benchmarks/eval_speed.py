@@ -1,14 +1,16 @@
 """Cross-robot eval speed: a git ref's `rtcn eval` against the working tree's, same data, same machine, one run.
 
     python benchmarks/eval_speed.py --root DATASET --policy CKPT --episodes 0 1 [--ref REF] [--targets ROBOT ...] \
-        [--workers default 1 2] [--title T]
+        [--workers default 1 2] [--render-all] [--title T]
 
 The ref is checked out with `git worktree` into a temporary folder and its `rtcn eval` runs with PYTHONPATH
 pointing there (the same venv); then the working tree's, with the same arguments, once per `--workers` value
 (the ref runs in one process: older code has no such flag); `default` runs it without the flag, as a user
 would, and the row names the count the tree chose. Each is timed from process start to exit. The table
 gives pairs (episode x target) per minute of each, the speed-up over the ref, and whether every number its
-metrics.json shares with the ref's is identical (paths and the config aside).
+metrics.json shares with the ref's is identical (paths and the config aside). The tree renders robot B for the
+report's pairs only by default (`rtcn eval --render`); `--render-all` adds a run of the tree at the first
+`--workers` value with `--render all`, and says whether its cm numbers are the default run's.
 """
 
 import argparse
@@ -23,17 +25,19 @@ from pathlib import Path
 from git_ref import REPO, checkout, timed_rtcn
 from results import markdown_table, write_section
 
+from rtcn.eval.metrics_schema import without_imitation_alignment
+
 TITLE = "Eval speed: previous code vs this tree"
 DEFAULT = "default"  # a --workers value: the tree's own default (no flag)
 IGNORED = {"config", "outputs", "dataset", "policy", "baseline_policy"}  # paths and settings, not measurements
 
 
-def run_eval(code: Path, args: argparse.Namespace, out: Path, workers: str = DEFAULT) -> float:
+def run_eval(code: Path, args: argparse.Namespace, out: Path, workers: str = DEFAULT, *flags: str) -> float:
     """Wall seconds of one `rtcn eval` from the code at `code` (process start to exit); `--workers` unless
-    `DEFAULT`."""
+    `DEFAULT`, then `flags`."""
     cmd = ["eval", "--policy", str(args.policy), "--root", str(args.root), "--out", str(out)]
     cmd += ["--episodes", *map(str, args.episodes), "--targets", *args.targets]
-    return timed_rtcn(code, cmd + ([] if workers == DEFAULT else ["--workers", workers]))
+    return timed_rtcn(code, cmd + ([] if workers == DEFAULT else ["--workers", workers]) + list(flags))
 
 
 def differences(old: object, new: object, where: str = "") -> list[str]:
@@ -73,6 +77,9 @@ def main() -> None:
         default=[DEFAULT],
         help=f"this tree's `rtcn eval --workers`, a run each; `{DEFAULT}`: without the flag",
     )
+    parser.add_argument(
+        "--render-all", action="store_true", help="also time the tree with `--render all` (every pair rendered)"
+    )
     parser.add_argument("--title", default=TITLE, help="the docs/RESULTS.md section to write")
     args = parser.parse_args()
     args.root, args.policy = args.root.resolve(), args.policy.resolve()
@@ -87,20 +94,33 @@ def main() -> None:
             metrics = json.loads((out / "metrics.json").read_text())
             ran = metrics["config"]["workers"]
             runs[f"{DEFAULT} ({ran})" if workers == DEFAULT else workers] = seconds, metrics
+        if args.render_all:
+            out = Path(tmp) / "new_render_all"
+            seconds = run_eval(REPO, args, out, args.workers[0], "--render", "all")
+            every = seconds, json.loads((out / "metrics.json").read_text())
     differing = changed_fields(differences(old, next(iter(runs.values()))[1]))
     rows = [[f"`{args.ref}` ({commit})", "1", f"{old_s:.0f}", f"{pairs / old_s * 60:.2f}", "1.00x", "(the ref)"]]
-    for workers, (seconds, new) in runs.items():
+    labelled = [("this tree", workers, run) for workers, run in runs.items()]
+    if args.render_all:
+        labelled.append(("this tree, `--render all`", next(iter(runs)), every))
+    for code, workers, (seconds, new) in labelled:
         diffs = differences(old, new)
         same = "identical" if not diffs else f"{len(diffs)} differ: " + "; ".join(diffs[:3])
-        rows.append(
-            ["this tree", workers, f"{seconds:.0f}", f"{pairs / seconds * 60:.2f}", f"{old_s / seconds:.2f}x", same]
-        )
-    # The tree's runs against its first one: any worker count must give the same numbers.
+        rows.append([code, workers, f"{seconds:.0f}", f"{pairs / seconds * 60:.2f}", f"{old_s / seconds:.2f}x", same])
+    # The tree's runs against its first one: any worker count must give the same numbers, any --render the same
+    # cm numbers.
     (first, (_, base)), *others = runs.items()
     among = "".join(
         f"; at {w} workers, {len(differences(base, m)) or 'no'} numbers differ from the tree's run at {first}"
         for w, (_, m) in others
     )
+    if args.render_all:
+        cm_diffs = differences(without_imitation_alignment(base), without_imitation_alignment(every[1]))
+        among += (
+            f"; with `--render all` (robot B rendered for all {pairs} pairs, against "
+            f"{len(base['rendered_pairs'])} by default), {len(cm_diffs) or 'no'} numbers differ from the tree's "
+            f"run at {first} but for the source-vs-imitation alignments"
+        )
     body = (
         f"`rtcn eval` of `{args.policy.name}` on {len(args.episodes)} episodes x {len(args.targets)} targets "
         f"({pairs} pairs), default settings but where `--workers` is given, timed from start to exit on this machine "

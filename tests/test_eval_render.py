@@ -10,6 +10,7 @@ import pytest
 import rtcn.eval.cross_robot
 from rtcn.cli.main import main as rtcn_main
 from rtcn.eval.cross_robot import METRICS_FILE
+from rtcn.eval.metrics_schema import without_imitation_alignment
 from rtcn.pretrained import DEFAULT_POLICY
 from rtcn.sim.replay import replay_trajectory
 
@@ -33,18 +34,6 @@ def _eval(root: Path, out: Path, *flags: str) -> tuple[dict, int]:
     return json.loads((out / METRICS_FILE).read_text()), sum(rendered)
 
 
-def _without_imitation_alignment(metrics: dict) -> dict:
-    """metrics.json less what rendering decides: the source-vs-imitation alignments, the rendered pairs' list and
-    the config (its `render` and `out`). Every cm number stays, and the cross-view alignment (A's own video)."""
-    metrics = json.loads(json.dumps(metrics))
-    for key in ("config", "rendered_pairs"):
-        del metrics[key]
-    for pair in [*metrics["pairs"], *metrics["aggregate"]["by_pair"].values()]:
-        del pair["embedding"]
-    del metrics["aggregate"]["embedding"]["source_vs_imitation"]
-    return metrics
-
-
 def test_default_renders_one_episode_per_source_with_the_cm_numbers_of_render_all(two_episode_dataset, tmp_path):
     _, root = two_episode_dataset
     report, report_renders = _eval(root, tmp_path / "report")
@@ -56,8 +45,9 @@ def test_default_renders_one_episode_per_source_with_the_cm_numbers_of_render_al
 
     # Every prediction, imitation, floor and baseline error, per episode, per pair and pooled, bit for bit.
     assert len(report["pairs"]) == len(every["pairs"]) == 2
-    same = _without_imitation_alignment(report)
-    assert json.dumps(same, sort_keys=True) == json.dumps(_without_imitation_alignment(every), sort_keys=True)
+    same = without_imitation_alignment(report)
+    assert same["pairs"][1]["imitation_cm"] and same["aggregate"]["overall"]["imitation_cm"]  # what is compared
+    assert json.dumps(same, sort_keys=True) == json.dumps(without_imitation_alignment(every), sort_keys=True)
 
     # The rendered pair's alignment is the full render's; the other pair has none, and the averages are over
     # the rendered pair alone.

@@ -383,6 +383,19 @@ def pair_key(source: str, target: str) -> str:
     return f"{source}->{target}"
 
 
+def without_imitation_alignment(data: dict[str, Any]) -> dict[str, Any]:
+    """A copy of metrics.json's JSON less what depends on which pairs were rendered: the config (it names
+    `render`), `rendered_pairs` and every source-vs-imitation alignment. What is left, every cm number and the
+    cross-view alignment, is the same for any `rtcn eval --render` (tests/test_eval_render.py)."""
+    data = json.loads(json.dumps(data))
+    for key in ("config", "rendered_pairs"):
+        data.pop(key, None)
+    for pair in [*data["pairs"], *data["aggregate"]["by_pair"].values()]:
+        pair.pop("embedding", None)
+    data["aggregate"]["embedding"].pop("source_vs_imitation", None)
+    return data
+
+
 @dataclass
 class SkippedEpisode(Record):
     """A source episode `--skip-bad-episodes` left out: its video file did not decode."""
