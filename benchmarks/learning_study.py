@@ -571,9 +571,10 @@ def run_variant(
     seed: int,
     unseen: StudyData | None = None,
     other: StudyData | None = None,
+    fixed_steps: int | None = None,
 ) -> tuple[dict, TCNPolicy]:
-    """Train one variant for `budget_s` seconds of optimisation (evaluation time excluded); its results and
-    the trained policy. `unseen`: the dataset the left-out arm is watched in (default: `data`); `other`: a
+    """Train one variant for `budget_s` seconds of optimisation (evaluation time excluded), or `fixed_steps`
+    steps where given; its results and the trained policy. `unseen`: the dataset the left-out arm is watched in (default: `data`); `other`: a
     dataset whose held-out episodes the trained policy also reads (Variant.also_reads)."""
     torch.manual_seed(seed)
     train = [ep for ep in data.train if data.robots[ep] != variant.exclude_robot]
@@ -612,7 +613,7 @@ def run_variant(
     policy.train()
     scheduler = None
     probe = [step() for _ in range(4)]  # the first steps pay for allocation; time the later ones
-    steps = max(10, int(budget_s / float(np.mean(probe[1:]))))
+    steps = fixed_steps or max(10, int(budget_s / float(np.mean(probe[1:]))))
     policy = make_policy(data, variant.overrides, label_episodes)  # fresh weights for the timed run
     torch.manual_seed(seed)
     optimizer = config.get_optimizer_preset().build(policy.get_optim_params())
@@ -720,7 +721,7 @@ def _seen_cells(final: dict) -> str:
     return f" {_fmt(final['seen']['median'])} | {final['fused']['median'] / final['seen']['median']:.2f} |"
 
 
-def stage_section(stage: str, results: list[dict], data: StudyData, command: str, budget_s: float) -> str:
+def stage_section(stage: str, results: list[dict], data: StudyData, command: str, budget: str) -> str:
     """The Markdown this script owns in docs/learning.md for `stage`."""
     col = data.collection
     cams = list(data.images)
@@ -737,7 +738,7 @@ def stage_section(stage: str, results: list[dict], data: StudyData, command: str
         f"{col.get('frames', '?')} frames, {col.get('image_size', '?')} px, cameras {', '.join(cams)}, "
         f"randomization {col.get('randomize', '?')}, seed {col.get('seed', '?')}); held out: the last "
         f"{EVAL_SPLIT:.0%} of each arm's episodes ({len(data.held_out)} episodes, as lerobot-train's eval split). "
-        f"Each variant trains for {budget_s:.0f} s of optimisation (evaluations excluded) with batches drawn like "
+        f"Each variant trains for {budget} with batches drawn like "
         f"lerobot-train's. Mean-position baseline on the held-out frames: median {_fmt(baseline)} cm."
         + (f" {STAGE_NOTES[stage]}" if stage in STAGE_NOTES else ""),
         "",
@@ -832,6 +833,12 @@ def main() -> None:
     )
     parser.add_argument("--stage", choices=list(STAGES), required=True)
     parser.add_argument("--budget-s", type=float, default=150.0, help="optimisation seconds per variant")
+    parser.add_argument(
+        "--steps",
+        type=int,
+        default=None,
+        help="train every variant this many steps instead (a comparison that must not depend on the machine's load)",
+    )
     parser.add_argument("--evals", type=int, default=8, help="held-out evaluations per variant (log-spaced)")
     parser.add_argument("--only", nargs="+", default=None, metavar="NAME", help="run only these variants")
     parser.add_argument(
@@ -877,7 +884,7 @@ def main() -> None:
         other = None
         if variant.also_reads is not None:
             other = data if variant.also_reads == "root" else study_data(Path(roots[variant.also_reads]))
-        result, policy = run_variant(own, variant, args.budget_s, args.evals, args.seed, unseen, other)
+        result, policy = run_variant(own, variant, args.budget_s, args.evals, args.seed, unseen, other, args.steps)
         result |= {"command": command, "collection": own.collection}
         if policy.config.reader == "keypoint":
             figure = args.doc.parent / "figures" / f"learning_{args.stage}_{variant.name}.png"
@@ -905,7 +912,8 @@ def write_stage(args: argparse.Namespace, variants: list[Variant], data: StudyDa
         results[0]["baseline_median_cm"] if shared else mean_position_baseline(data, data.train, data.held_out),
         args.doc.parent / "figures" / f"learning_{args.stage}.png",
     )
-    write_section(args.doc, args.stage, stage_section(args.stage, results, data, command, args.budget_s))
+    budget = f"{args.steps} steps" if args.steps else f"{args.budget_s:.0f} s of optimisation (evaluations excluded)"
+    write_section(args.doc, args.stage, stage_section(args.stage, results, data, command, budget))
 
 
 if __name__ == "__main__":
