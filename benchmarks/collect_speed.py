@@ -3,7 +3,7 @@
     python benchmarks/collect_speed.py [--robots ...] [--episodes 1] [--frames 60] [--image-size 128] \\
         [--workers 1 2] [--repeats 3] [--results docs/RESULTS.md]
 
-Both are the collector's library call, `rtcn.collect.collect_dataset`, on the same plan, with the same
+Both are the collector's library call, `rtcn.collect.run.collect_dataset`, on the same plan, with the same
 worker count, in this process:
 
 - floor = `collect_dataset(config, write=False)`: the plan, the worker processes, one simulator per arm,
@@ -27,7 +27,8 @@ from pathlib import Path
 
 from results import RESULTS_PATH, markdown_table, write_section
 
-from rtcn.collect import CollectConfig, collect_dataset
+from rtcn.collect.run import collect_dataset
+from rtcn.configs.collect import CollectConfig
 from rtcn.robots import ROBOTS
 
 TITLE = "Collection speed"

@@ -143,7 +143,8 @@ def measure(args: argparse.Namespace, work: Path, codes: dict[str, Path]) -> str
     """Every (code, dataset, backend, workers) row; return the Markdown section body."""
     from results import markdown_table
 
-    from rtcn.collect import CollectConfig, collect_dataset
+    from rtcn.collect.run import collect_dataset
+    from rtcn.configs.collect import CollectConfig
     from rtcn.data.locate import locate_dataset
     from rtcn.policies.tcn import TCNConfig
     from rtcn.robots import ROBOTS

@@ -37,7 +37,8 @@ from huggingface_hub.hf_api import GitRefInfo, GitRefs  # noqa: E402
 from huggingface_hub.utils import filter_repo_objects  # noqa: E402
 from huggingface_hub.utils._paths import DEFAULT_IGNORE_PATTERNS  # noqa: E402
 
-from rtcn.collect import CollectConfig, collect_dataset  # noqa: E402
+from rtcn.collect.run import collect_dataset  # noqa: E402
+from rtcn.configs.collect import CollectConfig  # noqa: E402
 
 TINY_REPO_ID = "local/rtcn_tiny"
 TINY_FRAMES = 20

@@ -15,7 +15,9 @@ import numpy as np
 import pytest
 
 from rtcn.cli.main import main
-from rtcn.collect import FAULT_ENV, CollectConfig, collect_dataset
+from rtcn.collect.recorder import FAULT_ENV
+from rtcn.collect.run import collect_dataset
+from rtcn.configs.collect import CollectConfig
 from rtcn.errors import RtcnError
 from rtcn.pretrained import DEFAULT_POLICY
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-from rtcn.collect import camera_labels
+from rtcn.collect.recorder import camera_labels
 from rtcn.data.features import EEF_IN_VIEW, EEF_PIXEL, EEF_POS, EXTRINSICS, INTRINSICS, camera_label_key
 from rtcn.geometry import project, triangulate
 from rtcn.robots import ROBOTS, WORKSPACE

@@ -167,7 +167,7 @@ def test_h264_collection_reads_back_like_the_default_codec(tmp_path, tiny_datase
 
 
 def test_unknown_vcodec_names_the_valid_ones(tmp_path):
-    from rtcn.collect import CollectConfig
+    from rtcn.configs.collect import CollectConfig
     from rtcn.errors import RtcnError
 
     with pytest.raises(RtcnError, match="'vp9'.*libsvtav1, h264, hevc"):
@@ -177,7 +177,8 @@ def test_unknown_vcodec_names_the_valid_ones(tmp_path):
 def test_mixed_grippers_put_other_arms_grippers_on_an_arm(tmp_path):
     """`--grippers mixed`: the per-episode draw follows the seed, is recorded per episode, and the arm really
     carries that gripper (its grip site drives the recorded end-effector position)."""
-    from rtcn.collect import CollectConfig, EpisodeJob
+    from rtcn.collect.plan import EpisodeJob
+    from rtcn.configs.collect import CollectConfig
     from rtcn.data.locate import read_collection
     from rtcn.robots import GRIPPERS, OWN_GRIPPERS
 

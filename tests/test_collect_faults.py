@@ -29,9 +29,10 @@ import psutil
 import pyarrow.parquet as pq
 import pytest
 
-from rtcn import collect as collect_module
 from rtcn.cli.main import main
-from rtcn.collect import FAULT_ENV, PARTS_DIR, CollectConfig, collect_dataset
+from rtcn.collect.recorder import FAULT_ENV, Recorder
+from rtcn.collect.run import collect_dataset
+from rtcn.configs.collect import PARTS_DIR, CollectConfig
 from rtcn.data.locate import COLLECTION_PATH, is_dataset, locate_dataset
 from rtcn.data.merge import MERGING_DIR
 from rtcn.data.validate import validate_dataset
@@ -325,7 +326,7 @@ def test_failing_episode_is_retried_once_then_the_run_stops_resumably(tmp_path, 
 
 def test_failed_write_is_retried_and_the_next_episode_renders_meanwhile(tmp_path, reference, monkeypatch, capsys):
     """One worker writes each episode on a thread while the next renders; a write that fails is redone."""
-    write, calls = collect_module._Recorder._write, []
+    write, calls = Recorder._write, []
 
     def flaky_write(self, rows, tmp):
         calls.append((tmp.name, threading.current_thread().name))
@@ -333,7 +334,7 @@ def test_failed_write_is_retried_and_the_next_episode_renders_meanwhile(tmp_path
             raise OSError("disk full (injected)")
         write(self, rows, tmp)
 
-    monkeypatch.setattr(collect_module._Recorder, "_write", flaky_write)
+    monkeypatch.setattr(Recorder, "_write", flaky_write)
     config = CollectConfig(
         root=tmp_path / "ds",
         repo_id="local/faults",

@@ -7,7 +7,7 @@ import imageio.v3 as iio
 
 from rtcn.cli.demo import DemoConfig
 from rtcn.cli.main import main
-from rtcn.collect import FAULT_ENV
+from rtcn.collect.recorder import FAULT_ENV
 from rtcn.data.index import read_index
 from rtcn.eval.metrics_schema import EvalMetrics
 from rtcn.runs.train_log import read_train_log

@@ -5,7 +5,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from rtcn.collect import CollectConfig, EpisodeJob, record_episode
+from rtcn.collect.plan import EpisodeJob
+from rtcn.collect.recorder import record_episode
+from rtcn.configs.collect import CollectConfig
 from rtcn.data.features import image_key
 from rtcn.errors import RtcnError
 from rtcn.sim.env import TEXTURE_BUILTINS, ArmSim, robot_geom_mask

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from conftest import collect_tiny
 
-from rtcn.collect import CollectConfig
+from rtcn.configs.collect import CollectConfig
 from rtcn.data.episodes import load_episode
 from rtcn.data.locate import read_collection
 from rtcn.errors import RtcnError

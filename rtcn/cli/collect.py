@@ -82,7 +82,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def handle_collect(args: argparse.Namespace) -> None:
     config = config_from_args(CollectConfig, args)
     config.validate(args.resume)  # a bad flag is one line before the simulator and LeRobot load
-    from rtcn.collect import collect_dataset
+    from rtcn.collect.run import collect_dataset
 
     root = collect_dataset(config, resume=args.resume, verbose=args.verbose)
     print(

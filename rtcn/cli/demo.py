@@ -76,7 +76,7 @@ def contact_sheet(root: Path, out: Path, frames_per_robot: int = 4) -> Path:
 
 def run_demo(config: DemoConfig) -> Path:
     """Collect, replay, train with lerobot-train, evaluate cross-robot; report in `config.out`/report.md."""
-    from rtcn.collect import collect_dataset
+    from rtcn.collect.run import collect_dataset
     from rtcn.data.index import read_index
     from rtcn.eval.cross_robot import run_eval
     from rtcn.runs.checkpoint import LOG_FILE

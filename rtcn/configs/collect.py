@@ -1,4 +1,4 @@
-"""`rtcn collect`'s settings and their checks (rtcn.collect.collect_dataset runs them)."""
+"""`rtcn collect`'s settings and their checks (rtcn.collect.run.collect_dataset runs them)."""
 
 import json
 import os

@@ -1,0 +1,199 @@
+"""One episode in the simulator: its frames and camera labels (`record_episode`), and the recorder that keeps a
+simulator per robot and writes each episode as a finished part."""
+
+import contextlib
+import json
+import os
+import shutil
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from rtcn.collect.plan import EpisodeJob
+from rtcn.configs.collect import CollectConfig
+from rtcn.data.features import (
+    ACTION,
+    EEF_IN_VIEW,
+    EEF_PIXEL,
+    EEF_POS,
+    EEF_QUAT,
+    EXTRINSICS,
+    INTRINSICS,
+    ROBOT_INDEX,
+    STATE,
+    camera_label_key,
+    image_key,
+    make_features,
+)
+from rtcn.data.merge import quiet_progress
+from rtcn.errors import RtcnError
+from rtcn.geometry import in_view, project
+from rtcn.metrics import error_stats_cm
+from rtcn.output_dir import sync_dir, sync_tree
+from rtcn.robots import WORKSPACE, robot_index, robot_task
+from rtcn.sim.env import ArmSim
+from rtcn.sim.randomization import DomainRandomizer
+from rtcn.sim.settings import RandomizeSchedule
+from rtcn.sim.trajectory import random_path
+
+EPISODE_FILE = "rtcn_episode.json"  # in each episode part: its job and tracking error
+# Testing aid: "ROBOT:EPISODE:N" (comma-separated) makes the first N attempts at that episode raise.
+FAULT_ENV = "RTCN_COLLECT_FAULTS"
+
+
+def record_episode(sim: ArmSim, job: EpisodeJob, config: CollectConfig) -> tuple[list[dict], dict[str, float]]:
+    """Run one episode in `sim`; return its LeRobot frames and the arm's tracking error, commanded vs achieved
+    end-effector position (`rtcn.metrics.error_stats_cm`: mean, median, p95, max in cm)."""
+    seed = job.seed(config.seed)
+    schedule = RandomizeSchedule.parse(config.randomize)
+    frame = sim.reset()
+    randomizer = DomainRandomizer(sim.sim, sim.cameras, seed, config.randomize_parts) if schedule.every else None
+    targets, gripper = random_path(
+        frame.eef_pos, config.frames, config.fps, WORKSPACE, np.random.default_rng(seed), config.motion
+    )
+    rows, achieved = [], []
+    index, task = np.array([robot_index(job.robot)], dtype=np.int64), robot_task(job.robot)
+    per_camera = randomizer is not None and randomizer.per_camera
+    with sim.before_render(randomizer.show) if per_camera else contextlib.nullcontext():
+        for t in range(config.frames):
+            if randomizer is not None and schedule.due(t):
+                randomizer.randomize()
+            frame = sim.step(targets[t], gripper[t])
+            achieved.append(frame.eef_pos)
+            row = {image_key(cam): frame.images[cam] for cam in sim.cameras}
+            row |= {
+                STATE: frame.state,
+                EEF_POS: frame.eef_pos,
+                EEF_QUAT: frame.eef_quat,
+                ROBOT_INDEX: index,
+                ACTION: np.concatenate([targets[t], [gripper[t]]]).astype(np.float32),
+                "task": task,
+            }
+            row |= camera_labels(frame.eef_pos, sim.camera_geometry(), config.image_size)
+            rows.append(row)
+    if randomizer is not None:
+        randomizer.restore()
+    if not np.all(np.isfinite(achieved)):
+        raise RtcnError(f"{job}: the simulation went unstable (non-finite end-effector position)")
+    return rows, error_stats_cm(np.asarray(achieved), targets)
+
+
+def camera_labels(
+    eef_pos: np.ndarray, geometry: dict[str, tuple[np.ndarray, np.ndarray]], image_size: int
+) -> dict[str, np.ndarray]:
+    """One frame's camera label features (rtcn.data.features.CAMERA_LABEL_NAMES): for each camera, where the
+    end-effector projects, whether that is in the image, and the camera itself."""
+    row = {}
+    for cam, (intrinsics, extrinsics) in geometry.items():
+        pixel, depth = project(np.asarray(eef_pos, dtype=np.float64), intrinsics, extrinsics)
+        row[camera_label_key(cam, EEF_PIXEL)] = pixel.astype(np.float32)
+        visible = in_view(pixel, depth, image_size, image_size)
+        row[camera_label_key(cam, EEF_IN_VIEW)] = np.array([visible], dtype=np.float32)
+        row[camera_label_key(cam, INTRINSICS)] = intrinsics.astype(np.float32)
+        row[camera_label_key(cam, EXTRINSICS)] = extrinsics.reshape(-1).astype(np.float32)
+    return row
+
+
+def _injected_fault(job: EpisodeJob, attempt: int) -> None:
+    for spec in filter(None, os.environ.get(FAULT_ENV, "").split(",")):
+        robot, episode, times = spec.split(":")
+        if (robot, int(episode)) == (job.robot, job.episode) and attempt < int(times):
+            raise RuntimeError(f"fault injected by {FAULT_ENV} (attempt {attempt + 1})")
+
+
+class Recorder:
+    """Records jobs into finished episode parts under `parts`, keeping one simulator per robot in turn.
+
+    With `write` False each episode is recorded exactly the same way and its frames are dropped: nothing
+    is written (the floor `benchmarks/collect_speed.py` measures the writing against)."""
+
+    def __init__(self, config: CollectConfig, parts: Path, verbose: bool = False, write: bool = True):
+        self.config, self.parts, self.verbose, self.write, self.sim = config, parts, verbose, write, None
+
+    def record(self, job: EpisodeJob, attempt: int) -> dict[str, Any]:
+        """Render and write `job` (see `render` and `save`); return its tracking record."""
+        return self.save(job, *self.render(job, attempt))
+
+    def render(self, job: EpisodeJob, attempt: int) -> tuple[list[dict], dict[str, Any]]:
+        """Run `job` in this recorder's simulator; return its frames and tracking record, nothing written."""
+        config = self.config
+        try:
+            _injected_fault(job, attempt)
+            gripper, scales = job.gripper(config), job.link_scales(config)
+            if self.sim is None or (self.sim.robot, self.sim.gripper, self.sim.link_scales) != (
+                job.robot,
+                gripper,
+                scales,
+            ):
+                self.close()
+                self.sim = ArmSim(
+                    job.robot,
+                    config.cameras,
+                    config.image_size,
+                    config.fps,
+                    kp=config.kp,
+                    appearance=config.robot_appearance,
+                    mesh_detail=config.mesh_detail,
+                    gripper=gripper,
+                    link_scales=scales,
+                )
+            rows, err = record_episode(self.sim, job, config)
+        except BaseException:
+            self.close()  # a failed episode may leave the simulator in any state: start the next one fresh
+            raise
+        record = {"robot": job.robot, "episode": job.episode, "gripper": self.sim.gripper}
+        if scales is not None:  # the arm of this episode: one scale per arm body, in robosuite's tree order
+            record["link_scales"] = self.sim.env.link_scales_used
+        return rows, record | err
+
+    def save(self, job: EpisodeJob, rows: list[dict], tracking: dict[str, Any]) -> dict[str, Any]:
+        """Write `rows` as the dataset `parts/<job.name>`; on any failure nothing of it is left behind.
+
+        Touches no simulator, so it may run on a thread while the next episode renders."""
+        if not self.write:
+            return tracking
+        tmp = self.parts / f"tmp_{job.name}_{os.getpid()}"
+        shutil.rmtree(tmp, ignore_errors=True)
+        try:
+            with quiet_progress(self.verbose):
+                self._write(rows, tmp)
+            (tmp / EPISODE_FILE).write_text(json.dumps(tracking))
+            sync_tree(tmp)  # on disk before it gets its name: a power cut cannot keep the name of lost data
+            os.replace(tmp, self.parts / job.name)  # the episode exists, complete, or not at all
+            sync_dir(self.parts)  # and the new name is on disk too
+        except BaseException:
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise
+        return tracking
+
+    def _write(self, rows: list[dict], tmp: Path) -> None:
+        from lerobot.configs.video import RGBEncoderConfig
+        from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+        config = self.config
+        dataset = LeRobotDataset.create(
+            config.repo_id,
+            fps=config.fps,
+            features=make_features(config.cameras, config.image_size),
+            root=tmp,
+            robot_type="robosuite",
+            use_videos=True,
+            rgb_encoder=RGBEncoderConfig(vcodec=config.vcodec),
+            # Encode frames as they arrive instead of writing PNGs and encoding at save_episode.
+            streaming_encoding=True,
+            # LeRobot drops a frame (with a warning) when the encoder's queue is full, e.g. on a loaded
+            # machine; a queue that holds a whole episode never drops, so video and table stay aligned.
+            encoder_queue_maxsize=config.frames + 1,
+        )
+        try:
+            for row in rows:
+                dataset.add_frame(row)
+            dataset.save_episode()
+        finally:
+            dataset.finalize()
+
+    def close(self) -> None:
+        if self.sim is not None:
+            self.sim.close()
+            self.sim = None
