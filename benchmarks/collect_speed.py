@@ -28,7 +28,7 @@ from pathlib import Path
 from results import RESULTS_PATH, markdown_table, write_section
 
 from rtcn.collect import CollectConfig, collect_dataset
-from rtcn.robots import ROBOTS
+from rtcn.robots import DEFAULT_ROBOTS
 
 TITLE = "Collection speed"
 
@@ -49,7 +49,7 @@ def spread(values: list[float]) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--robots", nargs="+", default=list(ROBOTS))
+    parser.add_argument("--robots", nargs="+", default=list(DEFAULT_ROBOTS))
     parser.add_argument("--episodes", type=int, default=1, help="per robot")
     parser.add_argument("--frames", type=int, default=60)
     parser.add_argument("--image-size", type=int, default=128)

@@ -1,8 +1,8 @@
 """Fit each arm's controller lag (the lead that compensates it) on random paths, and the tracking error it leaves.
 
-    python benchmarks/controller_lag.py [--paths 5] [--frames 400] [--fps 20]
+    python benchmarks/controller_lag.py [--paths 5] [--frames 400] [--fps 20] [--robots ARM ...]
 
-For every arm in rtcn.robots.ROBOTS, unrendered: replay `--paths` random min-jerk paths through the workspace
+For every arm in rtcn.robots.ROBOTS (or those of --robots, written as a section of their own), unrendered: replay `--paths` random min-jerk paths through the workspace
 box (rtcn's collector motion, seeds 0..P-1) uncompensated, and fit the effective delay tau, the fractional
 number of frames by which the achieved path best matches the commanded one shifted (least mean distance,
 linear interpolation between frames). Then replay `--paths` other paths (seeds 1000..) at lead 0 and at
@@ -13,11 +13,11 @@ rtcn/sim/lead.py's CONTROLLER_LEAD_FRAMES by hand (the script prints the dict); 
 import argparse
 
 import numpy as np
-from results import markdown_table, write_section
+from results import arms_title, markdown_table, write_section
 from scipy.optimize import minimize_scalar
 
 from rtcn.metrics import error_stats_cm
-from rtcn.robots import ROBOTS, WORKSPACE
+from rtcn.robots import ROBOTS, WORKSPACE, check_robots
 from rtcn.sim.lead import lead_path
 from rtcn.sim.replay import replay_trajectory
 from rtcn.sim.trajectory import random_path
@@ -64,11 +64,13 @@ def main() -> None:
     parser.add_argument("--paths", type=int, default=5, help="random paths to fit on, and as many to evaluate on")
     parser.add_argument("--frames", type=int, default=400)
     parser.add_argument("--fps", type=int, default=20)
+    parser.add_argument("--robots", nargs="+", default=list(ROBOTS), help="arms to measure (default: all)")
     args = parser.parse_args()
+    robots = check_robots(args.robots)
     fitting = paths(args.paths, args.frames, args.fps, seed=0)
     tests = paths(args.paths, args.frames, args.fps, seed=EVAL_SEED)
     rows, leads = [], {}
-    for robot in ROBOTS:
+    for robot in robots:
         tau = fit_delay([(targets, achieved(robot, (targets, grip), 0.0, args.fps)) for targets, grip in fitting])
         leads[robot] = round(tau, 2)
         off = pooled_stats(robot, tests, 0.0, args.fps)
@@ -95,10 +97,11 @@ def main() -> None:
         f"other paths (seeds {EVAL_SEED}-{EVAL_SEED + args.paths - 1}), frames pooled. The leads are "
         "`rtcn.sim.lead.CONTROLLER_LEAD_FRAMES`.\n\n" + markdown_table(header, rows)
     )
+    arms = "" if robots == list(ROBOTS) else f" --robots {' '.join(robots)}"
     write_section(
-        "Controller lag",
+        arms_title("Controller lag", robots),
         body,
-        command=f"python benchmarks/controller_lag.py --paths {args.paths} --frames {args.frames} --fps {args.fps}",
+        command=f"python benchmarks/controller_lag.py --paths {args.paths} --frames {args.frames} --fps {args.fps}{arms}",
     )
     print(body)
     print(f"CONTROLLER_LEAD_FRAMES = {leads!r}")

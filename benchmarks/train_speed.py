@@ -146,7 +146,7 @@ def measure(args: argparse.Namespace, work: Path, codes: dict[str, Path]) -> str
     from rtcn.collect import CollectConfig, collect_dataset
     from rtcn.data.locate import locate_dataset
     from rtcn.policies.tcn import TCNConfig
-    from rtcn.robots import ROBOTS
+    from rtcn.robots import DEFAULT_ROBOTS
     from rtcn.runs.train import train_command
 
     datasets = {}  # video codec -> (repo id, root)
@@ -157,7 +157,7 @@ def measure(args: argparse.Namespace, work: Path, codes: dict[str, Path]) -> str
         config = CollectConfig(
             root=work / f"dataset_{vcodec}",
             repo_id=f"local/train_speed_{vcodec}",
-            robots=args.robots or list(ROBOTS),
+            robots=args.robots or list(DEFAULT_ROBOTS),
             episodes=args.episodes,
             frames=args.frames,
             image_size=64,
@@ -170,7 +170,7 @@ def measure(args: argparse.Namespace, work: Path, codes: dict[str, Path]) -> str
     data_desc = (
         f"`{args.root}`"
         if args.root is not None
-        else f"{len(args.robots or ROBOTS)} arms x {args.episodes} episodes x {args.frames} frames at 64 px, collected first"
+        else f"{len(args.robots or DEFAULT_ROBOTS)} arms x {args.episodes} episodes x {args.frames} frames at 64 px, collected first"
     )
     rows = []
     runs = itertools.product(codes.items(), datasets.items(), args.backends, args.workers)
@@ -239,7 +239,9 @@ def measure(args: argparse.Namespace, work: Path, codes: dict[str, Path]) -> str
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--root", type=Path, default=None, help="dataset to train on (default: collect one)")
-    parser.add_argument("--robots", nargs="+", default=None, help="arms of the collected dataset (default: all)")
+    parser.add_argument(
+        "--robots", nargs="+", default=None, help="arms of the collected dataset (default: robosuite's six)"
+    )
     parser.add_argument("--episodes", type=int, default=2, help="episodes per arm of the collected dataset")
     parser.add_argument("--frames", type=int, default=60, help="frames per episode of the collected dataset")
     parser.add_argument("--steps", type=int, default=40, help="training steps per row")

@@ -1,20 +1,21 @@
 """Check that every arm reaches the shared workspace box gripper-down, and how tightly it tracks a smooth path.
 
-    python benchmarks/workspace_reach.py [--frames 400] [--baseline-kp 500]
+    python benchmarks/workspace_reach.py [--frames 400] [--baseline-kp 500] [--robots ARM ...]
 
 Static error: each of the box's 8 corners approached over 1.5 s, then held 1.5 s. Tracking error: a random
 min-jerk path through the box (rtcn's collector motion), at rtcn's kp and at a baseline kp, in the same run, and
 at rtcn's kp once more commanded each arm's controller lead ahead (rtcn.sim.lead, as replays are by default).
+Every arm of rtcn.robots.ROBOTS, or those of --robots (written as a section of their own).
 """
 
 import argparse
 import itertools
 
 import numpy as np
-from results import markdown_table, write_section
+from results import arms_title, markdown_table, write_section
 
 from rtcn.metrics import error_stats_cm
-from rtcn.robots import ROBOTS, WORKSPACE
+from rtcn.robots import ROBOTS, WORKSPACE, check_robots
 from rtcn.sim.env import ArmSim
 from rtcn.sim.lead import controller_lead, lead_path
 from rtcn.sim.settings import DEFAULT_KP
@@ -47,9 +48,11 @@ def main() -> None:
     parser.add_argument("--frames", type=int, default=400)
     parser.add_argument("--baseline-kp", type=float, default=500.0)
     parser.add_argument("--fps", type=int, default=20)
+    parser.add_argument("--robots", nargs="+", default=list(ROBOTS), help="arms to measure (default: all)")
     args = parser.parse_args()
+    robots = check_robots(args.robots)
     rows = []
-    for robot in ROBOTS:
+    for robot in robots:
         row = [robot]
         with ArmSim(robot, [], 64, args.fps, kp=DEFAULT_KP, render=False) as sim:
             corners = corner_errors_cm(sim, args.fps)
@@ -79,10 +82,11 @@ def main() -> None:
         f"orientation held gripper-down, {args.frames}-frame random min-jerk path at {args.fps} Hz.\n\n"
         + markdown_table(header, rows)
     )
+    arms = "" if robots == list(ROBOTS) else f" --robots {' '.join(robots)}"
     write_section(
-        "Workspace reach and tracking",
+        arms_title("Workspace reach and tracking", robots),
         body,
-        command=f"python benchmarks/workspace_reach.py --frames {args.frames} --baseline-kp {args.baseline_kp:g}",
+        command=f"python benchmarks/workspace_reach.py --frames {args.frames} --baseline-kp {args.baseline_kp:g}{arms}",
     )
     print(body)
 

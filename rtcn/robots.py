@@ -1,4 +1,5 @@
-"""The six robosuite single-arm manipulators rtcn works with, and the world-frame workspace box they all reach."""
+"""The single-arm manipulators rtcn works with (robosuite's six, then robosuite-models' Arx5 and VX300S), where each
+stands at the table, and the world-frame workspace box they all reach."""
 
 from dataclasses import dataclass
 
@@ -7,15 +8,27 @@ import numpy as np
 from rtcn.errors import RtcnError, check_choice
 
 # Appended, never reordered: a robot's position is its `observation.robot_index` in every dataset written.
-ROBOTS: tuple[str, ...] = ("Panda", "Sawyer", "IIWA", "Jaco", "Kinova3", "UR5e")
+ROBOTS: tuple[str, ...] = ("Panda", "Sawyer", "IIWA", "Jaco", "Kinova3", "UR5e", "Arx5", "VX300S")
+# robosuite's own six arms: what collect, eval, compare and the demo use unless told otherwise (the shipped
+# policy and the recipes were made on them). The others come from the robosuite-models package.
+DEFAULT_ROBOTS: tuple[str, ...] = ROBOTS[:6]
 
 # Arm joints of each robot. `observation.state` keeps one shape for every arm (7 joint slots + gripper): an arm
-# with fewer joints (UR5e: 6) fills the slots it has and leaves the rest at 0. The dataset's
+# with fewer joints (UR5e, Arx5, VX300S: 6) fills the slots it has and leaves the rest at 0. The dataset's
 # meta/rtcn_collection.json records these counts, so a reader knows which slots are real.
-ARM_JOINTS: dict[str, int] = {"Panda": 7, "Sawyer": 7, "IIWA": 7, "Jaco": 7, "Kinova3": 7, "UR5e": 6}
+ARM_JOINTS: dict[str, int] = {
+    "Panda": 7,
+    "Sawyer": 7,
+    "IIWA": 7,
+    "Jaco": 7,
+    "Kinova3": 7,
+    "UR5e": 6,
+    "Arx5": 6,
+    "VX300S": 6,
+}
 
-# Each arm's own robosuite gripper; `rtcn collect --grippers mixed` gives every episode one of these at random,
-# so which gripper is seen stops telling which arm carries it.
+# Each arm's own gripper (robosuite's, or robosuite-models' for its arms). Arx5's UMIGripper takes one command
+# per finger: the simulator repeats rtcn's one gripper command to the gripper's size (rtcn.sim.env.ArmSim.step).
 OWN_GRIPPERS: dict[str, str] = {
     "Panda": "PandaGripper",
     "Sawyer": "RethinkGripper",
@@ -23,8 +36,37 @@ OWN_GRIPPERS: dict[str, str] = {
     "Jaco": "JacoThreeFingerGripper",
     "Kinova3": "Robotiq85Gripper",
     "UR5e": "Robotiq85Gripper",
+    "Arx5": "UMIGripper",
+    "VX300S": "AlohaGripper",
 }
-GRIPPERS: tuple[str, ...] = tuple(sorted(set(OWN_GRIPPERS.values())))
+# `rtcn collect --grippers mixed` gives every episode one of these at random, so which gripper is seen stops
+# telling which arm carries it: the six default arms' grippers, so that the episodes' draws stay those of
+# collections made before the other arms came.
+GRIPPERS: tuple[str, ...] = tuple(sorted({OWN_GRIPPERS[robot] for robot in DEFAULT_ROBOTS}))
+# Any gripper an arm can carry (ArmSim's `gripper`).
+ALL_GRIPPERS: tuple[str, ...] = tuple(sorted(set(OWN_GRIPPERS.values())))
+
+# Where an arm stands: robosuite's own table placement of the arm, shifted by this (world frame, m) so that it
+# reaches every corner of WORKSPACE gripper-down (benchmarks/workspace_reach.py); robosuite's arms: unshifted.
+BASE_OFFSETS: dict[str, tuple[float, float, float]] = {"Arx5": (0.4, 0.0, 0.25), "VX300S": (0.2, 0.0, 0.05)}
+# Home joint positions replacing the robot model's own, where that one does not hold the gripper down (rtcn holds
+# the home pose's orientation throughout).
+HOME_QPOS: dict[str, tuple[float, ...]] = {
+    "Arx5": (0.0327, 1.8192, 0.8825, -0.6341, 0.0, 0.0),
+    "VX300S": (0.0292, 0.0614, 0.4212, 0.0, 1.0884, 0.0),
+}
+# A gripper's home joint positions replacing its model's own, where that one lies outside the joints' range:
+# robosuite-models' UMIGripper starts its slide joints (range -0.045..0 m) at -1.57, and the joint limits would
+# fling its fingers back on the first step. Here: fully open.
+GRIPPER_HOME_QPOS: dict[str, tuple[float, ...]] = {"UMIGripper": (-0.045, -0.045)}
+# A gripper's grip site (the end-effector rtcn commands and records) moved to this position in its parent
+# body, where the model's own is not between the fingertips as robosuite's grippers' are: UMIGripper's sits on
+# its flange, 22 cm behind the tips of its long fingers, so at the box's floor the fingers would be in the table.
+GRIP_SITE_POS: dict[str, tuple[float, float, float]] = {"UMIGripper": (0.0, 0.0, -0.21)}
+# An arm's joint attributes replacing its model's: VX300S's (armature 5 kg m^2 at the waist and 1 at the wrist,
+# damping 20 and 18.5 N m s at shoulder and elbow) suit robosuite-models' joint position servos; under rtcn's OSC
+# they left it centimetres behind its path, at worst more than ten; with these it tracks as the six do.
+JOINT_DYNAMICS: dict[str, dict[str, float]] = {"VX300S": {"damping": 0.1, "armature": 0.01}}
 
 
 def robot_index(name: str) -> int:

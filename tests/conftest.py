@@ -38,6 +38,7 @@ from huggingface_hub.utils import filter_repo_objects  # noqa: E402
 from huggingface_hub.utils._paths import DEFAULT_IGNORE_PATTERNS  # noqa: E402
 
 from rtcn.collect import CollectConfig, collect_dataset  # noqa: E402
+from rtcn.robots import DEFAULT_ROBOTS, ROBOTS  # noqa: E402
 
 TINY_REPO_ID = "local/rtcn_tiny"
 TINY_FRAMES = 20
@@ -54,9 +55,18 @@ def collect_tiny(root: Path, repo_id: str = TINY_REPO_ID, **overrides) -> tuple[
 
 @pytest.fixture(scope="session")
 def tiny_dataset(tmp_path_factory) -> tuple[str, Path]:
-    """Every arm (rtcn.robots.ROBOTS, six) x 1 episode x 20 frames, 64 px, cameras front + side, randomized every
-    frame."""
+    """robosuite's six arms (rtcn.robots.DEFAULT_ROBOTS, the collector's default) x 1 episode x 20 frames, 64 px,
+    cameras front + side, randomized every frame."""
     return collect_tiny(tmp_path_factory.mktemp("tiny") / "dataset")
+
+
+@pytest.fixture(scope="session")
+def new_arms_dataset(tmp_path_factory) -> tuple[str, Path]:
+    """The arms after robosuite's six (robosuite-models' Arx5 and VX300S) x 1 episode x 10 frames, 48 px, cameras
+    front + side."""
+    robots = list(ROBOTS[len(DEFAULT_ROBOTS) :])
+    root = tmp_path_factory.mktemp("new_arms") / "dataset"
+    return collect_tiny(root, "local/rtcn_new_arms", robots=robots, frames=10, image_size=48)
 
 
 @pytest.fixture(scope="session")

@@ -11,15 +11,15 @@ from rtcn.data.episodes import load_episode
 from rtcn.data.features import ACTION, EEF_POS, EEF_QUAT, ROBOT_INDEX, STATE
 from rtcn.data.layout import read_collection
 from rtcn.data.validate import validate_dataset
-from rtcn.robots import ROBOTS, robot_from_task
+from rtcn.robots import DEFAULT_ROBOTS, robot_from_task
 from rtcn.workers import worker_count
 
 
 def test_tiny_dataset_loads_with_lerobot(tiny_dataset):
     repo_id, root = tiny_dataset
     ds = LeRobotDataset(repo_id, root=root)
-    assert ds.num_episodes == len(ROBOTS)
-    assert ds.num_frames == len(ROBOTS) * TINY_FRAMES
+    assert ds.num_episodes == len(DEFAULT_ROBOTS)
+    assert ds.num_frames == len(DEFAULT_ROBOTS) * TINY_FRAMES
     assert ds.fps == 20
     item = ds[0]
     for cam in ("front", "side"):
@@ -31,23 +31,23 @@ def test_tiny_dataset_loads_with_lerobot(tiny_dataset):
     for ep in range(ds.num_episodes):
         first = ds.meta.episodes[ep]["dataset_from_index"]
         frame = ds[first]
-        assert robot_from_task(frame["task"]) == ROBOTS[int(frame[ROBOT_INDEX])] == ROBOTS[ep]
+        assert robot_from_task(frame["task"]) == DEFAULT_ROBOTS[int(frame[ROBOT_INDEX])] == DEFAULT_ROBOTS[ep]
 
 
 def test_collection_meta_records_config_and_tracking(tiny_dataset):
     _, root = tiny_dataset
     meta = json.loads((root / "meta" / "rtcn_collection.json").read_text())
-    assert meta["robots"] == list(ROBOTS)
+    assert meta["robots"] == list(DEFAULT_ROBOTS)
     assert meta["controller"]["input_type"] == "absolute" and meta["controller"]["input_ref_frame"] == "world"
-    assert set(meta["tracking_error_cm"]) == set(ROBOTS)
+    assert set(meta["tracking_error_cm"]) == set(DEFAULT_ROBOTS)
     assert meta["arm_joints"] == {"Panda": 7, "Sawyer": 7, "IIWA": 7, "Jaco": 7, "Kinova3": 7, "UR5e": 6}
 
 
-@pytest.mark.parametrize("robot", ROBOTS)
+@pytest.mark.parametrize("robot", DEFAULT_ROBOTS)
 def test_state_fills_the_arm_joint_slots_and_pads_the_rest(tiny_dataset, robot):
     """One state shape for every arm: UR5e's 6 joints fill slots 0-5 and slot 6 stays 0; 7-joint arms fill all."""
     _, root = tiny_dataset
-    ep = load_episode(root, ROBOTS.index(robot))
+    ep = load_episode(root, DEFAULT_ROBOTS.index(robot))
     meta = json.loads((root / "meta" / "rtcn_collection.json").read_text())
     joints, n = ep.state[:, :7], meta["arm_joints"][robot]
     assert ep.state.shape == (TINY_FRAMES, 8)
@@ -56,11 +56,11 @@ def test_state_fills_the_arm_joint_slots_and_pads_the_rest(tiny_dataset, robot):
     assert np.all((ep.state[:, 7] >= 0) & (ep.state[:, 7] <= 1))
 
 
-@pytest.mark.parametrize("episode", range(len(ROBOTS)))
+@pytest.mark.parametrize("episode", range(len(DEFAULT_ROBOTS)))
 def test_episode_moves_and_tracks_its_absolute_commands(tiny_dataset, episode):
     _, root = tiny_dataset
     ep = load_episode(root, episode)
-    assert ep.robot == ROBOTS[episode]
+    assert ep.robot == DEFAULT_ROBOTS[episode]
     span = np.linalg.norm(ep.eef_pos.max(0) - ep.eef_pos.min(0))
     assert span > 0.02, f"{ep.robot} moved only {span * 100:.1f} cm"
     # Commands are absolute world-frame targets: they sit on the achieved path, within tracking error.
@@ -97,7 +97,7 @@ def test_two_workers_give_one_dataset_with_the_same_episodes(tmp_path, tiny_data
     par = [load_episode(root, i) for i in range(2)]
     assert [e.robot for e in par] == ["Panda", "IIWA"]
     # Per-episode seeds do not depend on the worker split: same actions as the single-process collection.
-    serial = load_episode(tiny_dataset[1], ROBOTS.index("IIWA"))
+    serial = load_episode(tiny_dataset[1], DEFAULT_ROBOTS.index("IIWA"))
     np.testing.assert_array_equal(par[1].action, serial.action)
 
 
@@ -145,7 +145,7 @@ def test_fps_sets_the_dataset_rate_and_the_path_timing(tiny_dataset, tmp_path):
     ds = LeRobotDataset(TINY_REPO_ID, root=root)
     assert ds.fps == 10 and ds.meta.features["observation.images.front"]["info"]["video.fps"] == 10
     np.testing.assert_allclose(np.asarray(ds.hf_dataset["timestamp"]), np.arange(10) / 10, atol=1e-6)
-    slow, fast = load_episode(root, 0), load_episode(tiny_dataset[1], ROBOTS.index("Panda"))
+    slow, fast = load_episode(root, 0), load_episode(tiny_dataset[1], DEFAULT_ROBOTS.index("Panda"))
     assert (slow.fps, fast.fps) == (10, 20)
     # Commanded and achieved (the simulator steps 1 / fps per frame) paths alike; within a segment's rounding
     # to whole frames, while frame-by-frame the two paths are centimetres apart.
@@ -159,7 +159,7 @@ def test_h264_collection_reads_back_like_the_default_codec(tmp_path, tiny_datase
     _, root = collect_tiny(tmp_path / "h264", robots=["Panda"], vcodec="h264")
     info = json.loads((root / "meta" / "info.json").read_text())
     assert {ft["info"]["video.codec"] for ft in info["features"].values() if ft["dtype"] == "video"} == {"h264"}
-    h264, av1 = load_episode(root, 0), load_episode(tiny_dataset[1], ROBOTS.index("Panda"))
+    h264, av1 = load_episode(root, 0), load_episode(tiny_dataset[1], DEFAULT_ROBOTS.index("Panda"))
     np.testing.assert_array_equal(h264.action, av1.action)
     # Two lossy codecs of the same rendered frames: close, not equal.
     assert np.abs(h264.images["front"].astype(float) - av1.images["front"]).mean() < 8

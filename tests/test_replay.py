@@ -23,31 +23,39 @@ MEAN_MARGIN, P95_MARGIN = 3.0, 2.0
 
 
 def documented_tracking_cm() -> dict[str, tuple[float, float]]:
-    """robot -> (mean, p95) tracking error in cm at its lead, from docs/RESULTS.md's "Controller lag" table,
-    the figures the leads in rtcn.sim.lead were measured with."""
-    section = RESULTS.read_text().split("<!-- BEGIN results Controller lag -->", 1)[1].split("<!-- END", 1)[0]
-    rows = [[c.strip() for c in line.strip("|").split("|")] for line in section.splitlines() if line.startswith("|")]
-    header, body = rows[0], rows[2:]
-    mean, p95 = header.index("mean (cm), lead tau"), header.index("p95 (cm), lead tau")
-    return {row[0]: (float(row[mean]), float(row[p95])) for row in body}
+    """robot -> (mean, p95) tracking error in cm at its lead, from docs/RESULTS.md's "Controller lag" tables
+    (every arm's, and those of arms measured on their own since, as the added ones), the figures the leads in
+    rtcn.sim.lead were measured with."""
+    documented = {}
+    for section in RESULTS.read_text().split("<!-- BEGIN results Controller lag")[1:]:
+        section = section.split("<!-- END", 1)[0]
+        rows = [[c.strip() for c in line.strip("|").split("|")] for line in section.splitlines() if line[:1] == "|"]
+        header, body = rows[0], rows[2:]
+        mean, p95 = header.index("mean (cm), lead tau"), header.index("p95 (cm), lead tau")
+        documented |= {row[0]: (float(row[mean]), float(row[p95])) for row in body}
+    return documented
 
 
-def test_replay_on_own_robot_tracks_as_results_md_documents(tiny_dataset, tmp_path):
+@pytest.mark.parametrize("dataset", ["tiny_dataset", "new_arms_dataset"])
+def test_replay_on_own_robot_tracks_as_results_md_documents(dataset, request, tmp_path):
     """Every arm replaying its own recorded path at its default lead tracks it as docs/RESULTS.md says it
     does, within the stated margins (the test once allowed 2 cm mean, five to twenty-five times the figures)."""
-    repo_id, root = tiny_dataset
+    repo_id, root = request.getfixturevalue(dataset)
     documented = documented_tracking_cm()
     index = read_index(root, repo_id)
-    assert set(index.robots) == set(documented) == set(CONTROLLER_LEAD_FRAMES)
-    summary = replay_episode(root, 0, "Panda", tmp_path, show_progress=False)
-    assert summary["source_robot"] == "Panda" and (tmp_path / "replay_ep000_Panda_on_Panda.mp4").stat().st_size > 0
-    measured = {"Panda": summary["tracking_error_cm"]}
+    assert set(documented) == set(CONTROLLER_LEAD_FRAMES) and set(index.robots) <= set(documented)
+    first = index.robots[0]
+    summary = replay_episode(root, 0, first, tmp_path, show_progress=False)
+    assert summary["source_robot"] == first
+    assert (tmp_path / f"replay_ep000_{first}_on_{first}.mp4").stat().st_size > 0
+    measured = {first: summary["tracking_error_cm"]}
     for episode, robot in enumerate(index.robots):
         if robot not in measured:
             ep = load_episode(root, episode, repo_id=repo_id)
             result = replay_trajectory(robot, ep.eef_pos, ep.action[:, 3], [], index.image_size, fps=ep.fps)
             measured[robot] = error_stats_cm(result.achieved, ep.eef_pos)
-    for robot, (mean, p95) in documented.items():
+    for robot in index.robots:
+        mean, p95 = documented[robot]
         got = measured[robot]
         assert got["mean"] <= MEAN_MARGIN * mean and got["p95"] <= P95_MARGIN * p95, (robot, got, (mean, p95))
 

@@ -18,7 +18,7 @@ from rtcn.data.episodes import load_episode
 from rtcn.errors import RtcnError
 from rtcn.metrics import error_stats_cm
 from rtcn.policies.tcn.inference import load_tcn
-from rtcn.robots import ROBOTS
+from rtcn.robots import DEFAULT_ROBOTS
 from rtcn.runs.best_checkpoint import select_best_checkpoint, write_scores
 from rtcn.runs.checkpoint import BEST, LAST_STEP, held_out_episodes, load_checkpoint, resolve_checkpoint
 from rtcn.runs.train import SEED_TCN_WEIGHT, run_training, train_command
@@ -59,7 +59,7 @@ def test_trains_on_four_robots_and_checkpoint_predicts(tiny_dataset, tmp_path):
     checkpoint, runner = load_checkpoint(out)  # the run folder: its last checkpoint
     assert checkpoint.run_dir == out and checkpoint.train_log == out / "train.log"
     assert runner.cameras == ["front", "side"]
-    for index, robot in enumerate(ROBOTS):
+    for index, robot in enumerate(DEFAULT_ROBOTS):
         episode = load_episode(root, index, repo_id)
         assert episode.robot == robot
         predicted = runner.predict_eef(episode.images)

@@ -20,7 +20,7 @@ from rtcn.cli.eval import WORKERS_HELP
 from rtcn.cli.flags import OUT_HELP, add_command, add_dataset_flags, add_lead_flag
 from rtcn.configs.eval import CrossRobotEvalConfig
 from rtcn.errors import RtcnError
-from rtcn.robots import ROBOTS, check_robots
+from rtcn.robots import DEFAULT_ROBOTS, check_robots
 
 COMPARISON_FILE = "comparison.md"
 
@@ -54,7 +54,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         default=None,
         help="source episodes for every run (default: each one's held-out)",
     )
-    p.add_argument("--targets", nargs="+", default=list(ROBOTS), metavar="ROBOT", help="target robots that imitate")
+    p.add_argument(
+        "--targets", nargs="+", default=list(DEFAULT_ROBOTS), metavar="ROBOT", help="target robots that imitate"
+    )
     p.add_argument("--device", default="cpu", help="torch device for the policies")
     p.add_argument("--workers", type=int, default=None, metavar="N", help=f"every run's eval: {WORKERS_HELP}")
     add_lead_flag(p)

@@ -20,7 +20,7 @@ from rtcn.errors import RtcnError, check_positive
 from rtcn.eval.report import markdown_table
 from rtcn.output_dir import replacing
 from rtcn.pretrained import DEFAULT_POLICY
-from rtcn.robots import ROBOTS, check_robots
+from rtcn.robots import DEFAULT_ROBOTS, ROBOTS, check_robots
 from rtcn.runs.train_log import Curves, read_train_log
 
 if TYPE_CHECKING:
@@ -30,7 +30,7 @@ if TYPE_CHECKING:
 @dataclass
 class DemoConfig:
     out: Path = Path("outputs/demo")
-    robots: list[str] = field(default_factory=lambda: list(ROBOTS))  # the first one's episode 0 is replayed
+    robots: list[str] = field(default_factory=lambda: list(DEFAULT_ROBOTS))  # the first one's episode 0 is replayed
     episodes: int = 2  # per robot
     frames: int = 25
     image_size: int = 128  # as the shipped policy's training data (it resizes to its own 64 px)

@@ -8,7 +8,7 @@ from typing import Any
 
 from rtcn.data.layout import UNFINISHED_PATH, is_dataset
 from rtcn.errors import RtcnError, check_choice, check_positive
-from rtcn.robots import ROBOTS
+from rtcn.robots import DEFAULT_ROBOTS, ROBOTS
 from rtcn.sim.cameras import CAMERAS
 from rtcn.sim.settings import DEFAULT_KP, DEFAULT_PARTS, ROBOT_APPEARANCES, RandomizeSchedule, check_parts
 from rtcn.sim.trajectory import MotionConfig
@@ -30,7 +30,7 @@ class CollectConfig:
 
     root: Path
     repo_id: str
-    robots: list[str] = field(default_factory=lambda: list(ROBOTS))
+    robots: list[str] = field(default_factory=lambda: list(DEFAULT_ROBOTS))  # robosuite's six
     episodes: int = 20  # per robot
     frames: int = 120
     cameras: list[str] = field(default_factory=lambda: ["front", "side"])

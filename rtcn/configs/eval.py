@@ -3,7 +3,7 @@
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from rtcn.robots import ROBOTS
+from rtcn.robots import DEFAULT_ROBOTS
 
 
 @dataclass
@@ -15,7 +15,7 @@ class CrossRobotEvalConfig:
     # Source episodes; default: those the policy did not train on (all, if it trained on every one).
     episodes: list[int] | None = None
     sources: list[str] | None = None  # source robots; default: every robot in the chosen episodes
-    targets: list[str] = field(default_factory=lambda: list(ROBOTS))
+    targets: list[str] = field(default_factory=lambda: list(DEFAULT_ROBOTS))  # robosuite's six
     baseline_policy: str | None = None  # supervised-only checkpoint (tcn_weight=0), local or Hub
     holdout_robot: str | None = None  # leave-one-robot-out: this robot is the only source
     # Low-pass cutoff (Hz) of the predicted path handed to robot B; 0 hands over the raw per-frame path.

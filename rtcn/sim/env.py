@@ -16,6 +16,7 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 import robosuite  # noqa: E402
 import robosuite.macros  # noqa: E402
+import robosuite_models  # noqa: E402, F401  (registers its arms and grippers, Arx5 and VX300S among them, with robosuite)
 from robosuite.controllers import load_composite_controller_config  # noqa: E402
 from robosuite.environments.manipulation.manipulation_env import ManipulationEnv  # noqa: E402
 from robosuite.models.arenas import TableArena  # noqa: E402
@@ -26,7 +27,17 @@ from scipy.spatial.transform import Rotation  # noqa: E402
 from rtcn.data.features import N_ARM_JOINTS  # noqa: E402
 from rtcn.errors import RtcnError, check_choice, check_positive  # noqa: E402
 from rtcn.geometry import mujoco_camera  # noqa: E402
-from rtcn.robots import ARM_JOINTS, GRIPPERS, OWN_GRIPPERS, ROBOTS  # noqa: E402
+from rtcn.robots import (  # noqa: E402
+    ALL_GRIPPERS,
+    ARM_JOINTS,
+    BASE_OFFSETS,
+    GRIP_SITE_POS,
+    GRIPPER_HOME_QPOS,
+    HOME_QPOS,
+    JOINT_DYNAMICS,
+    OWN_GRIPPERS,
+    ROBOTS,
+)
 from rtcn.sim.cameras import CAMERAS, camera_pose  # noqa: E402
 from rtcn.sim.embodiment import scale_links  # noqa: E402
 from rtcn.sim.settings import DEFAULT_KP, ROBOT_APPEARANCES  # noqa: E402
@@ -58,7 +69,7 @@ class RtcnTable(ManipulationEnv):
     def _load_model(self) -> None:
         super()._load_model()
         robot_model = self.robots[0].robot_model
-        robot_model.set_base_xpos(robot_model.base_xpos_offset["table"](self.table_full_size[0]))
+        robot_model.set_base_xpos(table_base_xpos(self.robots[0].name, robot_model, self.table_full_size[0]))
         if self.link_scales is not None:
             self.link_scales_used = scale_links(robot_model, self.link_scales)
         exclude_base_contacts(robot_model)
@@ -89,6 +100,35 @@ class RtcnTable(ManipulationEnv):
 
     def _check_success(self) -> bool:
         return False
+
+    def _load_robots(self) -> None:
+        """robosuite's robots, then rtcn.robots' fixes to the models, where they have an entry: the arm's joints'
+        JOINT_DYNAMICS and the gripper's grip site moved to GRIP_SITE_POS."""
+        super()._load_robots()
+        robot = self.robots[0]
+        for joint in robot.robot_model.worldbody.iter("joint"):
+            if joint.get("name", "").startswith(robot.robot_model.naming_prefix):
+                for attribute, value in JOINT_DYNAMICS.get(robot.name, {}).items():
+                    joint.set(attribute, str(value))
+        gripper = robot.gripper["right"]
+        if type(gripper).__name__ in GRIP_SITE_POS:
+            site = gripper.worldbody.find(f".//site[@name='{gripper.important_sites['grip_site']}']")
+            site.set("pos", " ".join(str(x) for x in GRIP_SITE_POS[type(gripper).__name__]))
+
+    def _reset_internal(self) -> None:
+        """robosuite's reset, the gripper then put at its rtcn.robots.GRIPPER_HOME_QPOS where it has one."""
+        super()._reset_internal()
+        gripper = self.robots[0].gripper["right"]
+        if type(gripper).__name__ in GRIPPER_HOME_QPOS:
+            self.sim.data.qpos[self.robots[0]._ref_gripper_joint_pos_indexes["right"]] = GRIPPER_HOME_QPOS[
+                type(gripper).__name__
+            ]
+
+
+def table_base_xpos(robot: str, robot_model, table_length: float) -> np.ndarray:
+    """Where `robot` stands: robosuite's table placement of its model, shifted by rtcn.robots.BASE_OFFSETS
+    (robosuite-models' arms stand too far back to reach rtcn's workspace box)."""
+    return np.add(robot_model.base_xpos_offset["table"](table_length), BASE_OFFSETS.get(robot, (0.0, 0.0, 0.0)))
 
 
 def exclude_base_contacts(robot_model) -> None:
@@ -132,7 +172,8 @@ class ArmSim:
     """One robosuite arm under absolute world-frame OSC_POSE, rendering the given cameras each step.
 
     `appearance="silhouette"` draws the arm as its segmentation mask in one flat colour (ROBOT_APPEARANCES);
-    `gripper` puts another of rtcn.robots.GRIPPERS on the arm (None: its own), as `collect --grippers mixed` does.
+    `gripper` puts another gripper of rtcn.robots.ALL_GRIPPERS on the arm (None: its own), as `collect --grippers
+    mixed` does.
     `reflections=False` turns off MuJoCo's planar reflections, which draw the scene a second time mirrored:
     a quarter to 40% of a render on the software renderer, for about 2% of the pixels (docs/RESULTS.md,
     "Render cost: planar reflections"). `link_scales` rescales every link of the arm (rtcn.sim.embodiment), as
@@ -154,7 +195,7 @@ class ArmSim:
     ):
         check_choice("robot", robot, ROBOTS)
         check_choice("robot appearance", appearance, ROBOT_APPEARANCES)
-        self.gripper = OWN_GRIPPERS[robot] if gripper is None else check_choice("gripper", gripper, GRIPPERS)
+        self.gripper = OWN_GRIPPERS[robot] if gripper is None else check_choice("gripper", gripper, ALL_GRIPPERS)
         for cam in cameras:
             check_choice("camera", cam, list(CAMERAS))
         check_positive("image size", image_size)
@@ -185,8 +226,10 @@ class ArmSim:
             initialization_noise=None,
             link_scales=link_scales,
         )
-        self._obs = self.env.reset()
         self._arm = self.env.robots[0]
+        if robot in HOME_QPOS:
+            self._arm.init_qpos = np.array(HOME_QPOS[robot])  # the arm's model's own home does not hold it down
+        self._obs = self.env.reset()
         self._eef_site = self.env.sim.model.site_name2id(self._arm.gripper["right"].important_sites["grip_site"])
         self._arm_qpos_idx = np.asarray(self._arm._ref_joint_pos_indexes)
         if len(self._arm_qpos_idx) != ARM_JOINTS[robot]:
@@ -198,6 +241,8 @@ class ArmSim:
         ids = [model.joint_name2id(j) for j in grip_joints]
         self._grip_qpos_idx = np.asarray([model.jnt_qposadr[i] for i in ids])
         self._grip_range = model.jnt_range[ids].astype(np.float64)
+        # How many gripper commands robosuite takes: rtcn's one command is repeated to that (UMIGripper: 2).
+        self._grip_dof = self._arm.gripper["right"].dof
         self.hold_rotvec = self._current_rotvec()
         self._robot_geoms = robot_geom_mask(model._model) if appearance == "silhouette" else None
         if self.render and not reflections:
@@ -216,7 +261,9 @@ class ArmSim:
 
     def step(self, target_pos: np.ndarray, gripper: float) -> Frame:
         """Command an absolute world-frame eef position (m) and gripper in [-1 open, 1 closed]."""
-        action = np.concatenate([np.asarray(target_pos, dtype=np.float64), self.hold_rotvec, [gripper]])
+        action = np.concatenate(
+            [np.asarray(target_pos, dtype=np.float64), self.hold_rotvec, [gripper] * self._grip_dof]
+        )
         self._make_current()
         self._obs, _, _, _ = self.env.step(action)
         return self.frame()

@@ -23,6 +23,9 @@ CONTROLLER_LEAD_FRAMES: dict[str, float] = {
     "Jaco": 0.60,
     "Kinova3": 0.61,
     "UR5e": 0.58,
+    # python benchmarks/controller_lag.py --paths 3 --frames 400 --fps 20 --robots Arx5 VX300S
+    "Arx5": 0.63,
+    "VX300S": 1.47,
 }
 LEAD_FPS = 20  # the control rate the leads were measured at
 # How many of the last targets the live extrapolation fits its line to (`extrapolate`, in the rtcn_imitation
