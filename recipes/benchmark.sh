@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Accuracy benchmark: collect every arm (6) x 20 episodes x 60 frames (2 cameras, 128 px, randomized every frame), train
+# Accuracy benchmark: collect robosuite's six arms (the collector's default) x 20 episodes x 60 frames (2 cameras, 128 px, randomized every frame), train
 # the default (regression only), single-view TCN and multi-view TCN on the training episodes (plus the default
 # without one arm), evaluate all on the held-out episodes and leave-one-robot-out, and write the comparison
 # table and wall times to docs/RESULTS.md. Sized for one session on 2 CPU cores: the training runs are the

@@ -25,7 +25,7 @@ CONTROLLER_LEAD_FRAMES: dict[str, float] = {
     "UR5e": 0.58,
     # python benchmarks/controller_lag.py --paths 3 --frames 400 --fps 20 --robots Arx5 VX300S
     "Arx5": 0.63,
-    "VX300S": 1.47,
+    "VX300S": 0.63,
 }
 LEAD_FPS = 20  # the control rate the leads were measured at
 # How many of the last targets the live extrapolation fits its line to (`extrapolate`, in the rtcn_imitation
