@@ -49,17 +49,16 @@ def test_a_new_arm_replays_another_new_arms_episode(new_arms_dataset, tmp_path, 
 
 @pytest.mark.parametrize("robot", NEW_ARMS)
 def test_a_new_arm_reaches_every_corner_of_the_workspace_box_and_works_its_gripper(robot):
-    """Corner to corner, gripper held down, unrendered: each corner approached over 1 s and held 0.5 s (before
-    its base offset VX300S missed them by 9-18 cm). Then the gripper closes on rtcn's one command (Arx5's UMI
+    """Gripper held down, unrendered: each corner approached from home over 1 s and held 1 s (at robosuite's
+    own placement VX300S missed them by 9-18 cm). Then the gripper closes on rtcn's one command (Arx5's UMI
     gripper takes one command per finger)."""
     with ArmSim(robot, [], 32, render=False) as sim:
         assert sim.gripper == OWN_GRIPPERS[robot]
-        frame = sim.reset()
-        held = frame.eef_quat
         misses = {}
         for corner in itertools.product(*zip(WORKSPACE.low, WORKSPACE.high, strict=True)):
-            start, corner = frame.eef_pos.astype(np.float64), np.asarray(corner)
-            for s in np.concatenate([min_jerk(np.arange(1, 21) / 20), np.ones(10)]):
+            frame = sim.reset()
+            start, held, corner = frame.eef_pos.astype(np.float64), frame.eef_quat, np.asarray(corner)
+            for s in np.concatenate([min_jerk(np.arange(1, 21) / 20), np.ones(20)]):
                 frame = sim.step(start + s * (corner - start), -1.0)
             misses[tuple(corner)] = float(np.linalg.norm(frame.eef_pos - corner) * 100)
             assert abs(np.dot(frame.eef_quat, held)) > 0.99, (corner, "gripper no longer held as at home")

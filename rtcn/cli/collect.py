@@ -8,7 +8,7 @@ from pathlib import Path
 
 from rtcn.cli.flags import add_command, add_config_flags, config_from_args
 from rtcn.configs.collect import CollectConfig
-from rtcn.robots import DEFAULT_ROBOTS, ROBOTS
+from rtcn.robots import ROBOTS
 from rtcn.sim.cameras import CAMERAS
 from rtcn.sim.settings import PARTS, ROBOT_APPEARANCES
 from rtcn.workers import AUTO_WORKERS
@@ -26,7 +26,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         p,
         CollectConfig,
         {
-            "robots": f"arms to record, of {', '.join(ROBOTS)} (default: robosuite's six, {', '.join(DEFAULT_ROBOTS)})",
+            "robots": f"arms to record, of {', '.join(ROBOTS)} (Arx5 and VX300S: robosuite-models' arms)",
             "episodes": "episodes per robot",
             "frames": "frames (control steps) per episode",
             "root": "new, empty folder for the dataset",

@@ -43,7 +43,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "out": f"{OUT_HELP} for metrics.json and the report",
             "episodes": "source episode indices; unset: those the policy did not train on (all, if it trained on every one)",
             "sources": f"source robots to watch, of {', '.join(ROBOTS)}; unset: all",
-            "targets": f"target robots that imitate, of {', '.join(ROBOTS)} (default: robosuite's six)",
+            "targets": f"target robots that imitate, of {', '.join(ROBOTS)}",
             "baseline_policy": f"supervised-only tcn checkpoint (tcn_weight=0) to compare against: {CHECKPOINT_HELP}",
             "holdout_robot": "leave-one-robot-out: evaluate only this robot as the source and report it as its own table",
             "smoothing_hz": "low-pass cutoff (Hz) of the predicted path before robot B replays it; 0: the raw "
