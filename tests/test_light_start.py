@@ -10,7 +10,7 @@ import sys
 from rtcn.cli.main import build_parser
 from rtcn.data import layout
 
-HEAVY = ("torch", "lerobot", "robosuite", "mujoco", "av", "scipy")
+HEAVY = ("torch", "lerobot", "robosuite", "robosuite_models", "mujoco", "av", "scipy")
 
 # Each argv runs through `rtcn.cli.main.main` in this child; after each, the heavy packages loaded so far.
 CHILD = """
