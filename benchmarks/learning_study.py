@@ -846,12 +846,15 @@ def main() -> None:
     )
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument(
+        "--threads", type=int, default=2, help="torch threads (1 suffers less from other processes on the cores)"
+    )
+    parser.add_argument(
         "--rewrite", action="store_true", help="write the stage's section and figure again from the saved results"
     )
     parser.add_argument("--results-dir", type=Path, default=Path("outputs/learning_study"))
     parser.add_argument("--doc", type=Path, default=DOC, help="Markdown file whose stage section is rewritten")
     args = parser.parse_args()
-    torch.set_num_threads(min(2, os.cpu_count() or 1))
+    torch.set_num_threads(min(args.threads, os.cpu_count() or 1))
     variants = STAGES[args.stage]
     names = [v.name for v in variants]
     for name in args.only or []:

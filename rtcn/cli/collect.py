@@ -26,7 +26,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         p,
         CollectConfig,
         {
-            "robots": f"arms to record: {', '.join(ROBOTS)}",
+            "robots": f"arms to record, of {', '.join(ROBOTS)} (Arx5 and VX300S: robosuite-models' arms)",
             "episodes": "episodes per robot",
             "frames": "frames (control steps) per episode",
             "root": "new, empty folder for the dataset",
