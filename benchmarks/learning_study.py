@@ -431,7 +431,7 @@ def load_study_data(root: Path, cache: Path, exclude: list[int] = ()) -> StudyDa
         arrays = dict(np.load(cache))
     else:
         parts: dict[str, list[np.ndarray]] = {}
-        reader = EpisodeReader(root)
+        reader = EpisodeReader(index)
         for ep in tqdm(episodes, desc="decode episodes", unit="ep"):
             episode = reader.read(ep)
             for cam, frames in episode.images.items():

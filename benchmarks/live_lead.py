@@ -78,7 +78,7 @@ def main() -> None:
     args = parser.parse_args()
     index = read_index(args.root, None)
     runner = load_tcn(args.policy)
-    reader = EpisodeReader(index.root, index.repo_id)
+    reader = EpisodeReader(index)
     gripper = float(runner.policy.config.held_gripper)
     episodes = args.episodes or list(range(len(index.robots)))
     offline_label = f"offline, as `rtcn eval`: the whole predicted path smoothed at {SMOOTHING_HZ:g} Hz, led tau"

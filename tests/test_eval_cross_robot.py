@@ -300,6 +300,45 @@ def test_holdout_robot_gets_its_own_table(tiny_dataset, checkpoint, tmp_path):
     assert "## Leave-one-robot-out: Jaco as the source" in report and "not a true leave-one-robot-out" in report
 
 
+def test_one_eval_opens_the_dataset_and_reads_the_checkpoint_once(tiny_dataset, checkpoint, tmp_path, monkeypatch):
+    """One `run_eval` checks the dataset's files once (`check_readable`, which every `locate_dataset` runs), loads
+    LeRobot's metadata once for the index and once inside the episode reader's LeRobotDataset, reads
+    meta/stats.json once (the checkpoint trained on this dataset: its split comes from those stats), and
+    resolves, loads and reads the train_config of its checkpoint once: every step shares the handle
+    (`read_index`'s DatasetIndex) and the Checkpoint. Counted by wrapping the real functions, which still run."""
+    import lerobot.datasets.io_utils as io_utils
+    from lerobot.datasets import LeRobotDatasetMetadata
+
+    import rtcn.data.locate as locate
+    import rtcn.runs.checkpoint as runs_checkpoint
+
+    calls: dict[str, int] = {}
+
+    def counted(name: str, real, counts=lambda *args, **kwargs: True):
+        def wrapper(*args, **kwargs):
+            calls[name] = calls.get(name, 0) + bool(counts(*args, **kwargs))
+            return real(*args, **kwargs)
+
+        return wrapper
+
+    monkeypatch.setattr(locate, "check_readable", counted("check_readable", locate.check_readable))
+    monkeypatch.setattr(LeRobotDatasetMetadata, "__init__", counted("metadata", LeRobotDatasetMetadata.__init__))
+    monkeypatch.setattr(io_utils, "load_stats", counted("stats", io_utils.load_stats))
+    for name in ("resolve_checkpoint", "load_tcn"):
+        monkeypatch.setattr(runs_checkpoint, name, counted(name, getattr(runs_checkpoint, name)))
+    is_train_config = lambda path, *_: path.name == "train_config.json"  # noqa: E731
+    monkeypatch.setattr(
+        runs_checkpoint, "read_json", counted("train_config", runs_checkpoint.read_json, is_train_config)
+    )
+    repo_id, root = tiny_dataset
+    cfg = CrossRobotEvalConfig(
+        policy=str(checkpoint), root=root, repo_id=repo_id, out=tmp_path, episodes=[0], targets=["Panda"], workers=1
+    )
+    run_eval(cfg)
+    once = {"check_readable": 1, "stats": 1, "resolve_checkpoint": 1, "load_tcn": 1, "train_config": 1}
+    assert calls == once | {"metadata": 2}
+
+
 # --- bad input ------------------------------------------------------------------------------------
 
 

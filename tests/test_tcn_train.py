@@ -20,7 +20,14 @@ from rtcn.metrics import error_stats_cm
 from rtcn.policies.tcn.inference import load_tcn
 from rtcn.robots import ROBOTS
 from rtcn.runs.best_checkpoint import select_best_checkpoint, write_scores
-from rtcn.runs.checkpoint import BEST, LAST_STEP, held_out_episodes, load_checkpoint, resolve_checkpoint
+from rtcn.runs.checkpoint import (
+    BEST,
+    LAST_STEP,
+    held_out_episodes,
+    load_checkpoint,
+    resolve_checkpoint,
+    training_dataset,
+)
 from rtcn.runs.train import SEED_TCN_WEIGHT, run_training, train_command
 
 REPO = Path(__file__).resolve().parent.parent
@@ -119,7 +126,7 @@ def test_held_out_loss_and_best_checkpoint(two_episode_dataset, tmp_path, capsys
     assert "step 2: eval_loss=" in log and "step 4: eval_loss=" in log
 
     train_config = json.loads((out / "checkpoints" / "last" / "pretrained_model" / "train_config.json").read_text())
-    assert held_out_episodes(train_config) == [1]
+    assert held_out_episodes(train_config, training_dataset(train_config)) == [1]
     best, scores = select_best_checkpoint(out)
     assert [s.step for s in scores] == [2, 4]
     # Scored on the held-out episode 1, not on the trained episode 0.
@@ -236,6 +243,6 @@ def test_rtcn_train_end_to_end_logs_the_exact_command_it_ran(two_episode_dataset
         str(root),
         0.1,
     )
-    assert held_out_episodes(ran) == [1]  # 0.1 of Panda's two episodes: the last one
+    assert held_out_episodes(ran, training_dataset(ran)) == [1]  # 0.1 of Panda's two episodes: the last one
     assert [p.name for p in sorted((out / "checkpoints").iterdir())] == ["000001", "000002", "last"]
     assert load_tcn(out / "checkpoints" / "last" / "pretrained_model").policy.config.tcn_weight == 0

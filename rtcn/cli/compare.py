@@ -67,10 +67,12 @@ def handle_compare(args: argparse.Namespace) -> None:
     if not plans:
         raise RtcnError("nothing to compare: pass --policy NAME=CKPT and/or --loo ROBOT=NAME=CKPT")
     check_robots([*args.targets, *(robot for _, _, robot in plans if robot is not None)])  # before any slow run
+    from rtcn.data.index import read_index
     from rtcn.eval.compare import comparison_table
     from rtcn.eval.cross_robot import run_eval
     from rtcn.eval.floor_cache import FLOOR_CACHE_FILE, FloorCache
 
+    dataset = read_index(args.root, args.repo_id)  # opened once, for every run
     floors = FloorCache(args.out / FLOOR_CACHE_FILE)
     runs, lines = {}, []
     for name, ckpt, holdout in plans:
@@ -89,7 +91,7 @@ def handle_compare(args: argparse.Namespace) -> None:
             device=args.device,
             workers=args.workers,
         )
-        runs[label] = run_eval(cfg, floors)
+        runs[label] = run_eval(cfg, floors, dataset)
         floors.save()  # after every run, so an interrupted compare keeps the floors it replayed
         lines.append(f"- {label}: `{run_dir}/report.md` ({time.monotonic() - start:.0f} s)")
     lines.append(

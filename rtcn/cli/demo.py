@@ -50,17 +50,16 @@ def contact_sheet(root: Path, out: Path, frames_per_robot: int = 4) -> Path:
 
     from rtcn.data.episodes import EpisodeReader
     from rtcn.data.features import EEF_PIXEL, camera_label_key
-    from rtcn.data.index import read_index
     from rtcn.video import mark_pixel
 
     def view(ep, cam: str, t: int) -> np.ndarray:
         pixel = ep.camera_labels.get(camera_label_key(cam, EEF_PIXEL))
         return ep.images[cam][t] if pixel is None else mark_pixel(ep.images[cam][t], pixel[t])
 
+    reader = EpisodeReader.open(root)
     firsts: dict[str, int] = {}
-    for ep, robot in enumerate(read_index(root).robots):
+    for ep, robot in enumerate(reader.index.robots):
         firsts.setdefault(robot, ep)
-    reader = EpisodeReader(root)
     rows = []
     for robot in ROBOTS:
         if robot not in firsts:
@@ -133,7 +132,8 @@ def run_demo(config: DemoConfig) -> Path:
         print(
             f"[4/5] cross-robot eval of the shipped policy on each arm's first new episode, {' and '.join(config.targets)} imitating"
         )
-        firsts = sorted({robot: ep for ep, robot in reversed(list(enumerate(read_index(root).robots)))}.values())
+        dataset = read_index(root)
+        firsts = sorted({robot: ep for ep, robot in reversed(list(enumerate(dataset.robots)))}.values())
         shipped = run_eval(
             CrossRobotEvalConfig(
                 policy=str(DEFAULT_POLICY),
@@ -142,7 +142,8 @@ def run_demo(config: DemoConfig) -> Path:
                 episodes=firsts,
                 targets=config.targets,
                 workers=config.workers,
-            )
+            ),
+            dataset=dataset,
         )
         print("[5/5] writing the report")
         write_report(config, out, root, replay, shipped, read_train_log(run_dir / LOG_FILE, log_freq))

@@ -2,14 +2,18 @@
 
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from rtcn.data.features import ACTION, CAMERA_KEY_PREFIX, EEF_POS, IMAGE_KEY_PREFIX, STATE, camera_from_key
-from rtcn.data.index import check_episode, episode_robots, require_features
+from rtcn.data.index import DatasetIndex, check_episode, index_of, require_features
 from rtcn.data.locate import locate_dataset
 from rtcn.data.validate import episode_video_problems
 from rtcn.errors import DamagedFileError
+
+if TYPE_CHECKING:
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
 
 @dataclass
@@ -34,18 +38,28 @@ class Episode:
 
 
 class EpisodeReader:
-    """Reads episodes of one dataset, loading LeRobot's metadata and parquet files once: each load costs
-    about as long as decoding a 60-frame episode's videos, and an eval or a live rollout reads many episodes."""
+    """Reads episodes of one opened dataset (`index`), loading LeRobot's metadata and parquet files once: each
+    load costs about as long as decoding a 60-frame episode's videos, and an eval or a live rollout reads many
+    episodes. `dataset`: LeRobot's dataset at the index's root, when the caller has it (`open`)."""
 
-    def __init__(self, root: Path | None, repo_id: str | None = None):
+    def __init__(self, index: DatasetIndex, dataset: "LeRobotDataset | None" = None):
+        from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+        self.index = index
+        self.dataset = dataset if dataset is not None else LeRobotDataset(index.repo_id, root=index.root)
+        require_features(index.root, self.dataset.meta.features, (EEF_POS, ACTION, STATE))
+        self._image_keys = [k for k in self.dataset.meta.features if k.startswith(IMAGE_KEY_PREFIX)]
+        self._camera_label_keys = [k for k in self.dataset.meta.features if k.startswith(CAMERA_KEY_PREFIX)]
+
+    @classmethod
+    def open(cls, root: Path | None, repo_id: str | None = None) -> "EpisodeReader":
+        """Open the dataset at `root` or `repo_id` (`locate_dataset`) for a command that reads only its episodes,
+        its index taken from the metadata LeRobot loads for the frames: one metadata load, not two."""
         from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
         repo_id, root = locate_dataset(root, repo_id)
-        self.dataset = LeRobotDataset(repo_id, root=root)
-        require_features(root, self.dataset.meta.features, (EEF_POS, ACTION, STATE))
-        self._robots = episode_robots(self.dataset.meta)
-        self._image_keys = [k for k in self.dataset.meta.features if k.startswith(IMAGE_KEY_PREFIX)]
-        self._camera_label_keys = [k for k in self.dataset.meta.features if k.startswith(CAMERA_KEY_PREFIX)]
+        dataset = LeRobotDataset(repo_id, root=root)
+        return cls(index_of(dataset.meta, root), dataset)
 
     def read(self, episode_index: int) -> Episode:
         """Decode every frame of one episode (all cameras) into memory."""
@@ -64,7 +78,7 @@ class EpisodeReader:
         }
         return Episode(
             index=episode_index,
-            robot=self._robots[episode_index],
+            robot=self.index.robots[episode_index],
             images=images,
             eef_pos=np.stack([it[EEF_POS].numpy() for it in items]),
             action=np.stack([it[ACTION].numpy() for it in items]),
@@ -94,4 +108,4 @@ class EpisodeReader:
 
 def load_episode(root: Path | None, episode_index: int, repo_id: str | None = None) -> Episode:
     """Decode every frame of one episode (all cameras) into memory; an `EpisodeReader` for several."""
-    return EpisodeReader(root, repo_id).read(episode_index)
+    return EpisodeReader.open(root, repo_id).read(episode_index)

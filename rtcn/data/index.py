@@ -1,10 +1,13 @@
 """What an rtcn dataset holds, per episode, read from its metadata only (no video decoding): instant.
 
-`episode_robots` is the one way the robot of each episode is read (from its task string, see
-`rtcn.robots.robot_task`); the card, the eval, the env and the demo all go through it.
+`read_index` opens a dataset once per command: it locates it and checks its files (`locate_dataset`), then
+reads its index, the handle every later step of the command shares (`DatasetIndex`). `episode_robots` is
+the one way the robot of each episode is read (from its task string, see `rtcn.robots.robot_task`); the
+card, the eval, the env and the demo all go through it.
 """
 
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -20,6 +23,11 @@ REQUIRED_FEATURES = (EEF_POS, STATE)
 
 @dataclass(frozen=True)
 class DatasetIndex:
+    """The handle on an opened dataset: located and checked readable once (`read_index`), so the eval, its
+    workers, the env, the episode reader and the checkpoint's training-split check take it instead of opening
+    the dataset again (a LeRobot metadata load is seconds, the check a fraction of one). Picklable: an eval's
+    worker processes get it in their plan."""
+
     root: Path
     repo_id: str
     fps: int
@@ -35,6 +43,14 @@ class DatasetIndex:
         for ep in episodes:
             check_episode(ep, len(self.robots))
         return episodes
+
+    @cached_property
+    def stats(self) -> dict[str, dict[str, Any]]:
+        """The dataset's meta/stats.json (LeRobot's per-feature stats over every frame), read once, by the
+        function LeRobotDatasetMetadata reads it with."""
+        from lerobot.datasets.io_utils import load_stats
+
+        return load_stats(self.root)
 
 
 def check_episode(index: int, total: int) -> int:
@@ -61,10 +77,8 @@ def require_features(root: Path, features: dict, required: tuple[str, ...] = REQ
     return cameras
 
 
-def read_index(root: Path | None, repo_id: str | None = None) -> DatasetIndex:
-    """Index of the rtcn dataset at `root` or `repo_id` (see `locate_dataset`); raises when it lacks rtcn's features."""
-    repo_id, root = locate_dataset(root, repo_id)
-    meta = LeRobotDatasetMetadata(repo_id, root=root)
+def index_of(meta: LeRobotDatasetMetadata, root: Path) -> DatasetIndex:
+    """Index of the located dataset at `root` from LeRobot's metadata of it; raises when it lacks rtcn's features."""
     cameras = require_features(root, meta.features)
     return DatasetIndex(
         root=root,
@@ -77,9 +91,7 @@ def read_index(root: Path | None, repo_id: str | None = None) -> DatasetIndex:
     )
 
 
-def read_stats(index: DatasetIndex) -> dict[str, dict[str, Any]]:
-    """The dataset's meta/stats.json (LeRobot's per-feature stats over every frame), read by the function
-    LeRobotDatasetMetadata reads it with (without loading the rest of the metadata again: a second a time)."""
-    from lerobot.datasets.io_utils import load_stats
-
-    return load_stats(index.root)
+def read_index(root: Path | None, repo_id: str | None = None) -> DatasetIndex:
+    """Open the rtcn dataset at `root` or `repo_id` (see `locate_dataset`): the command's one handle on it."""
+    repo_id, root = locate_dataset(root, repo_id)
+    return index_of(LeRobotDatasetMetadata(repo_id, root=root), root)

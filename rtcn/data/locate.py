@@ -31,7 +31,6 @@ __all__ = [
     "is_dataset",
     "is_unfinished_collection",
     "locate_dataset",
-    "open_dataset",
     "read_collection",
     "require_dataset",
 ]
@@ -110,11 +109,3 @@ def locate_dataset(root: Path | None, repo_id: str | None = None, readable: bool
 def dataset_repo_id(root: Path) -> str:
     """The repo id of the local dataset at `root` (the one its collection recorded, else `local/<name>`)."""
     return locate_dataset(root)[0]
-
-
-def open_dataset(root: Path | None, repo_id: str | None = None, episodes: list[int] | None = None):
-    """LeRobotDataset at `root`, or downloaded by `repo_id` (see `locate_dataset`)."""
-    from lerobot.datasets.lerobot_dataset import LeRobotDataset
-
-    repo_id, root = locate_dataset(root, repo_id)
-    return LeRobotDataset(repo_id, root=root, episodes=episodes)

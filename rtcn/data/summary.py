@@ -141,7 +141,12 @@ def summarize(root: Path, repo_id: str, allow_partial: bool = False) -> DatasetS
     """Check `root` is complete (see `check_complete`), then read its figures through LeRobot's metadata."""
     root = Path(root)
     check_complete(root, allow_partial)
-    meta = LeRobotDatasetMetadata(repo_id, root=root)
+    return summary_of(root, LeRobotDatasetMetadata(repo_id, root=root))
+
+
+def summary_of(root: Path, meta: LeRobotDatasetMetadata) -> DatasetSummary:
+    """The figures of the complete dataset at `root` (`check_complete`), from LeRobot's metadata of it: the
+    metadata a `LeRobotDataset` loaded serves, so a push loads it once."""
     lengths = list(meta.episodes["length"])
     robots = Counter(episode_robots(meta))
     shapes = {tuple(meta.features[key]["shape"]) for key in meta.video_keys}

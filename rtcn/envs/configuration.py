@@ -5,6 +5,7 @@ built lazily by gymnasium from the registered entry point.
 """
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import gymnasium as gym
 from lerobot.configs import FeatureType, PolicyFeature
@@ -13,6 +14,9 @@ from lerobot.utils.constants import ACTION, OBS_IMAGES, OBS_STATE
 
 from rtcn.data.features import ACTION_NAMES, STATE_NAMES
 from rtcn.sim.lead import LIVE_FIT_FRAMES
+
+if TYPE_CHECKING:
+    from rtcn.data.index import DatasetIndex
 
 GYM_NAMESPACE = "rtcn"
 GYM_TASK = "CrossRobotImitation-v0"
@@ -53,11 +57,13 @@ class RtcnImitationEnvConfig(EnvConfig):
     features_map: dict[str, str] = field(default_factory=lambda: {ACTION: ACTION, "agent_pos": OBS_STATE})
 
     def __post_init__(self) -> None:
-        # Image features depend on the dataset (its cameras and size); without one the env cannot run.
+        # Image features depend on the dataset (its cameras and size); without one the env cannot run. Opened
+        # once here, and handed to every env lerobot-eval makes (`gym_kwargs`), not a field: not a setting.
+        self.dataset: DatasetIndex | None = None
         if self.root is not None or self.repo_id is not None:
             from rtcn.data.index import read_index
 
-            index = read_index(self.root, self.repo_id)
+            index = self.dataset = read_index(self.root, self.repo_id)
             self.fps = index.fps
             for cam in index.cameras:
                 shape = (index.image_size, index.image_size, 3)
@@ -83,4 +89,5 @@ class RtcnImitationEnvConfig(EnvConfig):
             "success_threshold_cm": self.success_threshold_cm,
             "lead": self.lead,
             "fit_frames": self.fit_frames,
+            "dataset": self.dataset,
         }

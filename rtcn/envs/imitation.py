@@ -19,7 +19,7 @@ import numpy as np
 
 from rtcn.data.episodes import Episode, EpisodeReader
 from rtcn.data.features import ACTION_NAMES, STATE_NAMES
-from rtcn.data.index import read_index
+from rtcn.data.index import DatasetIndex
 from rtcn.errors import RtcnError, check_positive
 from rtcn.robots import check_robots, robot_task
 from rtcn.sim.env import ArmSim
@@ -44,11 +44,15 @@ class CrossRobotImitationEnv(gym.Env):
         render_mode: str = "rgb_array",
         lead: float | None = None,
         fit_frames: int = LIVE_FIT_FRAMES,
+        dataset: DatasetIndex | None = None,
     ):
+        """`dataset`: the one `root`/`repo_id` name, when the caller has opened it (the env config, under
+        lerobot-eval); else the env opens it."""
         if root is None and repo_id is None:
             raise RtcnError("rtcn_imitation needs the source dataset: pass --env.root=DIR or --env.repo_id=USER/NAME")
         check_robots([source_robot, target_robot])
-        self.index = read_index(root, repo_id)
+        self._reader = EpisodeReader.open(root, repo_id) if dataset is None else EpisodeReader(dataset)
+        self.index = self._reader.index
         of_source = self.index.episodes_of([source_robot])
         self.episodes = self.index.check_episodes(list(episodes)) if episodes else of_source
         wrong = [ep for ep in self.episodes if ep not in of_source]
@@ -79,7 +83,6 @@ class CrossRobotImitationEnv(gym.Env):
         self.action_space = gym.spaces.Box(-np.inf, np.inf, (len(ACTION_NAMES),), np.float32)
         # The target is rendered from the first camera only, for `render()` (lerobot-eval's videos).
         self.sim = ArmSim(target_robot, cameras=[self.index.cameras[0]], image_size=size, control_freq=self.index.fps)
-        self._reader = EpisodeReader(self.index.root, self.index.repo_id)
         self._episode: Episode | None = None
         self._slot = 0
 

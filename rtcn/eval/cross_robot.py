@@ -240,7 +240,7 @@ class _EvalContext(_EvalPlan):
 
     def episode(self, ep_index: int) -> Episode:
         if self.reader is None:
-            self.reader = EpisodeReader(self.index.root, self.index.repo_id)
+            self.reader = EpisodeReader(self.index)
         return self.reader.read(ep_index)
 
     @classmethod
@@ -605,11 +605,12 @@ def render_size(policy_size: int, recorded_size: int) -> int:
 
 
 def _prepare(
-    cfg: CrossRobotEvalConfig, floors: FloorCache
+    cfg: CrossRobotEvalConfig, floors: FloorCache, dataset: DatasetIndex | None
 ) -> tuple[_EvalContext, list[int], Checkpoint, Checkpoint | None]:
-    """Load the dataset index and the checkpoints; choose the episodes, those rendered, and the cameras."""
+    """Open the dataset (unless the command did) and load the checkpoints; choose the episodes, those rendered,
+    and the cameras."""
     cfg.validate()
-    index = read_index(cfg.root, cfg.repo_id)
+    index = read_index(cfg.root, cfg.repo_id) if dataset is None else dataset
     source_robots(cfg)  # bad robot names, cutoffs, leads and worker counts fail before the slow checkpoint load
     check_cutoff(index.fps, cfg.smoothing_hz)
     if cfg.workers is not None:
@@ -668,12 +669,15 @@ def _settings(
     return record | checkpoints | {"evaluated_episodes": episodes}
 
 
-def evaluate(cfg: CrossRobotEvalConfig, floors: FloorCache | None = None) -> tuple[EvalMetrics, EpisodeResult | None]:
+def evaluate(
+    cfg: CrossRobotEvalConfig, floors: FloorCache | None = None, dataset: DatasetIndex | None = None
+) -> tuple[EvalMetrics, EpisodeResult | None]:
     """Run every (source episode, target robot) pair; return metrics.json's content and the arrays of the first
     evaluated episode of those rendered (the report's sample; None if every one was skipped; the others are
-    dropped as they go, to bound memory). `floors` may be shared by several evals of one dataset (`rtcn
-    compare`): the true-path replays do not depend on the policy."""
-    ctx, chosen, main, baseline = _prepare(cfg, FloorCache() if floors is None else floors)
+    dropped as they go, to bound memory). `floors` and `dataset` (cfg's dataset, opened by `read_index`) may be
+    shared by several evals of one dataset (`rtcn compare`): the true-path replays do not depend on the policy,
+    and the dataset is opened once per command."""
+    ctx, chosen, main, baseline = _prepare(cfg, FloorCache() if floors is None else floors, dataset)
     sample: EpisodeResult | None = None
     episode_records, pair_records, predictions, skipped = [], [], [], []
     tally = _Tally()
@@ -738,11 +742,13 @@ def _policy_record(main: Checkpoint, ctx: _EvalContext) -> PolicyRecord:
     )
 
 
-def run_eval(cfg: CrossRobotEvalConfig, floors: FloorCache | None = None) -> EvalMetrics:
+def run_eval(
+    cfg: CrossRobotEvalConfig, floors: FloorCache | None = None, dataset: DatasetIndex | None = None
+) -> EvalMetrics:
     """`rtcn eval`: evaluate, then write OUT/metrics.json, the figures, the videos and report.md/.html."""
     out = Path(cfg.out)
     try:
-        metrics, sample = evaluate(cfg, floors)
+        metrics, sample = evaluate(cfg, floors, dataset)
     except (RtcnError, KeyboardInterrupt) as err:
         kept = PartialResults(out / PARTIAL_DIR).finished_pairs()
         if not kept:

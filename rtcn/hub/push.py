@@ -11,8 +11,7 @@ from lerobot.datasets.dataset_metadata import CODEBASE_VERSION
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
 from rtcn.configs.hub import PushConfig
-from rtcn.data.locate import require_dataset
-from rtcn.data.summary import summarize
+from rtcn.data.summary import check_complete, summary_of
 from rtcn.data.validate import validate_dataset
 from rtcn.errors import RtcnError
 from rtcn.hub.dataset_card import CardConfig, card_kwargs, card_tags
@@ -68,15 +67,16 @@ def push_dataset(config: PushConfig) -> str:
     check_repo_id(config.repo_id)
     require_online("rtcn push")
     require_token()
-    summary = summarize(config.root, config.repo_id, config.allow_partial)
-    report = validate_dataset(require_dataset(config.root))  # every video decoded, every value checked
+    check_complete(config.root, config.allow_partial)  # a dataset, complete, every file LeRobot opens readable
+    dataset = LeRobotDataset(config.repo_id, root=config.root)  # its metadata serves the card's figures too
+    summary = summary_of(config.root, dataset.meta)
+    report = validate_dataset(config.root)  # every video decoded, every value checked
     if not report.ok:
         raise RtcnError(
             f"{config.root} failed validation, nothing was uploaded: {report.problems[0]} "
             f"({len(report.problems)} problem(s); `rtcn validate --root {config.root}` lists them)"
         )
     card = CardConfig(repo_id=config.repo_id, license=config.license, tags=config.tags)
-    dataset = LeRobotDataset(config.repo_id, root=config.root)
     try:
         dataset.push_to_hub(
             branch=config.branch,

@@ -14,7 +14,7 @@ from tqdm import tqdm
 from rtcn.data.episodes import Episode, EpisodeReader
 from rtcn.metrics import error_stats_cm
 from rtcn.policies.tcn.inference import TCNRunner, load_tcn
-from rtcn.runs.checkpoint import BEST_FILE, checkpoint_dirs, held_out_episodes, resolve_checkpoint
+from rtcn.runs.checkpoint import BEST_FILE, checkpoint_dirs, held_out_episodes, resolve_checkpoint, training_dataset
 
 SCORES_FILE = BEST_FILE  # written next to checkpoints/ by write_scores; read by resolve_checkpoint
 
@@ -34,10 +34,10 @@ def score_checkpoints(run_dir: str | Path, episodes: list[int] | None = None) ->
     """Held-out eef error of every checkpoint; `episodes` overrides the run's own held-out split."""
     checkpoints = checkpoint_dirs(run_dir)
     train_config = resolve_checkpoint(checkpoints[-1][1]).train_config
+    index = training_dataset(train_config)
     if episodes is None:
-        episodes = held_out_episodes(train_config)
-    dataset = train_config["dataset"]
-    reader = EpisodeReader(dataset.get("root"), dataset["repo_id"])
+        episodes = held_out_episodes(train_config, index)
+    reader = EpisodeReader(index)
     data: list[Episode] = [reader.read(ep) for ep in episodes]
     scores = []
     for step, path in tqdm(checkpoints, desc="checkpoints", unit="ckpt"):

@@ -11,6 +11,7 @@ checkpoint `rtcn best-checkpoint` selected when the run has its `best_checkpoint
 import json
 import math
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -20,7 +21,7 @@ from huggingface_hub import snapshot_download
 from lerobot.datasets.utils import EPISODES_DIR
 
 from rtcn.data.features import ACTION, EEF_POS, STATE
-from rtcn.data.index import DatasetIndex, read_index, read_stats
+from rtcn.data.index import DatasetIndex, read_index
 from rtcn.data.locate import is_dataset
 from rtcn.errors import DamagedFileError, RtcnError, read_json
 from rtcn.hub_access import check_repo_id, hub_error, is_offline
@@ -45,9 +46,10 @@ class Checkpoint:
     step: int | None = None  # the training step it was saved at (its checkpoints/<step> folder); None if unknown
     selected_by: str = GIVEN  # GIVEN, BEST or LAST_STEP
 
-    @property
+    @cached_property
     def train_config(self) -> dict[str, Any]:
-        """lerobot-train's saved TrainPipelineConfig ({} when the checkpoint has none)."""
+        """lerobot-train's saved TrainPipelineConfig ({} when the checkpoint has none), read once: an eval asks
+        for it for the training split, the policy record and the mean-position baseline's account."""
         path = self.path / TRAIN_CONFIG_FILE
         if not path.is_file():
             return {}
@@ -232,24 +234,30 @@ def episodes_seen_in_training(
     trained_on = train_config.get("dataset") or {}
     if not trained_on:
         return set()
-    if same_dataset(training_stats, read_stats(index)):
+    if same_dataset(training_stats, index.stats):
         return training_episodes(trained_on, index)
     root = trained_on.get("root")
     if root is None or not is_dataset(Path(root)):
         return set()
     source = read_index(Path(root), trained_on["repo_id"])
-    if not same_dataset(training_stats, read_stats(source)):
+    if not same_dataset(training_stats, source.stats):
         return set()  # the training root has since been collected again or edited
     fingerprints = episode_fingerprints(source)
     trained = {fingerprints[ep] for ep in training_episodes(trained_on, source)}
     return {ep for ep, fingerprint in enumerate(episode_fingerprints(index)) if fingerprint in trained}
 
 
-def held_out_episodes(train_config: dict) -> list[int]:
-    """The episodes lerobot-train held out (the last ceil(n * eval_split) of each robot's), from its config."""
+def training_dataset(train_config: dict) -> DatasetIndex:
+    """The dataset a lerobot-train run trained on, opened (`read_index`), from its config."""
+    dataset = train_config["dataset"]
+    return read_index(dataset.get("root"), dataset["repo_id"])
+
+
+def held_out_episodes(train_config: dict, index: DatasetIndex) -> list[int]:
+    """The episodes lerobot-train held out (the last ceil(n * eval_split) of each robot's), from its config, of
+    the dataset it trained on (`training_dataset`)."""
     dataset = train_config["dataset"]
     if not dataset.get("eval_split"):
         raise RtcnError("the run was trained without --dataset.eval_split, so no episode was held out")
-    index = read_index(dataset.get("root"), dataset["repo_id"])
     trained = training_episodes(dataset, index)
     return [ep for ep in dataset.get("episodes") or range(len(index.robots)) if ep not in trained]
