@@ -33,10 +33,16 @@ def renderers(stack: ExitStack, compare: str, robot: str, image_size: int) -> di
 
     from rtcn.sim.env import ArmSim, robot_geom_mask
 
+    def current(sim: ArmSim) -> None:
+        # Two simulators in one process: robosuite renders into whichever GL context is current (ArmSim's own
+        # steps make theirs current; these bare renders must too).
+        sim.sim._render_context_offscreen.gl_ctx.make_current()
+
     def mask(sim: ArmSim) -> Callable:
         robot_geoms = robot_geom_mask(sim.sim.model._model)
 
         def robot_pixels(camera: str) -> np.ndarray:
+            current(sim)
             seg = sim.sim.render(camera_name=camera, width=image_size, height=image_size, segmentation=True)
             return (seg[..., 0] == mujoco.mjtObj.mjOBJ_GEOM) & robot_geoms[np.maximum(seg[..., 1], 0)]
 
@@ -44,13 +50,17 @@ def renderers(stack: ExitStack, compare: str, robot: str, image_size: int) -> di
 
     def render(sim: ArmSim, before: Callable[[], None] = lambda: None) -> Callable:
         def image(camera: str) -> np.ndarray:
+            current(sim)
             before()
             return sim.sim.render(camera_name=camera, width=image_size, height=image_size, depth=False)
 
         return image
 
     if compare == "meshes":
-        sims = {d: stack.enter_context(ArmSim(robot, ["front", "side"], image_size, mesh_detail=d)) for d in SETTINGS}
+        sims = {
+            d: stack.enter_context(ArmSim(robot, ["front", "side"], image_size, mesh_detail=d))
+            for d in ("full", "simplified")
+        }
         full, simple = sims["full"], sims["simplified"]
         return {"a": (render(full), mask(full)), "b": (render(simple), mask(simple))}
     sim = stack.enter_context(ArmSim(robot, ["front", "side"], image_size))
