@@ -9,6 +9,9 @@ alternate `--repeats` times, each a whole `rtcn collect` timed from process star
 worker processes, rendering, writing, joining and validating: what a user waits for). The table gives the
 median frames per second of each and the tree's speed-up; the last column says whether the two datasets hold
 the same end-effector paths, joint states and actions, number for number (only the pixels may differ).
+Each repeat also times the same plan at 2 frames per episode: what a run costs whatever its length (imports,
+worker start-up, simulator builds, the join and the validation), so that the table can give the speed-up of the
+per-frame work (rendering, stepping, writing) apart from it.
 """
 
 import argparse
@@ -51,26 +54,53 @@ def main() -> None:
     args = parser.parse_args()
     frames = len(args.robots) * args.episodes * args.frames
     plan = ["--robots", *args.robots, "--episodes", str(args.episodes), "--frames", str(args.frames)]
+    short = [*plan[:-1], "2"]  # the same plan at 2 frames per episode: what a run costs whatever its length
     speeds: dict[str, list[float]] = {"ref": [], "tree": []}
+    fixed: dict[str, list[float]] = {"ref": [], "tree": []}  # seconds of the 2-frame plan
     with tempfile.TemporaryDirectory(prefix="rtcn_collect_ref_") as tmp, checkout(args.ref) as (old_code, commit):
         for i in range(args.repeats):
             for name, code in (("ref", old_code), ("tree", REPO)):
                 root = Path(tmp) / f"{name}{i}"
                 seconds = timed_rtcn(code, ["collect", *plan, "--root", str(root), "--repo-id", f"bench/{name}{i}"])
+                short_root = Path(tmp) / f"{name}{i}_short"
+                fixed[name].append(
+                    timed_rtcn(code, ["collect", *short, "--root", str(short_root), "--repo-id", f"bench/{name}{i}s"])
+                )
                 speeds[name].append(frames / seconds)
-                print(f"{name} run {i}: {frames / seconds:.1f} frames/s", flush=True)
+                print(
+                    f"{name} run {i}: {frames / seconds:.1f} frames/s, 2-frame plan {fixed[name][-1]:.0f} s", flush=True
+                )
         same = same_paths(Path(tmp) / "ref0", Path(tmp) / "tree0")
     old, new = statistics.median(speeds["ref"]), statistics.median(speeds["tree"])
+    fixed_old, fixed_new = statistics.median(fixed["ref"]), statistics.median(fixed["tree"])
+    short_frames = len(args.robots) * args.episodes * 2
+    # Seconds per frame beyond the 2-frame plan's cost: the per-frame work alone.
+    per_frame_old = (frames / old - fixed_old) / (frames - short_frames)
+    per_frame_new = (frames / new - fixed_new) / (frames - short_frames)
     rows = [
-        [f"`{args.ref}` ({commit})", f"{old:.1f}", "1.00x", "(the ref)"],
-        ["this tree", f"{new:.1f}", f"**{new / old:.2f}x**", same],
+        [f"`{args.ref}` ({commit})", f"{old:.1f}", "1.00x", f"{fixed_old:.0f}", f"{per_frame_old * 1000:.0f}"]
+        + ["1.00x", "(the ref)"],
+        ["this tree", f"{new:.1f}", f"**{new / old:.2f}x**", f"{fixed_new:.0f}", f"{per_frame_new * 1000:.0f}"]
+        + [f"{per_frame_old / per_frame_new:.2f}x", same],
     ]
     body = (
         f"`rtcn collect` of {', '.join(args.robots)} x {args.episodes} episode(s) x {args.frames} frames ({frames} "
         f"frames), every other setting at its default, {args.repeats} runs of each alternating, timed from start "
         f"to exit on this machine ({os.cpu_count()} cores); frames/s: the median over the runs. The last column "
-        f"compares {', '.join(SAME)} of the two datasets' first runs.\n\n"
-        + markdown_table(["code", "frames/s", "speed-up", "paths vs the ref"], rows)
+        f"compares {', '.join(SAME)} of the two datasets' first runs. Per-run cost: the median seconds of the same "
+        "plan at 2 frames per episode; per-frame work: the rest of a run's time over the rest of its frames.\n\n"
+        + markdown_table(
+            [
+                "code",
+                "frames/s",
+                "speed-up",
+                "per-run cost (s)",
+                "per-frame work (ms)",
+                "its speed-up",
+                "paths vs the ref",
+            ],
+            rows,
+        )
     )
     write_section(TITLE, body, command=" ".join(["python benchmarks/collect_vs_ref.py", *sys.argv[1:]]))
     print(body)
