@@ -9,7 +9,7 @@ from rtcn.data.episodes import load_episode
 from rtcn.data.index import read_index
 from rtcn.policies.tcn.inference import load_tcn
 from rtcn.pretrained import DEFAULT_POLICY
-from rtcn.robots import ROBOTS
+from rtcn.robots import DEFAULT_ROBOTS
 
 # The fresh sample is 30 frames of one episode per arm against the card's held-out episodes (4 per arm x 60
 # frames): its median may sit this far above the card's and still be the same model on the same task.
@@ -28,7 +28,7 @@ def card_raw_median_cm() -> float:
 def test_shipped_policy_reads_fresh_episodes_as_its_card_says(tmp_path):
     runner = load_tcn(DEFAULT_POLICY)
     _, root = collect_tiny(tmp_path / "fresh", "local/rtcn_fresh", frames=30, image_size=128, seed=4242)
-    assert set(read_index(root).robots) == set(ROBOTS)
+    assert set(read_index(root).robots) == set(DEFAULT_ROBOTS)
     predicted, true = [], []
     for ep in range(len(read_index(root).robots)):
         episode = load_episode(root, ep)

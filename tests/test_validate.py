@@ -21,6 +21,7 @@ from rtcn.cli.main import main
 from rtcn.data.features import CAMERA_KEY_PREFIX, EEF_IN_VIEW, EEF_PIXEL, EXTRINSICS, camera_label_key
 from rtcn.data.layout import COLLECTION_PATH, UNFINISHED_PATH
 from rtcn.data.validate import validate_dataset
+from rtcn.robots import ROBOTS
 
 FRAMES = 4
 VIDEO = "videos/observation.images.front/chunk-000/file-000.mp4"
@@ -178,8 +179,8 @@ DAMAGE: dict[str, tuple[Callable[[Path], None], str]] = {
     "frame_index": (_parquet(DATA, _set_cell("frame_index", 1, 5)), f"frame_index is not 0..{FRAMES - 1}"),
     "Inf": (_parquet(DATA, _state(2, 0, np.inf)), f"episode 0 ({DATA}): observation.state holds NaN or Inf"),
     "robot index out of range": (
-        _parquet(DATA, _robot_of_first_episode(7)),
-        "observation.robot_index takes values [7], want one robot",
+        _parquet(DATA, _robot_of_first_episode(len(ROBOTS))),
+        f"observation.robot_index takes values [{len(ROBOTS)}], want one robot",
     ),
     "task names another robot": (
         _parquet(DATA, _robot_of_first_episode(1)),
