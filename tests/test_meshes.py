@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from rtcn.sim.env import ArmSim
-from rtcn.sim.meshes import KEEP_FRACTION, SUFFIX
+from rtcn.sim.meshes import CACHE_ENV, KEEP_FRACTION, SUFFIX, cache_dir, is_whole_stl
 
 STEPS = 8
 
@@ -46,3 +46,25 @@ def test_simplified_meshes_change_the_picture_not_the_physics(robot):
 
     assert collision_meshes(simple) == collision_meshes(full)
     assert not any(name.endswith(SUFFIX) for name, _ in collision_meshes(simple))
+
+
+@pytest.mark.parametrize("damage", ["missing", "truncated", "garbage"])
+def test_a_damaged_cached_mesh_is_made_again(tmp_path, monkeypatch, damage):
+    """The cache is rebuilt, not trusted: a missing, truncated or garbage copy is reduced again and the scene
+    builds as with a fresh cache."""
+    monkeypatch.setenv(CACHE_ENV, str(tmp_path))
+    with ArmSim("Jaco", [], 32, render=False):
+        pass
+    copies = sorted(cache_dir().glob("*.stl"))
+    assert copies and all(is_whole_stl(p) for p in copies)
+    first, whole = copies[0], copies[0].read_bytes()
+    if damage == "missing":
+        first.unlink()
+    elif damage == "truncated":
+        first.write_bytes(whole[: len(whole) // 2])
+    else:
+        first.write_bytes(b"\x00garbage" * 100)
+    assert not is_whole_stl(first)
+    with ArmSim("Jaco", [], 32, render=False):
+        pass
+    assert first.read_bytes() == whole

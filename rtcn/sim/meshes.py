@@ -7,6 +7,7 @@ meshes, and only group-0 geoms carry inertia in robosuite's models (`inertiagrou
 and every path number stay bit for bit (tests/test_meshes.py).
 """
 
+import functools
 import hashlib
 import os
 import struct
@@ -71,15 +72,33 @@ def write_stl(path: Path, vertices: np.ndarray, faces: np.ndarray) -> None:
     os.replace(tmp, path)
 
 
+def is_whole_stl(path: Path) -> bool:
+    """Whether `path` is a binary STL as long as its triangle count says: a missing, truncated or overwritten
+    cache file is made again instead of failing MuJoCo's compile."""
+    try:
+        with path.open("rb") as f:
+            head = f.read(84)
+    except OSError:
+        return False
+    return len(head) == 84 and path.stat().st_size == 84 + 50 * struct.unpack("<I", head[80:])[0]
+
+
+@functools.cache
+def _digest(path: str) -> str:
+    """The cache key of a mesh file: its bytes and KEEP_FRACTION, read once per process (robosuite's files do
+    not change under it, and procedural arms build a simulator per episode)."""
+    return hashlib.sha1(Path(path).read_bytes() + f"{KEEP_FRACTION}".encode()).hexdigest()[:20]
+
+
 def simplified_file(path: str) -> str | None:
-    """The cached reduced copy of the mesh file at `path` (made on first use); None for a mesh of fewer than
-    MIN_FACES triangles."""
-    digest = hashlib.sha1(Path(path).read_bytes() + f"{KEEP_FRACTION}".encode()).hexdigest()[:20]
+    """The cached reduced copy of the mesh file at `path` (made on first use, and again if the copy is not
+    whole); None for a mesh of fewer than MIN_FACES triangles."""
+    digest = _digest(path)
     folder = cache_dir()
     out, small = folder / f"{digest}.stl", folder / f"{digest}.small"
     if small.exists():
         return None
-    if not out.exists():
+    if not is_whole_stl(out):
         folder.mkdir(parents=True, exist_ok=True)
         vertices, faces = read_mesh(path)
         if len(faces) < MIN_FACES:
