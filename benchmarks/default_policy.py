@@ -100,11 +100,11 @@ def main() -> None:
         "frame by frame; the mean-position baseline is the policy's training mean.\n\n"
         f"{markdown_table(header, rows)}\n\n{verdict}"
     )
-    trained = training_time(args.work / "train.log")
+    trained = training_time(args.work / "train" / "train.log")  # where `rtcn train --out WORK/train` saves it
     if trained is not None:
         body += (
             f"\n\nTraining time of the recipe: {trained[0]} steps in {trained[1]:.1f} min on this machine's CPU "
-            "(lerobot-train's own progress bar in WORK/train.log)."
+            "(lerobot-train's own progress bar in WORK/train/train.log)."
         )
     print(body)
     print(f"wrote {write_section(args.title, body)}")

@@ -95,7 +95,8 @@ def main() -> None:
     for episode in episodes:
         ep = reader.read(episode)
         true = np.asarray(ep.eef_pos, dtype=np.float64)
-        predicted = runner.predict_eef({cam: ep.images[cam] for cam in runner.cameras if cam in ep.images})
+        images = {cam: ep.images[cam] for cam in runner.cameras if cam in ep.images}
+        predicted = runner.predict_eef(images, camera_labels=ep.camera_labels)
         for target in args.targets:
             lead = resolve_lead(target, index.fps, None)
             for name, path in (

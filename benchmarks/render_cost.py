@@ -31,28 +31,12 @@ def renderers(stack: ExitStack, compare: str, robot: str, image_size: int) -> di
     """Per setting, (render(camera) -> image, robot_mask(camera) -> (H, W) bool), the arm at its home pose."""
     import mujoco
 
-    from rtcn.sim.env import ArmSim, robot_geom_mask
-
-    def current(sim: ArmSim) -> None:
-        # Two simulators in one process: robosuite renders into whichever GL context is current (ArmSim's own
-        # steps make theirs current; these bare renders must too).
-        sim.sim._render_context_offscreen.gl_ctx.make_current()
-
-    def mask(sim: ArmSim) -> Callable:
-        robot_geoms = robot_geom_mask(sim.sim.model._model)
-
-        def robot_pixels(camera: str) -> np.ndarray:
-            current(sim)
-            seg = sim.sim.render(camera_name=camera, width=image_size, height=image_size, segmentation=True)
-            return (seg[..., 0] == mujoco.mjtObj.mjOBJ_GEOM) & robot_geoms[np.maximum(seg[..., 1], 0)]
-
-        return robot_pixels
+    from rtcn.sim.env import ArmSim
 
     def render(sim: ArmSim, before: Callable[[], None] = lambda: None) -> Callable:
         def image(camera: str) -> np.ndarray:
-            current(sim)
             before()
-            return sim.sim.render(camera_name=camera, width=image_size, height=image_size, depth=False)
+            return sim.render_image(camera)
 
         return image
 
@@ -62,14 +46,17 @@ def renderers(stack: ExitStack, compare: str, robot: str, image_size: int) -> di
             for d in ("full", "simplified")
         }
         full, simple = sims["full"], sims["simplified"]
-        return {"a": (render(full), mask(full)), "b": (render(simple), mask(simple))}
+        return {"a": (render(full), full.robot_pixels), "b": (render(simple), simple.robot_pixels)}
     sim = stack.enter_context(ArmSim(robot, ["front", "side"], image_size))
     flags = sim.sim._render_context_offscreen.scn.flags
 
     def reflections(on: bool) -> Callable[[], None]:
         return lambda: flags.__setitem__(mujoco.mjtRndFlag.mjRND_REFLECTION, int(on))
 
-    return {"a": (render(sim, reflections(True)), mask(sim)), "b": (render(sim, reflections(False)), mask(sim))}
+    return {
+        "a": (render(sim, reflections(True)), sim.robot_pixels),
+        "b": (render(sim, reflections(False)), sim.robot_pixels),
+    }
 
 
 def measure(compare: str, robot: str, image_size: int, renders: int) -> dict:

@@ -15,10 +15,12 @@ ARMS="Panda Sawyer IIWA Jaco Kinova3 UR5e"
 # shellcheck disable=SC2086  # ARMS is a word list
 "$RTCN" collect --robots $ARMS --episodes 40 --frames 60 --image-size 128 --seed 7 --workers 2 \
   --root "$DATA" --repo-id local/rtcn_big
-# The package defaults at batch 32 for 7200 steps (more than rtcn train's 3000: the held-out curve of this
-# much data still falls there), the last 10% of each arm's episodes held out, a checkpoint and held-out
-# evaluation every 900 steps.
-"$RTCN" train --root "$DATA" --out "$WORK/train" --loss supervised --steps 7200 --eval-every 900
+# The keypoint reader (per-camera heatmaps triangulated through the recorded cameras: docs/learning.md, stage
+# `reader`), otherwise the package defaults, at batch 32 for 7200 steps (more than rtcn train's 3000: the
+# held-out curve of this much data still falls there), the last 10% of each arm's episodes held out, a
+# checkpoint and held-out evaluation every 900 steps.
+"$RTCN" train --root "$DATA" --out "$WORK/train" --loss supervised --steps 7200 --eval-every 900 -- \
+  --policy.reader=keypoint
 "$RTCN" best-checkpoint --run-dir "$WORK/train"
 "$RTCN" eval --policy "$WORK/train" --root "$DATA" --out "$WORK/eval" --workers 2
 # Fresh episodes (another seed: new motions and randomization) of every arm, watched by the selected checkpoint;

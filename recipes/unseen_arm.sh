@@ -7,6 +7,7 @@
 # on 2 CPU cores: STEPS steps per fold (the table says so).
 #
 #   bash recipes/unseen_arm.sh
+#   TRAIN_FLAGS="--policy.reader=keypoint" OUT=outputs/unseen_arm_keypoint bash recipes/unseen_arm.sh  # a reader
 #   EPISODES=3 FRAMES=12 STEPS=2 FOLDS="UR5e Panda" RESULTS_TITLE= OUT=/tmp/unseen bash recipes/unseen_arm.sh  # smoke
 #
 set -euo pipefail
@@ -19,8 +20,9 @@ IMAGE_SIZE=${IMAGE_SIZE:-128}
 WORKERS=${WORKERS:-2}           # collection and eval processes
 STEPS=${STEPS:-1200}
 FOLDS=${FOLDS:-"UR5e Kinova3 Jaco Panda"}
+TRAIN_FLAGS=${TRAIN_FLAGS:-}    # extra lerobot-train flags for every fold, e.g. "--policy.reader=keypoint"
 EVAL_SPLIT=0.1                  # rtcn train's split: the last ceil(EPISODES / 10) episodes of each arm are held out
-RESULTS_TITLE=${RESULTS_TITLE-"Unseen-arm benchmark (leave one arm out; ${EPISODES} episodes x ${FRAMES} frames per arm, ${STEPS} steps per fold)"}
+RESULTS_TITLE=${RESULTS_TITLE-"Unseen-arm benchmark (leave one arm out; ${EPISODES} episodes x ${FRAMES} frames per arm, ${STEPS} steps per fold${TRAIN_FLAGS:+, $TRAIN_FLAGS})"}
 REPO_ID=local/rtcn_unseen
 PY=${PY:-.venv/bin/python}
 RTCN=${RTCN:-.venv/bin/rtcn}
@@ -35,8 +37,9 @@ for ARM in $FOLDS; do
   if [ ! -e "$RUN/best_checkpoint.json" ]; then
     rm -rf "$RUN"  # an unfinished run: start over
     TRAIN=$("$RTCN" episodes --root "$DATA" --exclude-robot "$ARM")
+    # shellcheck disable=SC2086  # TRAIN_FLAGS is a word list
     STEPS=$STEPS RTCN=$RTCN stage "train no_$ARM" bash recipes/train_supervised.sh "$DATA" "$RUN" \
-      "--dataset.episodes=[$TRAIN]"
+      "--dataset.episodes=[$TRAIN]" $TRAIN_FLAGS
   fi
   UNSEEN=$("$RTCN" episodes --root "$DATA" --robots "$ARM" --held-out "$EVAL_SPLIT")
   SEEN=$("$RTCN" episodes --root "$DATA" --exclude-robot "$ARM" --held-out "$EVAL_SPLIT")
@@ -51,6 +54,7 @@ done
 cat "$TIMES"
 if [ -n "$RESULTS_TITLE" ]; then
   SETTINGS="EPISODES=$EPISODES FRAMES=$FRAMES IMAGE_SIZE=$IMAGE_SIZE WORKERS=$WORKERS STEPS=$STEPS FOLDS=\"$FOLDS\" OUT=$OUT"
+  [ -z "$TRAIN_FLAGS" ] || SETTINGS="$SETTINGS TRAIN_FLAGS=\"$TRAIN_FLAGS\""
   # shellcheck disable=SC2086
   "$PY" benchmarks/unseen_arm.py --out "$OUT" --folds $FOLDS --title "$RESULTS_TITLE" \
     --command "$SETTINGS bash recipes/unseen_arm.sh"

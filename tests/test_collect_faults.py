@@ -34,7 +34,7 @@ from rtcn.collect.recorder import FAULT_ENV, Recorder
 from rtcn.collect.run import collect_dataset
 from rtcn.configs.collect import PARTS_DIR, CollectConfig
 from rtcn.data.locate import COLLECTION_PATH, is_dataset, locate_dataset
-from rtcn.data.merge import MERGING_DIR
+from rtcn.data.merge import MERGING_DIR, differing_setting
 from rtcn.data.validate import validate_dataset
 from rtcn.errors import RtcnError
 
@@ -442,6 +442,15 @@ def test_shards_merge_into_the_one_machine_dataset(tmp_path, reference):
     assert merged.returncode == 0, merged.stderr
     assert ": OK" in merged.stdout
     assert_same_dataset(tmp_path / "merged", reference)
+
+
+def test_a_setting_one_collection_did_not_record_is_named_so():
+    """A shard or resume of a collection recorded before a setting existed (e.g. --mesh-detail) says so."""
+    old, new = {"fps": 20}, {"fps": 20, "mesh_detail": "simplified"}
+    expected = "--mesh-detail was not recorded (collected before rtcn recorded it), now 'simplified'"
+    assert differing_setting(old, new) == expected
+    assert differing_setting(new, {"fps": 20, "mesh_detail": "full"}) == "--mesh-detail was 'simplified', now 'full'"
+    assert differing_setting(new, dict(new)) is None
 
 
 def test_bad_shard_flags(tmp_path):

@@ -101,14 +101,16 @@ def test_every_flag_states_at_most_one_default():
 
 
 def test_readme_opening_says_what_the_shipped_policy_is():
-    """The opening paragraph names the model by what the shipped config trains: a regressor, with the
-    time-contrastive term's weight as config.json records it."""
+    """The opening paragraph names the model by what the shipped config trains: its reader (the regression
+    head or the keypoint reader), with the time-contrastive term's weight as config.json records it."""
     opening = README.read_text().split("\n## ", 1)[0]
     config = json.loads((DEFAULT_POLICY / "config.json").read_text())
     words = " ".join(opening.split())
     assert "image-to-position regressor" in words
     assert f"its time-contrastive term has weight {config['tcn_weight']:g}" in words
-    if config["tcn_weight"] == 0:
+    if config.get("reader") == "keypoint":
+        assert "The shipped policy is the keypoint reader (`--policy.reader=keypoint`" in words
+    elif config["tcn_weight"] == 0:
         assert "The shipped policy is the regressor alone" in words
 
 

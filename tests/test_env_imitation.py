@@ -3,11 +3,14 @@
 import gymnasium as gym
 import numpy as np
 import pytest
+import torch
 from conftest import run_lerobot_eval
+from lerobot.utils.constants import OBS_ENV_STATE
 
 import rtcn.envs  # noqa: F401  (registers the gym id)
 from rtcn.data.episodes import load_episode
-from rtcn.envs.configuration import GYM_NAMESPACE, GYM_TASK
+from rtcn.data.features import EEF_PIXEL, EXTRINSICS, INTRINSICS, camera_label_key
+from rtcn.envs.configuration import GYM_NAMESPACE, GYM_TASK, RtcnImitationEnvConfig
 from rtcn.policies.tcn.inference import load_tcn
 from rtcn.pretrained import DEFAULT_POLICY
 from rtcn.sim.lead import CONTROLLER_LEAD_FRAMES
@@ -20,7 +23,8 @@ def single_env_sum_rewards(root, repo_id, source: str, target: str, seeds: list[
     sums = {}
     for seed in seeds:
         _, info = env.reset(seed=seed)
-        predicted = runner.predict_eef(load_episode(root, info["episode_index"], repo_id).images)
+        episode = load_episode(root, info["episode_index"], repo_id)
+        predicted = runner.predict_eef(episode.images, camera_labels=episode.camera_labels)
         rewards = [env.step(np.append(target_pos, -1.0))[1] for target_pos in predicted]  # the held gripper
         sums[seed] = float(np.sum(rewards))
     env.close()
@@ -53,13 +57,26 @@ def test_env_watches_and_acts_with_the_new_arms(tiny_dataset):
         f"{GYM_NAMESPACE}/{GYM_TASK}", root=root, repo_id=repo_id, source_robot="UR5e", target_robot="Kinova3"
     )
     obs, info = env.reset(seed=0)
-    true = load_episode(root, info["episode_index"], repo_id).eef_pos
+    episode = load_episode(root, info["episode_index"], repo_id)
     assert obs["agent_pos"].shape == (8,)
-    for target_pos in true:
+    preprocessor, _ = RtcnImitationEnvConfig(root=str(root), repo_id=repo_id).get_env_processors()
+    for t, target_pos in enumerate(episode.eef_pos):
+        _assert_carries_the_recorded_cameras(preprocessor, obs, episode, t)
         obs, _, terminated, _, info = env.step(np.append(target_pos, -1.0))
     assert terminated and obs["agent_pos"].shape == (8,)
     assert info["mean_distance_cm"] < 2.0, info
     env.close()
+
+
+def _assert_carries_the_recorded_cameras(preprocessor, obs: dict, episode, t: int) -> None:
+    """Frame t's environment_state, through the env config's processor step as lerobot-eval batches it, is the
+    source's recorded intrinsics and extrinsics of frame t and nothing else (not the gripper's recorded pixel)."""
+    batch = preprocessor({OBS_ENV_STATE: torch.from_numpy(obs["environment_state"])[None]})
+    expected = {camera_label_key(cam, label) for cam in episode.cameras for label in (INTRINSICS, EXTRINSICS)}
+    assert set(batch) >= expected and OBS_ENV_STATE not in batch
+    assert not any(key.endswith(EEF_PIXEL) for key in batch)
+    for key in expected:
+        np.testing.assert_array_equal(batch[key][0].numpy(), episode.camera_labels[key][t].astype(np.float32))
 
 
 def test_live_lead_extrapolates_the_targets_and_lowers_the_error(tiny_dataset):

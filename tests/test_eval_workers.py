@@ -15,7 +15,7 @@ from rtcn.workers import AUTO_WORKERS, worker_count
 
 # Three source episodes over two workers: one worker takes two, so they arrive out of episode order.
 EPISODES = ["0", "1", "2"]  # the tiny dataset's Panda, Sawyer and IIWA episodes
-TARGETS = ["Sawyer", "Jaco"]
+TARGETS = ["Sawyer"]  # one target: the split is over source episodes, and every pair is rendered (one per arm)
 
 
 def _eval(root: Path, out: Path, workers: int) -> dict:

@@ -8,6 +8,8 @@ import pytest
 from huggingface_hub import ModelCard
 
 from rtcn.cli.main import main
+from rtcn.data.episodes import load_episode
+from rtcn.data.features import EXTRINSICS, INTRINSICS
 from rtcn.errors import RtcnError
 from rtcn.hub.policy_card import TCN_TAG, PolicyCardConfig, build_policy_card, load_location, policy_tags
 from rtcn.hub.policy_export import PolicyExportConfig, export_policy
@@ -48,7 +50,7 @@ def _snippet(card: str) -> str:
     return card.split("```python\n", 1)[1].split("```", 1)[0]
 
 
-def test_card_of_the_shipped_policy_says_what_it_is(tmp_path):
+def test_card_of_the_shipped_policy_says_what_it_is(tiny_dataset, tmp_path):
     """The card follows config.json: a regressor whose time-contrastive weight is 0 gets neither the TCN tag nor
     the TCN description; image sizes are the ones the model reads; no link to a repo that is not on the Hub;
     the snippet runs as written and feeds every camera the policy trained on."""
@@ -70,8 +72,13 @@ def test_card_of_the_shipped_policy_says_what_it_is(tmp_path):
 
     frames = np.random.default_rng(0).integers(0, 256, (4, 32, 32, 3), dtype=np.uint8)
     scope = {f"{cam}_frames": frames for cam in runner.cameras}  # what the snippet names each camera's frames
+    # A keypoint reader's snippet also names each camera's intrinsics and extrinsics: a recorded episode's.
+    labels = load_episode(tiny_dataset[1], 0, tiny_dataset[0]).camera_labels if runner.reads_keypoints else {}
+    cameras = {key: values[:4] for key, values in labels.items() if key.endswith((INTRINSICS, EXTRINSICS))}
+    scope |= {f"{key.split('.')[2]}_{key.split('.')[3]}": values for key, values in cameras.items()}
     exec(_snippet(card.text), scope)  # the card's own code, as a reader runs it
-    np.testing.assert_array_equal(scope["eef_xyz"], runner.predict_eef({cam: frames for cam in runner.cameras}))
+    expected = runner.predict_eef({cam: frames for cam in runner.cameras}, camera_labels=cameras)
+    np.testing.assert_array_equal(scope["eef_xyz"], expected)
 
 
 def test_card_of_an_in_package_folder_loads_it_from_the_package():

@@ -32,7 +32,7 @@ def test_shipped_policy_reads_fresh_episodes_as_its_card_says(tmp_path):
     predicted, true = [], []
     for ep in range(len(read_index(root).robots)):
         episode = load_episode(root, ep)
-        predicted.append(runner.predict_eef(episode.images))
+        predicted.append(runner.predict_eef(episode.images, camera_labels=episode.camera_labels))
         true.append(episode.eef_pos)
     predicted, true = np.concatenate(predicted), np.concatenate(true)
     error_cm = 100 * np.median(np.linalg.norm(predicted - true, axis=1))

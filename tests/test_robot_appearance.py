@@ -25,7 +25,7 @@ def test_silhouette_paints_exactly_the_arms_pixels(robot):
         a, b = plain.step(start + 0.03, -1.0), sil.step(start + 0.03, -1.0)
         np.testing.assert_array_equal(a.eef_pos, b.eef_pos)
         for cam in ("front", "side"):
-            mask = sil._robot_pixels(cam)
+            mask = sil.robot_pixels(cam)
             assert 0.02 < mask.mean() < 0.5
             assert (b.images[cam][mask] == SILHOUETTE_RGB).all()
             np.testing.assert_array_equal(b.images[cam][~mask], a.images[cam][~mask])

@@ -13,7 +13,7 @@ from typing import Any
 
 from lerobot.datasets import LeRobotDatasetMetadata
 
-from rtcn.data.features import EEF_POS, IMAGE_KEY_PREFIX, STATE, camera_from_key, image_key
+from rtcn.data.features import EEF_POS, IMAGE_KEY_PREFIX, STATE, camera_from_key, camera_label_keys, image_key
 from rtcn.data.locate import locate_dataset
 from rtcn.errors import RtcnError
 from rtcn.robots import robot_from_task
@@ -35,6 +35,9 @@ class DatasetIndex:
     image_size: int
     robots: tuple[str, ...]  # robot of each episode, by episode index
     lengths: tuple[int, ...]  # frames of each episode
+    # Whether every camera's labels (rtcn.data.features.CAMERA_LABEL_NAMES) are recorded: datasets collected
+    # before rtcn recorded them lack them, and the keypoint reader cannot read those.
+    has_camera_labels: bool = False
 
     def episodes_of(self, robots: list[str] | tuple[str, ...]) -> list[int]:
         return [i for i, robot in enumerate(self.robots) if robot in robots]
@@ -88,6 +91,7 @@ def index_of(meta: LeRobotDatasetMetadata, root: Path) -> DatasetIndex:
         image_size=int(meta.features[image_key(cameras[0])]["shape"][0]),
         robots=episode_robots(meta),
         lengths=tuple(int(n) for n in meta.episodes["length"]),
+        has_camera_labels=all(key in meta.features for key in camera_label_keys(list(cameras))),
     )
 
 

@@ -56,10 +56,15 @@ def flag(setting: str) -> str:
 
 
 def differing_setting(recorded: dict[str, Any], requested: dict[str, Any], ignore: tuple[str, ...] = ()) -> str | None:
-    """'--name was A, now B' for the first setting that differs between two collection records, else None."""
+    """'--name was A, now B' for the first setting that differs between two collection records, else None; a
+    setting one record lacks is named as not recorded (collected before rtcn recorded it), not as None."""
+
+    def shown(record: dict[str, Any], key: str) -> str:
+        return repr(record[key]) if key in record else "not recorded (collected before rtcn recorded it)"
+
     for key in sorted(set(recorded) | set(requested)):
         if key not in ignore and recorded.get(key) != requested.get(key):
-            return f"{flag(key)} was {recorded.get(key)!r}, now {requested.get(key)!r}"
+            return f"{flag(key)} was {shown(recorded, key)}, now {shown(requested, key)}"
     return None
 
 

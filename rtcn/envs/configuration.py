@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING
 import gymnasium as gym
 from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.envs.configs import EnvConfig
-from lerobot.utils.constants import ACTION, OBS_IMAGES, OBS_STATE
+from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_IMAGES, OBS_STATE
 
 from rtcn.data.features import ACTION_NAMES, STATE_NAMES
 from rtcn.sim.lead import LIVE_FIT_FRAMES
@@ -69,6 +69,21 @@ class RtcnImitationEnvConfig(EnvConfig):
                 shape = (index.image_size, index.image_size, 3)
                 self.features[f"pixels/{cam}"] = PolicyFeature(type=FeatureType.VISUAL, shape=shape)
                 self.features_map[f"pixels/{cam}"] = f"{OBS_IMAGES}.{cam}"
+            if index.has_camera_labels:
+                from rtcn.envs.camera_state import camera_state_size
+
+                size = (camera_state_size(list(index.cameras)),)
+                self.features["environment_state"] = PolicyFeature(type=FeatureType.ENV, shape=size)
+                self.features_map["environment_state"] = OBS_ENV_STATE
+
+    def get_env_processors(self):
+        """The step that unpacks the source's recorded cameras from environment_state (rtcn.envs.camera_state)."""
+        from lerobot.processor import PolicyProcessorPipeline
+
+        from rtcn.envs.camera_state import CameraStateStep
+
+        cameras = list(self.dataset.cameras) if self.dataset is not None else []
+        return PolicyProcessorPipeline(steps=[CameraStateStep(cameras=cameras)]), PolicyProcessorPipeline(steps=[])
 
     @property
     def package_name(self) -> str:

@@ -1,6 +1,7 @@
 """The gymnasium env behind `rtcn_imitation`: source robot's recorded frames in, target robot's motion out.
 
-Step t shows the policy the source episode's frame t (every camera) and the target arm's state; the action
+Step t shows the policy the source episode's frame t (every camera, and the cameras as recorded for that frame,
+which the keypoint reader triangulates through: rtcn.envs.camera_state) and the target arm's state; the action
 is the target's absolute world-frame end-effector target (x, y, z, gripper), executed as `rtcn replay`
 does: before the first step the arm moves, unrecorded, from its home pose to the first target. Reward is minus the distance in cm between the target's achieved
 end-effector position and the source's recorded one, so lerobot-eval's `avg_sum_reward / T` is minus the
@@ -20,6 +21,7 @@ import numpy as np
 from rtcn.data.episodes import Episode, EpisodeReader
 from rtcn.data.features import ACTION_NAMES, STATE_NAMES
 from rtcn.data.index import DatasetIndex
+from rtcn.envs.camera_state import camera_state_size, pack_camera_state
 from rtcn.errors import RtcnError, check_positive
 from rtcn.robots import check_robots, robot_task
 from rtcn.sim.env import ArmSim
@@ -74,12 +76,14 @@ class CrossRobotImitationEnv(gym.Env):
 
         size = self.index.image_size
         image = gym.spaces.Box(0, 255, (size, size, 3), np.uint8)
-        self.observation_space = gym.spaces.Dict(
-            {
-                "pixels": gym.spaces.Dict({cam: image for cam in self.index.cameras}),
-                "agent_pos": gym.spaces.Box(-np.inf, np.inf, (len(STATE_NAMES),), np.float32),
-            }
-        )
+        spaces = {
+            "pixels": gym.spaces.Dict({cam: image for cam in self.index.cameras}),
+            "agent_pos": gym.spaces.Box(-np.inf, np.inf, (len(STATE_NAMES),), np.float32),
+        }
+        if self.index.has_camera_labels:  # the source's recorded cameras, for the keypoint reader
+            size_state = (camera_state_size(list(self.index.cameras)),)
+            spaces["environment_state"] = gym.spaces.Box(-np.inf, np.inf, size_state, np.float32)
+        self.observation_space = gym.spaces.Dict(spaces)
         self.action_space = gym.spaces.Box(-np.inf, np.inf, (len(ACTION_NAMES),), np.float32)
         # The target is rendered from the first camera only, for `render()` (lerobot-eval's videos).
         self.sim = ArmSim(target_robot, cameras=[self.index.cameras[0]], image_size=size, control_freq=self.index.fps)
@@ -125,10 +129,14 @@ class CrossRobotImitationEnv(gym.Env):
 
     def _observation(self) -> dict:
         t = min(self._t, len(self._episode.eef_pos) - 1)  # the terminal observation repeats the last frame
-        return {
+        observation = {
             "pixels": {cam: self._episode.images[cam][t] for cam in self.index.cameras},
             "agent_pos": self._frame.state.astype(np.float32),
         }
+        if self.index.has_camera_labels:
+            cameras = list(self.index.cameras)
+            observation["environment_state"] = pack_camera_state(self._episode.camera_labels, cameras, t)
+        return observation
 
     def render(self) -> np.ndarray:
         """The source frame being imitated next to the target arm now, from the first camera."""

@@ -252,7 +252,8 @@ class ArmSim:
         # How many gripper commands robosuite takes: rtcn's one command is repeated to that (UMIGripper: 2).
         self._grip_dof = self._arm.gripper["right"].dof
         self.hold_rotvec = self._current_rotvec()
-        self._robot_geoms = robot_geom_mask(model._model) if appearance == "silhouette" else None
+        self._silhouette = appearance == "silhouette"
+        self._robot_geoms = robot_geom_mask(model._model)
         if self.render and not reflections:
             self.sim._render_context_offscreen.scn.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
 
@@ -339,9 +340,9 @@ class ArmSim:
         qpos = data.qpos
         grip = (qpos[self._grip_qpos_idx] - self._grip_range[:, 0]) / np.maximum(np.ptp(self._grip_range, axis=1), 1e-9)
         images = {cam: np.ascontiguousarray(self._obs[f"{cam}_image"]) for cam in self.cameras} if self.render else {}
-        if self._robot_geoms is not None:
+        if self._silhouette:
             for cam, image in images.items():
-                image[self._robot_pixels(cam)] = SILHOUETTE_RGB
+                image[self.robot_pixels(cam)] = SILHOUETTE_RGB
         joints = np.zeros(N_ARM_JOINTS)
         joints[: len(self._arm_qpos_idx)] = qpos[self._arm_qpos_idx]
         quat = Rotation.from_matrix(data.site_xmat[self._eef_site].reshape(3, 3)).as_quat()
@@ -363,9 +364,17 @@ class ArmSim:
             geometry[cam] = mujoco_camera(data.cam_xpos[i], data.cam_xmat[i], float(model.cam_fovy[i]), size, size)
         return geometry
 
-    def _robot_pixels(self, camera: str) -> np.ndarray:
+    def render_image(self, camera: str) -> np.ndarray:
+        """(H, W, 3) uint8: `camera` drawn at the current state, outside a step, upright as frames are (what
+        benchmarks/render_cost.py times and compares)."""
+        self._make_current()
+        size = self.image_size
+        return self.sim.render(camera_name=camera, width=size, height=size, depth=False)[::-1]
+
+    def robot_pixels(self, camera: str) -> np.ndarray:
         """(H, W) bool: where `camera` sees a geom of the arm, from MuJoCo's segmentation render of the same
         camera and state (rows flipped to the images' upright convention)."""
+        self._make_current()
         size = self.image_size
         seg = self.sim.render(camera_name=camera, width=size, height=size, depth=False, segmentation=True)[::-1]
         return (seg[..., 0] == mujoco.mjtObj.mjOBJ_GEOM) & self._robot_geoms[np.maximum(seg[..., 1], 0)]
