@@ -54,8 +54,6 @@ def collect_dataset(
         finished = record_jobs(config, jobs, parts, finished_parts(parts, jobs), show_progress, verbose)
         tracking = [finished[job] for job in jobs]
         meta = _collection_meta(config, tracking)
-        if show_progress:  # the join has no bar of its own and takes about a second per episode
-            print(f"joining the {len(jobs)} episodes into {root} (then validated)", file=sys.stderr)
         aggregate_into([parts / job.name for job in jobs], config.repo_id, root, meta, verbose)  # validated, synced
         # The collection is complete the moment its plan is gone; the parts left after a kill here are
         # deleted by a resume, which finds a finished dataset.
