@@ -20,7 +20,7 @@ from results import markdown_table, write_section
 
 GOAL_MIN = 10.0  # issue 28: `make test` from a clean clone in at most 10 minutes
 _DURATION = re.compile(r"^\s*(\d+\.\d+)s (call|setup|teardown)\s+(\S+)", re.M)
-_SUMMARY = re.compile(r"^=+ (.*? in [\d.]+s.*?) =+$", re.M)
+_SUMMARY = re.compile(r"^=*\s*(\d+ (?:passed|failed).*? in [\d.]+s.*?)\s*=*$", re.M)  # with -q or without
 
 
 def main() -> None:
