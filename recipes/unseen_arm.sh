@@ -8,6 +8,8 @@
 #
 #   bash recipes/unseen_arm.sh
 #   TRAIN_FLAGS="--policy.reader=keypoint" OUT=outputs/unseen_arm_keypoint bash recipes/unseen_arm.sh  # a reader
+#   ROBOTS="Panda Sawyer IIWA Jaco Kinova3 UR5e Arx5 VX300S" DATA=outputs/arms8 OUT=... bash recipes/unseen_arm.sh
+#   # eight training arms; TRAIN_ROBOTS="Panda Sawyer IIWA Jaco Kinova3 UR5e" on the same DATA trains on six of them
 #   EPISODES=3 FRAMES=12 STEPS=2 FOLDS="UR5e Panda" RESULTS_TITLE= OUT=/tmp/unseen bash recipes/unseen_arm.sh  # smoke
 #
 set -euo pipefail
@@ -20,9 +22,12 @@ IMAGE_SIZE=${IMAGE_SIZE:-128}
 WORKERS=${WORKERS:-2}           # collection and eval processes
 STEPS=${STEPS:-1200}
 FOLDS=${FOLDS:-"UR5e Kinova3 Jaco Panda"}
+ROBOTS=${ROBOTS:-"Panda Sawyer IIWA Jaco Kinova3 UR5e"}  # collected into DATA
+TRAIN_ROBOTS=${TRAIN_ROBOTS:-$ROBOTS}  # a fold trains on these, less its left-out arm
 TRAIN_FLAGS=${TRAIN_FLAGS:-}    # extra lerobot-train flags for every fold, e.g. "--policy.reader=keypoint"
 EVAL_SPLIT=0.1                  # rtcn train's split: the last ceil(EPISODES / 10) episodes of each arm are held out
-RESULTS_TITLE=${RESULTS_TITLE-"Unseen-arm benchmark (leave one arm out; ${EPISODES} episodes x ${FRAMES} frames per arm, ${STEPS} steps per fold${TRAIN_FLAGS:+, $TRAIN_FLAGS})"}
+ARMS_NOTE=$([ "$TRAIN_ROBOTS" = "Panda Sawyer IIWA Jaco Kinova3 UR5e" ] || echo ", training arms: $TRAIN_ROBOTS")
+RESULTS_TITLE=${RESULTS_TITLE-"Unseen-arm benchmark (leave one arm out; ${EPISODES} episodes x ${FRAMES} frames per arm, ${STEPS} steps per fold${TRAIN_FLAGS:+, $TRAIN_FLAGS}$ARMS_NOTE)"}
 REPO_ID=local/rtcn_unseen
 PY=${PY:-.venv/bin/python}
 RTCN=${RTCN:-.venv/bin/rtcn}
@@ -30,19 +35,23 @@ export MUJOCO_GL=${MUJOCO_GL:-egl}
 
 DATA=${DATA:-$OUT/dataset}
 source recipes/stage.sh
-collect_once --robots Panda Sawyer IIWA Jaco Kinova3 UR5e
+# shellcheck disable=SC2086  # ROBOTS is a word list
+collect_once --robots $ROBOTS
 
 for ARM in $FOLDS; do
   RUN="$OUT/train/no_$ARM"
+  OTHERS=$(for R in $TRAIN_ROBOTS; do [ "$R" = "$ARM" ] || echo "$R"; done)
   if [ ! -e "$RUN/best_checkpoint.json" ]; then
     rm -rf "$RUN"  # an unfinished run: start over
-    TRAIN=$("$RTCN" episodes --root "$DATA" --exclude-robot "$ARM")
+    # shellcheck disable=SC2086
+    TRAIN=$("$RTCN" episodes --root "$DATA" --robots $OTHERS)
     # shellcheck disable=SC2086  # TRAIN_FLAGS is a word list
     STEPS=$STEPS RTCN=$RTCN stage "train no_$ARM" bash recipes/train_supervised.sh "$DATA" "$RUN" \
       "--dataset.episodes=[$TRAIN]" $TRAIN_FLAGS
   fi
   UNSEEN=$("$RTCN" episodes --root "$DATA" --robots "$ARM" --held-out "$EVAL_SPLIT")
-  SEEN=$("$RTCN" episodes --root "$DATA" --exclude-robot "$ARM" --held-out "$EVAL_SPLIT")
+  # shellcheck disable=SC2086
+  SEEN=$("$RTCN" episodes --root "$DATA" --robots $OTHERS --held-out "$EVAL_SPLIT")
   [ -f "$OUT/eval/no_$ARM/unseen/metrics.json" ] || stage "eval no_$ARM, $ARM watched" \
     "$RTCN" eval --policy "$RUN" --root "$DATA" --out "$OUT/eval/no_$ARM/unseen" --holdout-robot "$ARM" \
     --workers "$WORKERS" --episodes ${UNSEEN//,/ }
@@ -55,6 +64,9 @@ cat "$TIMES"
 if [ -n "$RESULTS_TITLE" ]; then
   SETTINGS="EPISODES=$EPISODES FRAMES=$FRAMES IMAGE_SIZE=$IMAGE_SIZE WORKERS=$WORKERS STEPS=$STEPS FOLDS=\"$FOLDS\" OUT=$OUT"
   [ -z "$TRAIN_FLAGS" ] || SETTINGS="$SETTINGS TRAIN_FLAGS=\"$TRAIN_FLAGS\""
+  [ "$ROBOTS" = "Panda Sawyer IIWA Jaco Kinova3 UR5e" ] || SETTINGS="$SETTINGS ROBOTS=\"$ROBOTS\""
+  [ "$TRAIN_ROBOTS" = "$ROBOTS" ] || SETTINGS="$SETTINGS TRAIN_ROBOTS=\"$TRAIN_ROBOTS\""
+  [ "$DATA" = "$OUT/dataset" ] || SETTINGS="$SETTINGS DATA=$DATA"
   # shellcheck disable=SC2086
   "$PY" benchmarks/unseen_arm.py --out "$OUT" --folds $FOLDS --title "$RESULTS_TITLE" \
     --command "$SETTINGS bash recipes/unseen_arm.sh"
