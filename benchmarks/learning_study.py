@@ -26,6 +26,9 @@ machine, and measures the held-out end-effector error as it trains. Stages:
   today's regressor (a head over the embeddings) against the keypoint reader (a heatmap per camera at the
   recorded gripper pixel, triangulated through the recorded cameras), each with today's trunk and a dilated
   one (wider receptive field); the left-out arm's and the seen arms' held-out errors in the same row.
+- `tcn-keypoint`: the time-contrastive verdict again, in stage `reader`'s best set-up (the keypoint reader,
+  UR5e left out): regression alone against the term on every arm's video with UR5e's unlabelled, single-view
+  triplet at the seed's weight and a lower one, and multi-view n-pairs with colour channels shuffled per image.
 - `meshes`: the quality guard of the simplified meshes (rtcn.sim.meshes): the keypoint reader trained on
   robosuite's full meshes (`--root`) and on a collection of the same plan and seed drawn from the simplified
   ones (`--variant-roots`), each also reading the other's held-out episodes: the same motions, other renders.
@@ -360,6 +363,38 @@ READER = [
         exclude_robot=UNSEEN,
     ),
 ]
+TCN_KEYPOINT = [  # item 6 of issue 27: the time-contrastive verdict in the best set-up of stage `reader`
+    Variant(
+        "keypoint",
+        "loss",
+        f"the keypoint reader, regression only, on the five arms other than {UNSEEN}",
+        SUPERVISED | KEYPOINT,
+        exclude_robot=UNSEEN,
+    ),
+    Variant(
+        "keypoint-triplet-unlabelled",
+        "tcn on unlabelled video",
+        f"the same with single-view triplet at the seed's weight 0.4 on all six arms, {UNSEEN}'s videos unlabelled",
+        TRIPLET | KEYPOINT,
+        batch=8,
+        unlabelled_robot=UNSEEN,
+    ),
+    Variant(
+        "keypoint-triplet-unlabelled-w0.1",
+        "tcn on unlabelled video",
+        f"the same at weight 0.1, {UNSEEN}'s videos unlabelled",
+        TUNED_WEIGHT | {"tcn_loss": "triplet"} | KEYPOINT,
+        batch=8,
+        unlabelled_robot=UNSEEN,
+    ),
+    Variant(
+        "keypoint-npairs-shuffled-unlabelled",
+        "tcn on unlabelled video",
+        f"multi-view n-pairs at 0.4, colour channels shuffled per image, {UNSEEN}'s videos unlabelled",
+        NPAIRS_SHUFFLED | KEYPOINT,
+        unlabelled_robot=UNSEEN,
+    ),
+]
 MESHES = [
     Variant(
         "keypoint-full",
@@ -384,12 +419,16 @@ STAGES = {
     "colours-per-camera": VIEW_COLOURS,
     "unseen-arm": UNSEEN_ARM,
     "reader": READER,
+    "tcn-keypoint": TCN_KEYPOINT,
     "meshes": MESHES,
 }
 STAGE_NOTES = {  # what a stage's data sentence does not say
     "meshes": "The data above is drawn from robosuite's full meshes; `keypoint-simplified` trains and is held out "
     "on a collection of the same plan and seed drawn from the simplified meshes (`--variant-roots`): the same "
     "motions, cameras and colours, frame for frame, other renders.",
+    "tcn-keypoint": f"Every row watches the same held-out {UNSEEN} episodes; the `tcn on unlabelled video` rows "
+    f"also train the time-contrastive term on {UNSEEN}'s training episodes, never its labels, and their seen-arm "
+    "column is the five labelled arms' held-out episodes.",
     "reader": f"Every row leaves {UNSEEN} out of training and watches the same held-out {UNSEEN} episodes of the "
     "dataset above. The `training arms` rows train on their own collection (`--variant-roots`: the other five arms "
     "with `--embodiment scaled`, the same plan and seed), and their seen-arm column is that collection's held-out "
@@ -629,8 +668,9 @@ def run_variant(
             metrics = evaluate(policy, watched, held_out)
             curve.append({"step": i, "images": i * images_per_step, "wall_s": wall, **metrics["fused"]})
     final = evaluate(policy, watched, held_out, final=True)
-    if variant.exclude_robot:  # the same policy on its own arms' held-out episodes
-        seen = [ep for ep in data.held_out if data.robots[ep] != variant.exclude_robot]
+    left_out = variant.exclude_robot or variant.unlabelled_robot
+    if left_out:  # the same policy on its labelled arms' held-out episodes
+        seen = [ep for ep in data.held_out if data.robots[ep] != left_out]
         final["seen"] = evaluate(policy, data, seen, final=True)["fused"]
     if other is not None:
         final["other_renders"] = evaluate(policy, other, held_out, final=True)["fused"]

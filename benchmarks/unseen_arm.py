@@ -4,17 +4,20 @@
 
 Reads OUT/eval/no_<ARM>/unseen/metrics.json (the left-out arm watched, every target imitating) and
 OUT/eval/no_<ARM>/seen/metrics.json (the same policy watching its training arms' held-out episodes), writes the
-table and a figure (docs/figures/unseen_arm.png) into docs/RESULTS.md and checks them against issue 16's goals.
+table and a figure (docs/figures/, named after the title, so each variant of the recipe keeps its own) into
+docs/RESULTS.md and checks them against the goals of issues 16 and 27.
 """
 
 import argparse
+import re
 from pathlib import Path
 
 from results import RESULTS_PATH, markdown_table, write_section
 
 from rtcn.eval.metrics_schema import MEAN_POSITION, UNSMOOTHED, ErrorStats, EvalMetrics, OverallErrors
 
-FIGURE = RESULTS_PATH.parent / "figures" / "unseen_arm.png"
+FIGURES = RESULTS_PATH.parent / "figures"
+SIX_ARMS = ["Panda", "Sawyer", "IIWA", "Jaco", "Kinova3", "UR5e"]
 GOAL_MEDIAN_CM, GOAL_RATIO, GOAL_IMITATION_OVER_FLOOR = 2.0, 1.5, 2.0
 
 
@@ -87,7 +90,7 @@ def table(rows: list[dict]) -> str:
 
 
 def goals(rows: list[dict]) -> str:
-    """One line per goal of issue 16: met or missed, by how much, per fold."""
+    """One line per goal of issues 16 and 27: met or missed, by how much, per fold."""
 
     def verdict(name: str, values: dict[str, float], limit: float) -> str:
         worst = max(values, key=values.get)
@@ -98,7 +101,7 @@ def goals(rows: list[dict]) -> str:
 
     return "\n".join(
         [
-            "Goals (issue 16):",
+            "Goals (issues 16 and 27):",
             verdict(
                 "unseen smoothed prediction median (cm)",
                 {r["arm"]: r["unseen"].prediction_cm.median for r in rows},
@@ -147,22 +150,31 @@ def main() -> None:
     parser.add_argument("--folds", nargs="+", required=True, metavar="ARM", help="left-out arms, in table order")
     parser.add_argument("--title", default="Unseen-arm benchmark (leave one arm out)")
     parser.add_argument("--command", default=None, help="the command line the section names")
+    parser.add_argument("--train-flags", default="", help="the extra lerobot-train flags every fold trained with")
+    parser.add_argument(
+        "--train-robots", nargs="+", default=SIX_ARMS, metavar="ROBOT", help="a fold's training arms, less its own"
+    )
     args = parser.parse_args()
     rows, evals = [], [args.out / "eval" / f"no_{arm}" for arm in args.folds]
     unseen = [EvalMetrics.load(fold / "unseen" / "metrics.json") for fold in evals]
     for arm, fold, metrics in zip(args.folds, evals, unseen, strict=True):
         rows.append(fold_row(arm, metrics, EvalMetrics.load(fold / "seen" / "metrics.json")))
-    plot(rows, FIGURE)
+    figure = FIGURES / (re.sub(r"[^a-z0-9]+", "_", args.title.lower()).strip("_") + ".png")
+    plot(rows, figure)
+    recipe = "the default recipe (regression only, `recipes/train_supervised.sh`)"
+    if args.train_flags:
+        recipe += f" with `{args.train_flags}`"
+    arms = "the other arms" if args.train_robots == SIX_ARMS else f"the other arms of {', '.join(args.train_robots)}"
     times = args.out / "wall_times.md"
     body = "\n\n".join(
         [
-            "Each fold: the default recipe (regression only, `recipes/train_supervised.sh`) trained on the other arms' "
+            f"Each fold: {recipe} trained on {arms}' "
             "training episodes (LeRobot's split: the last 10% of each arm held out), the checkpoint with the lowest "
             "held-out error on those arms (`rtcn best-checkpoint`); then `rtcn eval --holdout-robot ARM` on the left-out "
             "arm's held-out episodes onto every target, and `rtcn eval` on the seen arms' held-out episodes. Smoothed: "
             "the 2 Hz zero-phase low-pass path robot B follows (`--smoothing-hz`); raw: the per-frame prediction. "
             + lead_sentence(unseen[0]),
-            f"![unseen vs seen](figures/{FIGURE.name})",
+            f"![unseen vs seen](figures/{figure.name})",
             table(rows),
             goals(rows),
             *(["Wall times:\n\n" + times.read_text().strip()] if times.exists() else []),

@@ -69,5 +69,5 @@ if [ -n "$RESULTS_TITLE" ]; then
   [ "$DATA" = "$OUT/dataset" ] || SETTINGS="$SETTINGS DATA=$DATA"
   # shellcheck disable=SC2086
   "$PY" benchmarks/unseen_arm.py --out "$OUT" --folds $FOLDS --title "$RESULTS_TITLE" \
-    --command "$SETTINGS bash recipes/unseen_arm.sh"
+    --command "$SETTINGS bash recipes/unseen_arm.sh" --train-flags="$TRAIN_FLAGS" --train-robots $TRAIN_ROBOTS
 fi
