@@ -21,7 +21,7 @@ SIX_ARMS = ["Panda", "Sawyer", "IIWA", "Jaco", "Kinova3", "UR5e"]
 GOAL_MEDIAN_CM, GOAL_RATIO, GOAL_IMITATION_OVER_FLOOR = 2.0, 1.5, 2.0
 
 
-def _cm(stats: ErrorStats) -> str:
+def median_mean(stats: ErrorStats) -> str:
     return f"{stats.median:.2f} / {stats.mean:.2f}"
 
 
@@ -38,7 +38,7 @@ def fold_row(arm: str, unseen: EvalMetrics, seen: EvalMetrics) -> dict:
     }
 
 
-def _raw(table: OverallErrors) -> ErrorStats:
+def raw_prediction(table: OverallErrors) -> ErrorStats:
     return table.baselines[UNSMOOTHED].prediction_cm
 
 
@@ -74,13 +74,13 @@ def table(rows: list[dict]) -> str:
         body.append(
             [
                 r["arm"],
-                _cm(u.prediction_cm),
-                _cm(_raw(u)),
+                median_mean(u.prediction_cm),
+                median_mean(raw_prediction(u)),
                 f"{u.baselines[MEAN_POSITION].prediction_cm.median:.2f}",
                 f"{u.imitation_cm.mean:.2f} / {u.floor_cm.mean:.2f}",
                 f"{u.imitation_over_floor:.2f}",
-                _cm(s.prediction_cm),
-                _cm(_raw(s)),
+                median_mean(s.prediction_cm),
+                median_mean(raw_prediction(s)),
                 f"{r['ratio']:.2f}",
                 f"{r['episodes'][0]}, {r['episodes'][1]}",
                 str(r["step"]),

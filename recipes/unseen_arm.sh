@@ -5,6 +5,7 @@
 # eval scores the same policy on its seen arms' held-out episodes (replayed on X). benchmarks/unseen_arm.py writes
 # the table (unseen vs seen, raw and smoothed, imitation / floor) into docs/RESULTS.md. Sized for one session
 # on 2 CPU cores: STEPS steps per fold (the table says so).
+# benchmarks/unseen_arm_grid.py puts several runs (readers x training arms) side by side, fold by fold.
 #
 #   bash recipes/unseen_arm.sh
 #   TRAIN_FLAGS="--policy.reader=keypoint" OUT=outputs/unseen_arm_keypoint bash recipes/unseen_arm.sh  # a reader
