@@ -830,6 +830,7 @@ def stage_section(stage: str, results: list[dict], data: StudyData, command: str
                     f"- {res['variant']['name']}: {_fmt(f['fused']['median'])} cm on its own renders, "
                     f"{_fmt(f['other_renders']['median'])} cm on the other's, {change:+.1%}"
                 )
+    lines += tcn_verdict(results)
     best = min(results, key=lambda r: r["final"]["fused"]["median"])
     lines += [
         "",
@@ -838,6 +839,53 @@ def stage_section(stage: str, results: list[dict], data: StudyData, command: str
         f"for the mean position ({best['baseline_median_cm'] / best['final']['fused']['median']:.1f}x lower).",
     ]
     return "\n".join(lines)
+
+
+TCN_SHIP_DROP = 0.2  # the time-contrastive term ships if it lowers the unseen arm's error by this share (issue 27)
+
+
+def _lower(drop: float) -> str:
+    return f"{abs(drop):.0%} {'lower' if drop >= 0 else 'higher'}"
+
+
+def tcn_verdict(results: list[dict]) -> list[str]:
+    """Each variant with the time-contrastive term on unlabelled video against its stage's regression-only
+    twin (the variant whose name the TCN one starts with), on the left-out arm's median and mean, and whether
+    the best of them clears the shipping bar."""
+    by_name = {r["variant"]["name"]: r for r in results}
+    pairs = []
+    for res in results:
+        name = res["variant"]["name"]
+        base = max(
+            (b for b in by_name if name.startswith(b + "-") and by_name[b]["variant"]["unlabelled_robot"] is None),
+            key=len,
+            default=None,
+        )
+        if res["variant"]["unlabelled_robot"] is not None and base is not None:
+            pairs.append((res, by_name[base]))
+    if not pairs:
+        return []
+    lines = ["", "The time-contrastive term on the left-out arm's unlabelled video, against regression alone:"]
+    drops = []
+    for res, base in pairs:
+        f, b = res["final"], base["final"]
+        drop = {stat: 1 - f["fused"][stat] / b["fused"][stat] for stat in ("median", "mean")}
+        drops.append((drop["median"], res["variant"]["name"]))
+        seen = (
+            f"; seen arms' median {_lower(1 - f['seen']['median'] / b['seen']['median'])}"
+            if "seen" in f and "seen" in b
+            else ""
+        )
+        lines.append(
+            f"- {res['variant']['name']} against {base['variant']['name']}: unseen median {_lower(drop['median'])} "
+            f"({_fmt(f['fused']['median'])} against {_fmt(b['fused']['median'])} cm), mean {_lower(drop['mean'])}{seen}"
+        )
+    best_drop, best = max(drops)
+    state = "ships" if best_drop >= TCN_SHIP_DROP else "does not ship"
+    lines.append(
+        f"- Goal: at least {TCN_SHIP_DROP:.0%} lower on the unseen median. Best: {best}, {_lower(best_drop)}: **{state}**."
+    )
+    return lines
 
 
 def write_section(doc: Path, stage: str, body: str) -> None:
