@@ -133,11 +133,19 @@ def plot(rows: list[dict], path: Path) -> None:
     }
     for i, (label, values) in enumerate(bars.items()):
         ax.bar(x + (i - 1) * 0.27, values, 0.27, label=label)
+    save_fold_chart(fig, ax, [r["arm"] for r in rows], "leave one arm out: reading an arm never trained on", path)
+
+
+def save_fold_chart(fig, ax, folds: list[str], title: str, path: Path) -> None:
+    """Finish a bar chart with one group per fold: the goal line, the fold labels, the legend; save it to `path`."""
+    import matplotlib.pyplot as plt
+    import numpy as np
+
     ax.axhline(GOAL_MEDIAN_CM, color="k", linestyle="--", linewidth=1, label=f"goal {GOAL_MEDIAN_CM:g} cm")
-    ax.set_xticks(x, [f"{r['arm']} left out" for r in rows])
+    ax.set_xticks(np.arange(len(folds)), [f"{arm} left out" for arm in folds])
     ax.set_ylabel("prediction error, median over frames (cm)")
-    ax.set_title("leave one arm out: reading an arm never trained on")
-    ax.legend(fontsize=8)
+    ax.set_title(title)
+    ax.legend(fontsize=7)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)

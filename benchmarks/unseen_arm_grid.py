@@ -12,7 +12,7 @@ import argparse
 from pathlib import Path
 
 from results import RESULTS_PATH, markdown_table, write_section
-from unseen_arm import GOAL_MEDIAN_CM, fold_row, median_mean, raw_prediction
+from unseen_arm import fold_row, median_mean, raw_prediction, save_fold_chart
 
 from rtcn.eval.metrics_schema import MEAN_POSITION, EvalMetrics
 
@@ -65,7 +65,6 @@ def plot(rows: list[dict], setups: list[str], path: Path) -> None:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    import numpy as np
 
     folds = list(dict.fromkeys(r["arm"] for r in rows))
     width = 0.8 / len(setups)
@@ -77,15 +76,7 @@ def plot(rows: list[dict], setups: list[str], path: Path) -> None:
         seen = [by_arm[arm]["seen"].prediction_cm.median for arm in folds if arm in by_arm]
         ax.bar(x, unseen, width, label=f"{setup}: unseen arm")
         ax.plot(x, seen, "_", color="k", ms=30 * width, mew=2.5, label="seen arms" if i == 0 else None)
-    ax.axhline(GOAL_MEDIAN_CM, color="k", linestyle="--", linewidth=1, label=f"goal {GOAL_MEDIAN_CM:g} cm")
-    ax.set_xticks(np.arange(len(folds)), [f"{arm} left out" for arm in folds])
-    ax.set_ylabel("prediction smoothed, median over frames (cm)")
-    ax.set_title("leave one arm out: the set-ups on the same folds")
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_fold_chart(fig, ax, folds, "leave one arm out: the set-ups on the same folds (ticks: seen arms)", path)
 
 
 def main() -> None:
