@@ -39,6 +39,7 @@ def what_it_ran(out: Path) -> list[str]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--ref", default="HEAD", help="the git ref of the previous code")
+    parser.add_argument("--title", default=TITLE, help="the docs/RESULTS.md section it writes")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory(prefix="rtcn_demo_speed_") as tmp, checkout(args.ref) as (old_code, commit):
         old_out, new_out = Path(tmp) / "old", Path(tmp) / "new"
@@ -65,7 +66,7 @@ def main() -> None:
         )
         + "\n\nEach demo's own shipped policy and defaults; imitation and floor are its `eval_pretrained` numbers."
     )
-    write_section(TITLE, body, command=" ".join(["python benchmarks/demo_speed.py", *sys.argv[1:]]))
+    write_section(args.title, body, command=" ".join(["python benchmarks/demo_speed.py", *sys.argv[1:]]))
     print(body)
 
 
