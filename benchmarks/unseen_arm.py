@@ -15,9 +15,10 @@ from pathlib import Path
 from results import RESULTS_PATH, markdown_table, write_section
 
 from rtcn.eval.metrics_schema import MEAN_POSITION, UNSMOOTHED, ErrorStats, EvalMetrics, OverallErrors
+from rtcn.robots import DEFAULT_ROBOTS
 
 FIGURES = RESULTS_PATH.parent / "figures"
-SIX_ARMS = ["Panda", "Sawyer", "IIWA", "Jaco", "Kinova3", "UR5e"]
+SIX_ARMS = list(DEFAULT_ROBOTS)  # the recipe's default training arms
 GOAL_MEDIAN_CM, GOAL_RATIO, GOAL_IMITATION_OVER_FLOOR = 2.0, 1.5, 2.0
 
 

@@ -14,6 +14,7 @@ from pathlib import Path
 from results import RESULTS_PATH, markdown_table, write_section
 from unseen_arm import fold_row, median_mean, raw_prediction, save_fold_chart
 
+from rtcn.errors import RtcnError
 from rtcn.eval.metrics_schema import MEAN_POSITION, EvalMetrics
 
 
@@ -93,7 +94,10 @@ def main() -> None:
     missing = [str(out) for out in runs.values() if not out.is_dir()]
     if missing:
         parser.error(f"no recipe run at {', '.join(missing)}")
-    rows = load_runs(runs, args.folds)
+    try:
+        rows = load_runs(runs, args.folds)
+    except RtcnError as err:  # a damaged metrics.json: one line naming it
+        parser.error(str(err))
     if not rows:
         parser.error(f"none of the runs has evaluated a fold of {', '.join(args.folds)}")
     figure = RESULTS_PATH.parent / "figures" / args.figure
