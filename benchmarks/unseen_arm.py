@@ -163,6 +163,12 @@ def main() -> None:
     parser.add_argument(
         "--train-robots", nargs="+", default=SIX_ARMS, metavar="ROBOT", help="a fold's training arms, less its own"
     )
+    parser.add_argument(
+        "--embodiment",
+        default="own",
+        choices=["own", "scaled"],
+        help="the training arms as robosuite builds them (own) or procedural (scaled: every episode's links rescaled)",
+    )
     args = parser.parse_args()
     rows, evals = [], [args.out / "eval" / f"no_{arm}" for arm in args.folds]
     unseen = [EvalMetrics.load(fold / "unseen" / "metrics.json") for fold in evals]
@@ -174,15 +180,22 @@ def main() -> None:
     if args.train_flags:
         recipe += f" with `{args.train_flags}`"
     arms = "the other arms" if args.train_robots == SIX_ARMS else f"the other arms of {', '.join(args.train_robots)}"
+    procedural = (
+        "The training arms are procedural: a collection of their own (`--embodiment scaled`), every episode's links "
+        "rescaled, so the seen arms' held-out episodes are procedural arms too. "
+        if args.embodiment == "scaled"
+        else ""
+    )
     times = args.out / "wall_times.md"
     body = "\n\n".join(
         [
-            f"Each fold: {recipe} trained on {arms}' "
-            "training episodes (LeRobot's split: the last 10% of each arm held out), the checkpoint with the lowest "
+            f"Each fold: {recipe} trained on the training episodes of {arms} "
+            "(LeRobot's split: the last 10% of each arm held out), the checkpoint with the lowest "
             "held-out error on those arms (`rtcn best-checkpoint`); then `rtcn eval --holdout-robot ARM` on the left-out "
-            "arm's held-out episodes onto every target, and `rtcn eval` on the seen arms' held-out episodes. Smoothed: "
-            "the 2 Hz zero-phase low-pass path robot B follows (`--smoothing-hz`); raw: the per-frame prediction. "
-            + lead_sentence(unseen[0]),
+            "arm's held-out episodes onto every target, and `rtcn eval` on the seen arms' held-out episodes. "
+            + procedural
+            + "Smoothed: the 2 Hz zero-phase low-pass path robot B follows (`--smoothing-hz`); raw: the per-frame "
+            "prediction. " + lead_sentence(unseen[0]),
             f"![unseen vs seen](figures/{figure.name})",
             table(rows),
             goals(rows),

@@ -27,7 +27,7 @@ export MUJOCO_GL=${MUJOCO_GL:-egl}
 
 DATA="$OUT/dataset"
 source recipes/stage.sh
-collect_once
+collect_once "$DATA"
 
 # Episode lists from LeRobot's own split rule: held out (every arm), and training episodes without $HOLDOUT.
 HELDOUT=$("$RTCN" episodes --root "$DATA" --held-out "$EVAL_SPLIT")

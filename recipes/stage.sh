@@ -1,6 +1,6 @@
 # Sourced by the benchmark recipes (benchmark.sh, unseen_arm.sh), with OUT, DATA, RTCN, REPO_ID and the
 # collection budget set: `stage NAME CMD...` runs CMD and appends its wall time to OUT/wall_times.md (a resumed
-# run appends); `collect_once [FLAGS...]` collects the recipe's dataset into DATA unless a finished one is there.
+# run appends); `collect_once ROOT [FLAGS...]` collects a dataset into ROOT unless a finished one is there.
 TIMES="$OUT/wall_times.md"
 mkdir -p "$OUT"
 [ -f "$TIMES" ] || printf '| stage | wall time (min) |\n|---|---|\n' > "$TIMES"
@@ -13,10 +13,12 @@ stage() {  # stage NAME CMD...: run CMD, log its wall time
   printf '| %s | %.1f |\n' "$name" "$(echo "($SECONDS - $start) / 60" | bc -l)" >> "$TIMES"
 }
 
-collect_once() {  # collect_once [FLAGS...]: 2 cameras, randomized every frame, plus FLAGS
-  if [ ! -f "$DATA/meta/rtcn_collection.json" ]; then
-    rm -rf "$DATA"  # an unfinished collection: start over
-    stage "collect" "$RTCN" collect --root "$DATA" --repo-id "$REPO_ID" --episodes "$EPISODES" --frames "$FRAMES" \
-      --image-size "$IMAGE_SIZE" --cameras front side --randomize every-frame --workers "$WORKERS" "$@"
+collect_once() {  # collect_once ROOT [FLAGS...]: 2 cameras, randomized every frame, plus FLAGS
+  local root=$1
+  shift
+  if [ ! -f "$root/meta/rtcn_collection.json" ]; then
+    rm -rf "$root"  # an unfinished collection: start over
+    stage "collect $(basename "$root")" "$RTCN" collect --root "$root" --repo-id "$REPO_ID" --episodes "$EPISODES" \
+      --frames "$FRAMES" --image-size "$IMAGE_SIZE" --cameras front side --randomize every-frame --workers "$WORKERS" "$@"
   fi
 }

@@ -11,6 +11,8 @@
 #   TRAIN_FLAGS="--policy.reader=keypoint" OUT=outputs/unseen_arm_keypoint bash recipes/unseen_arm.sh  # a reader
 #   ROBOTS="Panda Sawyer IIWA Jaco Kinova3 UR5e Arx5 VX300S" DATA=outputs/arms8 OUT=... bash recipes/unseen_arm.sh
 #   # eight training arms; TRAIN_ROBOTS="Panda Sawyer IIWA Jaco Kinova3 UR5e" on the same DATA trains on six of them
+#   EMBODIMENT=scaled TRAIN_ROBOTS="Panda Sawyer IIWA Jaco Kinova3" FOLDS=UR5e DATA=... OUT=... bash recipes/unseen_arm.sh
+#   # procedural arms: the folds train on TRAIN_DATA, TRAIN_ROBOTS collected with every episode's links rescaled
 #   EPISODES=3 FRAMES=12 STEPS=2 FOLDS="UR5e Panda" RESULTS_TITLE= OUT=/tmp/unseen bash recipes/unseen_arm.sh  # smoke
 #
 set -euo pipefail
@@ -26,8 +28,10 @@ FOLDS=${FOLDS:-"UR5e Kinova3 Jaco Panda"}
 ROBOTS=${ROBOTS:-"Panda Sawyer IIWA Jaco Kinova3 UR5e"}  # collected into DATA
 TRAIN_ROBOTS=${TRAIN_ROBOTS:-$ROBOTS}  # a fold trains on these, less its left-out arm
 TRAIN_FLAGS=${TRAIN_FLAGS:-}    # extra lerobot-train flags for every fold, e.g. "--policy.reader=keypoint"
+EMBODIMENT=${EMBODIMENT:-own}   # own: the folds train on DATA; scaled: on TRAIN_DATA, procedural TRAIN_ROBOTS
 EVAL_SPLIT=0.1                  # rtcn train's split: the last ceil(EPISODES / 10) episodes of each arm are held out
 ARMS_NOTE=$([ "$TRAIN_ROBOTS" = "Panda Sawyer IIWA Jaco Kinova3 UR5e" ] || echo ", training arms: $TRAIN_ROBOTS")
+[ "$EMBODIMENT" = own ] || ARMS_NOTE="$ARMS_NOTE, --embodiment $EMBODIMENT"
 RESULTS_TITLE=${RESULTS_TITLE-"Unseen-arm benchmark (leave one arm out; ${EPISODES} episodes x ${FRAMES} frames per arm, ${STEPS} steps per fold${TRAIN_FLAGS:+, $TRAIN_FLAGS}$ARMS_NOTE)"}
 REPO_ID=local/rtcn_unseen
 PY=${PY:-.venv/bin/python}
@@ -35,9 +39,12 @@ RTCN=${RTCN:-.venv/bin/rtcn}
 export MUJOCO_GL=${MUJOCO_GL:-egl}
 
 DATA=${DATA:-$OUT/dataset}
+TRAIN_DATA=$([ "$EMBODIMENT" = own ] && echo "$DATA" || echo "${TRAIN_DATA:-$OUT/train_dataset}")
 source recipes/stage.sh
 # shellcheck disable=SC2086  # ROBOTS is a word list
-collect_once --robots $ROBOTS
+collect_once "$DATA" --robots $ROBOTS
+# shellcheck disable=SC2086
+[ "$TRAIN_DATA" = "$DATA" ] || collect_once "$TRAIN_DATA" --robots $TRAIN_ROBOTS --embodiment "$EMBODIMENT"
 
 for ARM in $FOLDS; do
   RUN="$OUT/train/no_$ARM"
@@ -45,19 +52,19 @@ for ARM in $FOLDS; do
   if [ ! -e "$RUN/best_checkpoint.json" ]; then
     rm -rf "$RUN"  # an unfinished run: start over
     # shellcheck disable=SC2086
-    TRAIN=$("$RTCN" episodes --root "$DATA" --robots $OTHERS)
+    TRAIN=$("$RTCN" episodes --root "$TRAIN_DATA" --robots $OTHERS)
     # shellcheck disable=SC2086  # TRAIN_FLAGS is a word list
-    STEPS=$STEPS RTCN=$RTCN stage "train no_$ARM" bash recipes/train_supervised.sh "$DATA" "$RUN" \
+    STEPS=$STEPS RTCN=$RTCN stage "train no_$ARM" bash recipes/train_supervised.sh "$TRAIN_DATA" "$RUN" \
       "--dataset.episodes=[$TRAIN]" $TRAIN_FLAGS
   fi
   UNSEEN=$("$RTCN" episodes --root "$DATA" --robots "$ARM" --held-out "$EVAL_SPLIT")
   # shellcheck disable=SC2086
-  SEEN=$("$RTCN" episodes --root "$DATA" --robots $OTHERS --held-out "$EVAL_SPLIT")
+  SEEN=$("$RTCN" episodes --root "$TRAIN_DATA" --robots $OTHERS --held-out "$EVAL_SPLIT")
   [ -f "$OUT/eval/no_$ARM/unseen/metrics.json" ] || stage "eval no_$ARM, $ARM watched" \
     "$RTCN" eval --policy "$RUN" --root "$DATA" --out "$OUT/eval/no_$ARM/unseen" --holdout-robot "$ARM" \
     --workers "$WORKERS" --episodes ${UNSEEN//,/ }
   [ -f "$OUT/eval/no_$ARM/seen/metrics.json" ] || stage "eval no_$ARM, seen arms watched" \
-    "$RTCN" eval --policy "$RUN" --root "$DATA" --out "$OUT/eval/no_$ARM/seen" --targets "$ARM" \
+    "$RTCN" eval --policy "$RUN" --root "$TRAIN_DATA" --out "$OUT/eval/no_$ARM/seen" --targets "$ARM" \
     --workers "$WORKERS" --episodes ${SEEN//,/ }
 done
 
@@ -68,7 +75,9 @@ if [ -n "$RESULTS_TITLE" ]; then
   [ "$ROBOTS" = "Panda Sawyer IIWA Jaco Kinova3 UR5e" ] || SETTINGS="$SETTINGS ROBOTS=\"$ROBOTS\""
   [ "$TRAIN_ROBOTS" = "$ROBOTS" ] || SETTINGS="$SETTINGS TRAIN_ROBOTS=\"$TRAIN_ROBOTS\""
   [ "$DATA" = "$OUT/dataset" ] || SETTINGS="$SETTINGS DATA=$DATA"
+  [ "$EMBODIMENT" = own ] || SETTINGS="$SETTINGS EMBODIMENT=$EMBODIMENT TRAIN_DATA=$TRAIN_DATA"
   # shellcheck disable=SC2086
   "$PY" benchmarks/unseen_arm.py --out "$OUT" --folds $FOLDS --title "$RESULTS_TITLE" \
-    --command "$SETTINGS bash recipes/unseen_arm.sh" --train-flags="$TRAIN_FLAGS" --train-robots $TRAIN_ROBOTS
+    --command "$SETTINGS bash recipes/unseen_arm.sh" --train-flags="$TRAIN_FLAGS" --train-robots $TRAIN_ROBOTS \
+    --embodiment "$EMBODIMENT"
 fi
