@@ -6,6 +6,7 @@ Benchmark code, not library code: the rtcn package never writes the repository's
 import argparse
 import os
 import re
+import shlex
 import sys
 from datetime import UTC, datetime
 from pathlib import Path
@@ -35,7 +36,7 @@ def write_section(title: str, body: str, command: str | None = None, path: Path 
     script wrote, numbers and all, from hand-written prose; a section written before the markers existed
     (a bare `## title` up to the next heading) is replaced by the marked form.
     """
-    command = command or " ".join(["python", os.path.relpath(sys.argv[0]), *sys.argv[1:]])
+    command = command or shlex.join(["python", os.path.relpath(sys.argv[0]), *sys.argv[1:]])  # copy-pasteable
     stamp = datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC")
     begin, end = markers(title)
     section = f"## {title}\n\n{begin}\nCommand: `{command}` ({stamp})\n\n{body.strip()}\n{end}\n"
