@@ -90,6 +90,38 @@ def table(rows: list[dict]) -> str:
     return markdown_table(header, body)
 
 
+def base_rows(folds: list[str], evals: list[Path]) -> dict[str, OverallErrors]:
+    """Per fold, the policy on its training arms as robosuite builds them (the recipe's `base` eval, written only
+    when the folds trained on procedural arms): what the procedural look costs on the arms it was drawn from."""
+    found = {arm: fold / "base" / "metrics.json" for arm, fold in zip(folds, evals, strict=True)}
+    return {arm: EvalMetrics.load(path).aggregate.overall for arm, path in found.items() if path.exists()}
+
+
+def base_table(rows: list[dict], base: dict[str, OverallErrors]) -> str:
+    header = [
+        "left-out arm",
+        "training arms as robosuite builds them: prediction smoothed, median / mean (cm)",
+        "raw, median / mean (cm)",
+        "mean-position baseline, median (cm)",
+        "procedural seen arms: prediction smoothed, median / mean (cm)",
+    ]
+    body = [
+        [
+            r["arm"],
+            median_mean(base[r["arm"]].prediction_cm),
+            median_mean(raw_prediction(base[r["arm"]])),
+            f"{base[r['arm']].baselines[MEAN_POSITION].prediction_cm.median:.2f}",
+            median_mean(r["seen"].prediction_cm),
+        ]
+        for r in rows
+        if r["arm"] in base
+    ]
+    return (
+        "The same checkpoints watching the held-out episodes of the arms the procedural ones were drawn from, "
+        "unscaled (in the left-out arm's collection; never trained on in that form):\n\n" + markdown_table(header, body)
+    )
+
+
 def goals(rows: list[dict]) -> str:
     """One line per goal of issues 16 and 27: met or missed, by how much, per fold."""
 
@@ -174,6 +206,7 @@ def main() -> None:
     unseen = [EvalMetrics.load(fold / "unseen" / "metrics.json") for fold in evals]
     for arm, fold, metrics in zip(args.folds, evals, unseen, strict=True):
         rows.append(fold_row(arm, metrics, EvalMetrics.load(fold / "seen" / "metrics.json")))
+    base = base_rows(args.folds, evals)
     figure = FIGURES / (re.sub(r"[^a-z0-9]+", "_", args.title.lower()).strip("_") + ".png")
     plot(rows, figure)
     recipe = "the default recipe (regression only, `recipes/train_supervised.sh`)"
@@ -198,6 +231,7 @@ def main() -> None:
             "prediction. " + lead_sentence(unseen[0]),
             f"![unseen vs seen](figures/{figure.name})",
             table(rows),
+            *([base_table(rows, base)] if base else []),
             goals(rows),
             *(["Wall times:\n\n" + times.read_text().strip()] if times.exists() else []),
         ]

@@ -5,7 +5,8 @@
 
 Each run is LABEL=OUT, the OUT folder of one recipe run; a fold a run has not evaluated yet is left out of its rows.
 Writes one table and one figure into docs/RESULTS.md: unseen and seen arms' errors of every set-up on every fold,
-so the set-ups are compared on the same left-out arms (each run's own section has its wall times and goals).
+so the set-ups are compared on the same left-out arms (each run's own section has its wall times and goals). A run
+on procedural arms (EMBODIMENT=scaled) has its seen arms twice: procedural, and as robosuite builds them.
 """
 
 import argparse
@@ -26,7 +27,10 @@ def load_runs(runs: dict[str, Path], folds: list[str]) -> list[dict]:
             fold = out / "eval" / f"no_{arm}"
             if (fold / "unseen" / "metrics.json").exists() and (fold / "seen" / "metrics.json").exists():
                 unseen, seen = (EvalMetrics.load(fold / part / "metrics.json") for part in ("unseen", "seen"))
-                rows.append({"setup": label} | fold_row(arm, unseen, seen))
+                # Procedural training arms: their unscaled originals (the recipe's `base` eval); else the seen arms.
+                base = fold / "base" / "metrics.json"
+                as_built = EvalMetrics.load(base) if base.exists() else seen
+                rows.append({"setup": label, "as_built": as_built.aggregate.overall} | fold_row(arm, unseen, seen))
     return rows
 
 
@@ -38,6 +42,7 @@ def table(rows: list[dict]) -> str:
         "unseen: raw, median / mean (cm)",
         "seen arms: prediction smoothed, median / mean (cm)",
         "seen arms: raw, median / mean (cm)",
+        "seen arms as robosuite builds them: prediction smoothed, median / mean (cm)",
         "unseen / seen (smoothed medians)",
         "unseen: mean-position baseline, median (cm)",
         "episodes (unseen, seen)",
@@ -51,6 +56,7 @@ def table(rows: list[dict]) -> str:
             median_mean(raw_prediction(r["unseen"])),
             median_mean(r["seen"].prediction_cm),
             median_mean(raw_prediction(r["seen"])),
+            median_mean(r["as_built"].prediction_cm),
             f"{r['ratio']:.2f}",
             f"{r['unseen'].baselines[MEAN_POSITION].prediction_cm.median:.2f}",
             f"{r['episodes'][0]}, {r['episodes'][1]}",

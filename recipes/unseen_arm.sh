@@ -12,7 +12,8 @@
 #   ROBOTS="Panda Sawyer IIWA Jaco Kinova3 UR5e Arx5 VX300S" DATA=outputs/arms8 OUT=... bash recipes/unseen_arm.sh
 #   # eight training arms; TRAIN_ROBOTS="Panda Sawyer IIWA Jaco Kinova3 UR5e" on the same DATA trains on six of them
 #   EMBODIMENT=scaled TRAIN_ROBOTS="Panda Sawyer IIWA Jaco Kinova3" FOLDS=UR5e DATA=... OUT=... bash recipes/unseen_arm.sh
-#   # procedural arms: the folds train on TRAIN_DATA, TRAIN_ROBOTS collected with every episode's links rescaled
+#   # procedural arms: the folds train on TRAIN_DATA, TRAIN_ROBOTS collected with every episode's links rescaled;
+#   # a third eval watches the training arms as robosuite builds them (those of them in DATA)
 #   EPISODES=3 FRAMES=12 STEPS=2 FOLDS="UR5e Panda" RESULTS_TITLE= OUT=/tmp/unseen bash recipes/unseen_arm.sh  # smoke
 #
 set -euo pipefail
@@ -66,6 +67,14 @@ for ARM in $FOLDS; do
   [ -f "$OUT/eval/no_$ARM/seen/metrics.json" ] || stage "eval no_$ARM, seen arms watched" \
     "$RTCN" eval --policy "$RUN" --root "$TRAIN_DATA" --out "$OUT/eval/no_$ARM/seen" --targets "$ARM" \
     --workers "$WORKERS" --episodes ${SEEN//,/ }
+  # Procedural training arms: the same policy on the arms they were drawn from, as robosuite builds them (in DATA).
+  BASE=$(for R in $OTHERS; do [[ " $ROBOTS " != *" $R "* ]] || echo "$R"; done)
+  if [ "$TRAIN_DATA" != "$DATA" ] && [ -n "$BASE" ] && [ ! -f "$OUT/eval/no_$ARM/base/metrics.json" ]; then
+    # shellcheck disable=SC2086
+    BASE_EPISODES=$("$RTCN" episodes --root "$DATA" --robots $BASE --held-out "$EVAL_SPLIT")
+    stage "eval no_$ARM, base arms watched" "$RTCN" eval --policy "$RUN" --root "$DATA" \
+      --out "$OUT/eval/no_$ARM/base" --targets "$ARM" --workers "$WORKERS" --episodes ${BASE_EPISODES//,/ }
+  fi
 done
 
 cat "$TIMES"
