@@ -14,6 +14,7 @@ from pathlib import Path
 
 from results import RESULTS_PATH, markdown_table, write_section
 
+from rtcn.errors import RtcnError
 from rtcn.eval.metrics_schema import MEAN_POSITION, UNSMOOTHED, ErrorStats, EvalMetrics, OverallErrors
 from rtcn.robots import DEFAULT_ROBOTS
 
@@ -90,11 +91,11 @@ def table(rows: list[dict]) -> str:
     return markdown_table(header, body)
 
 
-def base_rows(folds: list[str], evals: list[Path]) -> dict[str, OverallErrors]:
-    """Per fold, the policy on its training arms as robosuite builds them (the recipe's `base` eval, written only
-    when the folds trained on procedural arms): what the procedural look costs on the arms it was drawn from."""
-    found = {arm: fold / "base" / "metrics.json" for arm, fold in zip(folds, evals, strict=True)}
-    return {arm: EvalMetrics.load(path).aggregate.overall for arm, path in found.items() if path.exists()}
+def base_errors(fold: Path) -> OverallErrors | None:
+    """The fold's policy on its training arms as robosuite builds them (the recipe's `base` eval, written only when
+    the folds trained on procedural arms): what the procedural look costs on the arms it was drawn from."""
+    path = fold / "base" / "metrics.json"
+    return EvalMetrics.load(path).aggregate.overall if path.exists() else None
 
 
 def base_table(rows: list[dict], base: dict[str, OverallErrors]) -> str:
@@ -203,10 +204,13 @@ def main() -> None:
     )
     args = parser.parse_args()
     rows, evals = [], [args.out / "eval" / f"no_{arm}" for arm in args.folds]
-    unseen = [EvalMetrics.load(fold / "unseen" / "metrics.json") for fold in evals]
-    for arm, fold, metrics in zip(args.folds, evals, unseen, strict=True):
-        rows.append(fold_row(arm, metrics, EvalMetrics.load(fold / "seen" / "metrics.json")))
-    base = base_rows(args.folds, evals)
+    try:  # a missing or damaged metrics.json: one line naming it
+        unseen = [EvalMetrics.load(fold / "unseen" / "metrics.json") for fold in evals]
+        for arm, fold, metrics in zip(args.folds, evals, unseen, strict=True):
+            rows.append(fold_row(arm, metrics, EvalMetrics.load(fold / "seen" / "metrics.json")))
+        base = {arm: errors for arm, fold in zip(args.folds, evals, strict=True) if (errors := base_errors(fold))}
+    except RtcnError as err:
+        parser.error(str(err))
     figure = FIGURES / (re.sub(r"[^a-z0-9]+", "_", args.title.lower()).strip("_") + ".png")
     plot(rows, figure)
     recipe = "the default recipe (regression only, `recipes/train_supervised.sh`)"

@@ -13,7 +13,7 @@ import argparse
 from pathlib import Path
 
 from results import RESULTS_PATH, markdown_table, write_section
-from unseen_arm import fold_row, median_mean, raw_prediction, save_fold_chart
+from unseen_arm import base_errors, fold_row, median_mean, raw_prediction, save_fold_chart
 
 from rtcn.errors import RtcnError
 from rtcn.eval.metrics_schema import MEAN_POSITION, EvalMetrics
@@ -27,10 +27,9 @@ def load_runs(runs: dict[str, Path], folds: list[str]) -> list[dict]:
             fold = out / "eval" / f"no_{arm}"
             if (fold / "unseen" / "metrics.json").exists() and (fold / "seen" / "metrics.json").exists():
                 unseen, seen = (EvalMetrics.load(fold / part / "metrics.json") for part in ("unseen", "seen"))
-                # Procedural training arms: their unscaled originals (the recipe's `base` eval); else the seen arms.
-                base = fold / "base" / "metrics.json"
-                as_built = EvalMetrics.load(base) if base.exists() else seen
-                rows.append({"setup": label, "as_built": as_built.aggregate.overall} | fold_row(arm, unseen, seen))
+                # Procedural training arms: their unscaled originals; else the seen arms are already as built.
+                as_built = base_errors(fold) or seen.aggregate.overall
+                rows.append({"setup": label, "as_built": as_built} | fold_row(arm, unseen, seen))
     return rows
 
 
