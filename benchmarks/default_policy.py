@@ -16,6 +16,7 @@ from pathlib import Path
 
 from results import markdown_table, write_section
 
+from rtcn.data.layout import read_collection
 from rtcn.eval.metrics_schema import MEAN_POSITION, UNSMOOTHED, ErrorStats, ErrorTable, EvalMetrics
 
 GOAL_FRESH_MEDIAN_CM = 1.5  # issue 16: at most 1.5 cm smoothed median on fresh episodes of each arm
@@ -46,6 +47,15 @@ def _cells(table: ErrorTable) -> list[str]:
         f"{mean_position.median:.2f}",
         f"{table.imitation_cm.mean:.2f} / {table.floor_cm.mean:.2f}",
     ]
+
+
+def arms_shown(metrics: EvalMetrics) -> str:
+    """How the evaluated collection built its arms, from its own record (the recipe trains on procedural arms
+    and checks on fresh episodes of the arms as robosuite builds them)."""
+    collection = read_collection(Path(metrics.dataset.root)) or {}
+    if collection.get("embodiment", "own") == "own":
+        return "the arms as robosuite builds them"
+    return f"every episode's arm with its links rescaled (`--embodiment {collection['embodiment']}`)"
 
 
 def arm_rows(held_out: EvalMetrics, fresh: EvalMetrics) -> tuple[list[list[str]], list[str]]:
@@ -94,8 +104,8 @@ def main() -> None:
     body = (
         f"`{held_out.policy.path}` (step {held_out.policy.step}, picked by `rtcn best-checkpoint`: held-out mean "
         f"{best['best']['eef_err_cm']:.2f} cm), watching each arm's held-out episodes of its training collection "
-        f"(targets {', '.join(held_out.aggregate.matrix.targets)}) and fresh episodes collected with another seed "
-        f"(targets {', '.join(fresh.aggregate.matrix.targets)}). Errors in cm over every frame of the source arm; "
+        f"({arms_shown(held_out)}; targets {', '.join(held_out.aggregate.matrix.targets)}) and fresh episodes "
+        f"collected with another seed ({arms_shown(fresh)}; targets {', '.join(fresh.aggregate.matrix.targets)}). Errors in cm over every frame of the source arm; "
         f"smoothed = zero-phase low-pass at {held_out.config['smoothing_hz']} Hz (`rtcn eval`'s default), raw = "
         "frame by frame; the mean-position baseline is the policy's training mean.\n\n"
         f"{markdown_table(header, rows)}\n\n{verdict}"

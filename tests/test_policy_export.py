@@ -10,8 +10,16 @@ from huggingface_hub import ModelCard
 from rtcn.cli.main import main
 from rtcn.data.episodes import load_episode
 from rtcn.data.features import EXTRINSICS, INTRINSICS
+from rtcn.data.layout import read_collection
 from rtcn.errors import RtcnError
-from rtcn.hub.policy_card import TCN_TAG, PolicyCardConfig, build_policy_card, load_location, policy_tags
+from rtcn.hub.policy_card import (
+    TCN_TAG,
+    PolicyCardConfig,
+    build_policy_card,
+    load_location,
+    policy_tags,
+    training_summary,
+)
 from rtcn.hub.policy_export import PolicyExportConfig, export_policy
 from rtcn.policies.tcn import TCNPolicy
 from rtcn.policies.tcn.inference import load_tcn
@@ -37,12 +45,31 @@ def test_exported_policy_predicts_like_the_checkpoint_and_names_its_recipe(tiny_
     )
     card = (out / "README.md").read_text()
     assert "Made by `bash r.sh`" in card and "user/tcn" in card
+    # The training arms come from the collection's own record (meta/rtcn_collection.json of the run's root).
+    assert f"| Arms | {', '.join(read_collection(root)['robots'])} |" in card
     frames = np.random.default_rng(0).integers(0, 256, (3, 64, 64, 3), dtype=np.uint8)
     _, original = load_checkpoint(run)
     np.testing.assert_array_equal(load_tcn(out).predict_eef({"front": frames}), original.predict_eef({"front": frames}))
 
     with pytest.raises(RtcnError, match="is a file"):
         export_policy(PolicyExportConfig(checkpoint=str(run), out=out / "README.md", repo_id="user/tcn"))
+
+
+def test_card_names_the_training_arms_only_while_the_collection_is_on_disk(tiny_dataset, tmp_path):
+    """Arms and embodiment are read from the training root's collection record; a root that has moved (or a Hub
+    dataset) leaves them unstated rather than guessed."""
+    repo_id, root = tiny_dataset
+    train_config = {
+        "dataset": {"repo_id": repo_id, "root": str(root), "eval_split": 0.1},
+        "steps": 2,
+        "batch_size": 4,
+        "seed": 0,
+        "optimizer": {"type": "adamw", "lr": 1e-3},
+    }
+    summary = training_summary(train_config, None)
+    assert summary["arms"] == read_collection(root)["robots"] and summary["embodiment"] == "own"
+    train_config["dataset"]["root"] = str(tmp_path / "moved")
+    assert training_summary(train_config, None)["arms"] is None
 
 
 def _snippet(card: str) -> str:

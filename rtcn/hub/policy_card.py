@@ -16,6 +16,7 @@ from huggingface_hub import ModelCard, ModelCardData
 
 from rtcn import __version__
 from rtcn.data.features import camera_from_key
+from rtcn.data.layout import read_collection
 from rtcn.errors import RtcnError
 from rtcn.eval.metrics_schema import SMOOTHED_BASELINES, UNSMOOTHED, ErrorStats, EvalMetrics
 from rtcn.eval.smoothing import ORDER as SMOOTHING_ORDER
@@ -51,10 +52,12 @@ def policy_tags(policy: TCNPolicy, extra: list[str]) -> list[str]:
 
 def training_summary(train_config: dict[str, Any], dataset_repo_id: str | None) -> dict[str, Any] | None:
     """The run's settings; `dataset_on_hub` is True only where the dataset is known to be on the Hub (named by
-    the pusher, or read by lerobot-train without a local root), so the card never links a repo that is not."""
+    the pusher, or read by lerobot-train without a local root), so the card never links a repo that is not.
+    `arms` and `embodiment` come from the collection's own record when its root is still on disk, else None."""
     if not train_config:
         return None
     dataset = train_config["dataset"]
+    collection = read_collection(Path(dataset["root"])) if dataset.get("root") else None
     return {
         "dataset": dataset_repo_id or dataset["repo_id"],
         "dataset_on_hub": dataset_repo_id is not None or dataset.get("root") is None,
@@ -64,6 +67,8 @@ def training_summary(train_config: dict[str, Any], dataset_repo_id: str | None) 
         "optimizer": train_config["optimizer"]["type"],
         "lr": train_config["optimizer"]["lr"],
         "eval_split": dataset.get("eval_split", 0.0),
+        "arms": collection["robots"] if collection else None,
+        "embodiment": collection.get("embodiment", "own") if collection else None,
     }
 
 
@@ -152,6 +157,7 @@ def evaluation_summary(metrics_path: Path | None) -> dict[str, Any] | None:
     metrics = EvalMetrics.load(metrics_path)
     evaluated, seen = metrics.evaluated_episodes, metrics.episodes_seen_in_training
     return {
+        "dataset": metrics.dataset.repo_id,
         "episodes": len(evaluated),
         "held_out": len(evaluated) - len(seen),
         "smoothing_hz": metrics.config["smoothing_hz"],
