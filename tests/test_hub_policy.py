@@ -85,8 +85,9 @@ def test_push_policy_round_trips(hub, run_dir: Path, tiny_dataset, eval_metrics:
     assert f"`{config['backbone']}`, embedding dim {config['embedding_dim']}" in card.text
     assert f"| Steps | {STEPS} (batch size 4" in card.text
     assert f"Last logged losses (step {STEPS}): `train/loss`" in card.text
-    # The tiny run trained on every episode, and the card says so rather than calling them held out.
-    assert "on 2 source episodes\n(0 not seen in training)" in card.text
+    # The tiny run trained on every episode, and the card says so rather than calling them held out; it names
+    # the dataset the eval watched.
+    assert f"on 2 source episodes of `{tiny_dataset[0]}`\n(0 not seen in training)" in card.text
     overall = EvalMetrics.load(eval_metrics).aggregate.overall
     mean_position, raw = overall.baselines["mean_position"], overall.baselines["unsmoothed"]
 
