@@ -6,7 +6,7 @@
 #   bash recipes/make_default_policy.sh [WORK_DIR]
 #   EMBODIMENT=own bash recipes/make_default_policy.sh [WORK_DIR]   # train on the six arms as robosuite builds them
 #
-# Stage times of the measured run on 2 CPU cores are in docs/learning.md, section "Six arms".
+# Stage times of the measured run on 2 CPU cores are in docs/learning.md, section "Six procedural arms".
 set -euo pipefail
 WORK=${1:-outputs/default_policy}
 RTCN=${RTCN:-.venv/bin/rtcn}
