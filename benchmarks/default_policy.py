@@ -16,7 +16,7 @@ from pathlib import Path
 
 from results import markdown_table, write_section
 
-from rtcn.data.layout import read_collection
+from rtcn.data.layout import collection_embodiment, read_collection
 from rtcn.eval.metrics_schema import MEAN_POSITION, UNSMOOTHED, ErrorStats, ErrorTable, EvalMetrics
 
 GOAL_FRESH_MEDIAN_CM = 1.5  # issue 16: at most 1.5 cm smoothed median on fresh episodes of each arm
@@ -53,9 +53,10 @@ def arms_shown(metrics: EvalMetrics) -> str:
     """How the evaluated collection built its arms, from its own record (the recipe trains on procedural arms
     and checks on fresh episodes of the arms as robosuite builds them)."""
     collection = read_collection(Path(metrics.dataset.root)) or {}
-    if collection.get("embodiment", "own") == "own":
+    embodiment = collection_embodiment(collection)
+    if embodiment == "own":
         return "the arms as robosuite builds them"
-    return f"every episode's arm with its links rescaled (`--embodiment {collection['embodiment']}`)"
+    return f"every episode's arm with its links rescaled (`--embodiment {embodiment}`)"
 
 
 def arm_rows(held_out: EvalMetrics, fresh: EvalMetrics) -> tuple[list[list[str]], list[str]]:

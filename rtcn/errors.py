@@ -8,6 +8,15 @@ from typing import Any
 class RtcnError(Exception):
     """Raised for invalid input or state the user can fix; the message says what and how."""
 
+    exit_code = 2  # what the `rtcn` command exits with
+
+
+class FindingsError(RtcnError):
+    """A check ran on sound input and found what it looks for (`rtcn validate`: episodes to drop): exit 1, as
+    a linter's findings, apart from bad input and damaged files (2)."""
+
+    exit_code = 1
+
 
 def check_choice(kind: str, value: str, valid: list[str] | tuple[str, ...]) -> str:
     """Return `value` if it is one of `valid`, else raise naming the bad value and the valid ones."""

@@ -171,8 +171,9 @@ def torchcodec_loads() -> bool:
 
 
 def assert_one_progress_bar(run: subprocess.CompletedProcess, episodes: int, torchcodec: bool) -> None:
-    """What a user's screen shows: the progress bar and nothing else (no `Map:` bars from `datasets`, no
-    aggregate bar, no traceback), except, where torchcodec cannot load, its fallback once, as one line."""
+    """What a user's screen shows: the recording bar, then the join's, and nothing else (no `Map:` bars from
+    `datasets`, no LeRobot aggregate bar, no traceback), except, where torchcodec cannot load, its fallback once,
+    as one line."""
     assert run.returncode == 0, run.stderr
     assert run.stderr.count(TORCHCODEC_FALLBACK) == (0 if torchcodec else 1), run.stderr
     rest = run.stderr.replace(TORCHCODEC_FALLBACK, "")
@@ -180,6 +181,8 @@ def assert_one_progress_bar(run: subprocess.CompletedProcess, episodes: int, tor
         assert noise not in rest, run.stderr
     # tqdm writes the rate as frame/s, or s/frame when a loaded machine runs below one frame a second.
     assert "collect: 100%" in rest and re.search(rf"(frame/s|s/frame), {episodes}/{episodes} episodes\]", rest)
+    # The join of the parts: one bar counting them, then the validation of the joined dataset.
+    assert re.search(rf"join: 100%.*\| {episodes}/{episodes} \[.*validated\]", rest), rest
 
 
 @pytest.fixture(scope="module")

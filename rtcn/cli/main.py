@@ -1,6 +1,7 @@
 """`rtcn` console script: one subcommand per job, each a thin layer over a library function.
 
-Bad input and damaged files raise `RtcnError`, printed here as one line (after its traceback with --verbose).
+Bad input and damaged files raise `RtcnError`, printed here as one line (after its traceback with --verbose), exit 2;
+a check's findings (`FindingsError`) exit 1.
 """
 
 import argparse
@@ -37,7 +38,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.verbose:
             traceback.print_exception(err)
         print(f"rtcn {args.command}: error: {err}", file=sys.stderr)
-        return 2
+        return err.exit_code
     except KeyboardInterrupt:
         print(f"rtcn {args.command}: interrupted", file=sys.stderr)
         return 130

@@ -14,10 +14,12 @@ class EpisodeJob:
     robot: str
     episode: int  # index among this robot's episodes
 
-    def seed(self, collection_seed: int) -> int:
-        """Per-episode seed: independent of worker count and of which other robots are collected."""
-        seq = np.random.SeedSequence([collection_seed, robot_index(self.robot), self.episode])
-        return int(seq.generate_state(1)[0])
+    def seed(self, collection_seed: int, draw: int = 0) -> int:
+        """Per-episode seed: independent of worker count and of which other robots are collected. Draw k > 0 is
+        the episode drawn again after its arm did not follow draw k - 1 (rtcn.path_following); draw 0 is the
+        seed every collection before those redraws used."""
+        entropy = [collection_seed, robot_index(self.robot), self.episode] + ([3, draw] if draw else [])
+        return int(np.random.SeedSequence(entropy).generate_state(1)[0])
 
     def gripper(self, config: "CollectConfig") -> str:
         """The episode's gripper: the arm's own, or with `--grippers mixed` one drawn from its seed."""
@@ -26,11 +28,12 @@ class EpisodeJob:
         seq = np.random.SeedSequence([config.seed, robot_index(self.robot), self.episode, 1])
         return GRIPPERS[np.random.default_rng(seq).integers(len(GRIPPERS))]
 
-    def link_scales(self, config: "CollectConfig") -> list[float] | None:
-        """With `--embodiment scaled`, the episode's link scales drawn from its seed (rtcn.sim.embodiment)."""
+    def link_scales(self, config: "CollectConfig", draw: int = 0) -> list[float] | None:
+        """With `--embodiment scaled`, the episode's link scales drawn from its seed (rtcn.sim.embodiment); a
+        redraw (`draw` > 0, see `seed`) gets an arm of its own too."""
         if config.embodiment == "own":
             return None
-        seq = np.random.SeedSequence([config.seed, robot_index(self.robot), self.episode, 2])
+        seq = np.random.SeedSequence([config.seed, robot_index(self.robot), self.episode, 2] + ([draw] if draw else []))
         return draw_link_scales(np.random.default_rng(seq))
 
     @property

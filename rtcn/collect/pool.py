@@ -18,7 +18,7 @@ from typing import Any
 from tqdm.auto import tqdm
 
 from rtcn.collect.plan import EpisodeJob
-from rtcn.collect.recorder import Recorder
+from rtcn.collect.recorder import EpisodeNotFollowed, Recorder
 from rtcn.configs.collect import CollectConfig
 from rtcn.errors import RtcnError
 
@@ -35,7 +35,8 @@ def _watch_parent(parent: int) -> None:
 
 
 def _worker(config: CollectConfig, parts: str, conn: Connection, parent: int, verbose: bool, write: bool) -> None:
-    """Process entry: receive (job, attempt) pairs, record each, answer ("done", tracking) or ("fail", reason)."""
+    """Process entry: receive (job, attempt) pairs, record each, answer ("done", tracking), ("fail", reason) or
+    ("stop", message) for an episode whose arm followed no draw of its path."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides; it sends SIGTERM to stop us
 
     def stop(*_):
@@ -49,6 +50,8 @@ def _worker(config: CollectConfig, parts: str, conn: Connection, parent: int, ve
             job, attempt = msg
             try:
                 conn.send(("done", recorder.record(job, attempt)))
+            except EpisodeNotFollowed as err:
+                conn.send(("stop", str(err)))
             except Exception as err:
                 conn.send(("fail", _reason(err)))
     except (KeyboardInterrupt, EOFError):
@@ -103,6 +106,8 @@ def _run_serial(config, jobs, parts, on_done, retry, verbose, write) -> None:
                 job, attempt = pending.popleft()
                 try:
                     episode = recorder.render(job, attempt)
+                except EpisodeNotFollowed:
+                    raise
                 except Exception as err:
                     pending.appendleft((job, retry.failed(job, _reason(err))))
                     continue
@@ -164,6 +169,8 @@ def _run_parallel(config, jobs, parts, on_done, retry, verbose, write) -> None:
                 job, _ = task
                 if kind == "done":
                     on_done(payload)
+                elif kind == "stop":
+                    raise EpisodeNotFollowed(payload)
                 else:
                     pending.appendleft((job, retry.failed(job, payload)))
                 give(key)
@@ -220,12 +227,19 @@ def record_jobs(
         disable=not show_progress,
         dynamic_ncols=True,
     )
-    bar.set_postfix_str(f"{len(finished)}/{len(jobs)} episodes", refresh=False)
+
+    def show_counts() -> None:
+        redrawn = sum(record.get("draws", 1) - 1 for record in finished.values())
+        bar.set_postfix_str(
+            f"{len(finished)}/{len(jobs)} episodes{f', {redrawn} redrawn' if redrawn else ''}", refresh=False
+        )
 
     def on_done(tracking: dict[str, Any]) -> None:
         finished[EpisodeJob(tracking["robot"], tracking["episode"])] = tracking
-        bar.set_postfix_str(f"{len(finished)}/{len(jobs)} episodes", refresh=False)
+        show_counts()
         bar.update(config.frames)
+
+    show_counts()
 
     retry = _Retry(lambda: len(finished), len(jobs))
     run = _run_serial if config.workers == 1 or len(todo) == 1 else _run_parallel

@@ -5,6 +5,7 @@ import contextlib
 import json
 import os
 import shutil
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -31,6 +32,7 @@ from rtcn.errors import RtcnError
 from rtcn.geometry import in_view, project
 from rtcn.metrics import error_stats_cm
 from rtcn.output_dir import sync_dir, sync_tree
+from rtcn.path_following import PathFault, path_fault
 from rtcn.robots import WORKSPACE, robot_index, robot_task
 from rtcn.sim.env import ArmSim
 from rtcn.sim.randomization import DomainRandomizer
@@ -40,12 +42,37 @@ from rtcn.sim.trajectory import random_path
 EPISODE_FILE = "rtcn_episode.json"  # in each episode part: its job and tracking error
 # Testing aid: "ROBOT:EPISODE:N" (comma-separated) makes the first N attempts at that episode raise.
 FAULT_ENV = "RTCN_COLLECT_FAULTS"
+# Testing aid: "ROBOT:EPISODE:N" (comma-separated) locks the arm's joints in the first N draws of that episode (a
+# damping no torque overcomes): an arm that cannot follow its path, for real, in the simulator.
+LOCKED_JOINT_ENV = "RTCN_COLLECT_LOCKED_JOINT"
+LOCKED_DAMPING = 1e9
+# Draws of an episode whose arm does not follow its path (rtcn.path_following) before the run stops. Sawyer
+# rescaled, the arm that fails most (about half its first draws: docs/RESULTS.md, "Followed paths"), fails 20 in a
+# row about once in a million episodes.
+MAX_DRAWS = 20
 
 
-def record_episode(sim: ArmSim, job: EpisodeJob, config: CollectConfig) -> tuple[list[dict], dict[str, float]]:
-    """Run one episode in `sim`; return its LeRobot frames and the arm's tracking error, commanded vs achieved
-    end-effector position (`rtcn.metrics.error_stats_cm`: mean, median, p95, max in cm)."""
-    seed = job.seed(config.seed)
+class PathNotFollowed(RtcnError):
+    """One draw of an episode broke a bound of rtcn.path_following: the recorder draws the episode again."""
+
+    def __init__(self, fault: PathFault):
+        super().__init__(fault.describe())
+        self.fault = fault
+
+
+class EpisodeNotFollowed(RtcnError):
+    """Every one of MAX_DRAWS draws of an episode broke a bound: the run stops (another try draws the same)."""
+
+
+def record_episode(
+    sim: ArmSim, job: EpisodeJob, config: CollectConfig, draw: int = 0, check: bool = True
+) -> tuple[list[dict], dict[str, float]]:
+    """Run draw `draw` of one episode in `sim`; return its LeRobot frames and the arm's tracking error, commanded
+    vs achieved end-effector position (`rtcn.metrics.error_stats_cm`: mean, median, p95, max in cm).
+
+    With `check`, raise PathNotFollowed at the first frame the arm breaks a bound of rtcn.path_following (the
+    rest is not rendered); without it, every frame is recorded (benchmarks/path_following.py measures them)."""
+    seed = job.seed(config.seed, draw)
     schedule = RandomizeSchedule.parse(config.randomize)
     frame = sim.reset()
     randomizer = DomainRandomizer(sim.sim, sim.cameras, seed, config.randomize_parts) if schedule.every else None
@@ -55,25 +82,30 @@ def record_episode(sim: ArmSim, job: EpisodeJob, config: CollectConfig) -> tuple
     rows, achieved = [], []
     index, task = np.array([robot_index(job.robot)], dtype=np.int64), robot_task(job.robot)
     per_camera = randomizer is not None and randomizer.per_camera
-    with sim.before_render(randomizer.show) if per_camera else contextlib.nullcontext():
-        for t in range(config.frames):
-            if randomizer is not None and schedule.due(t):
-                randomizer.randomize()
-            frame = sim.step(targets[t], gripper[t])
-            achieved.append(frame.eef_pos)
-            row = {image_key(cam): frame.images[cam] for cam in sim.cameras}
-            row |= {
-                STATE: frame.state,
-                EEF_POS: frame.eef_pos,
-                EEF_QUAT: frame.eef_quat,
-                ROBOT_INDEX: index,
-                ACTION: np.concatenate([targets[t], [gripper[t]]]).astype(np.float32),
-                "task": task,
-            }
-            row |= camera_labels(frame.eef_pos, sim.camera_geometry(), config.image_size)
-            rows.append(row)
-    if randomizer is not None:
-        randomizer.restore()
+    try:
+        with sim.before_render(randomizer.show) if per_camera else contextlib.nullcontext():
+            for t in range(config.frames):
+                if randomizer is not None and schedule.due(t):
+                    randomizer.randomize()
+                frame = sim.step(targets[t], gripper[t])
+                achieved.append(frame.eef_pos)
+                fault = path_fault(np.asarray(achieved), targets[: t + 1], config.fps) if check else None
+                if fault is not None:
+                    raise PathNotFollowed(fault)
+                row = {image_key(cam): frame.images[cam] for cam in sim.cameras}
+                row |= {
+                    STATE: frame.state,
+                    EEF_POS: frame.eef_pos,
+                    EEF_QUAT: frame.eef_quat,
+                    ROBOT_INDEX: index,
+                    ACTION: np.concatenate([targets[t], [gripper[t]]]).astype(np.float32),
+                    "task": task,
+                }
+                row |= camera_labels(frame.eef_pos, sim.camera_geometry(), config.image_size)
+                rows.append(row)
+    finally:
+        if randomizer is not None:
+            randomizer.restore()
     if not np.all(np.isfinite(achieved)):
         raise RtcnError(f"{job}: the simulation went unstable (non-finite end-effector position)")
     return rows, error_stats_cm(np.asarray(achieved), targets)
@@ -102,6 +134,28 @@ def _injected_fault(job: EpisodeJob, attempt: int) -> None:
             raise RuntimeError(f"fault injected by {FAULT_ENV} (attempt {attempt + 1})")
 
 
+@contextlib.contextmanager
+def _locked_joint(sim: ArmSim, job: EpisodeJob, draw: int) -> Iterator[None]:
+    """Inside, the arm's joints do not move when LOCKED_JOINT_ENV names this draw (a testing aid)."""
+    locked = any(
+        (robot, int(episode)) == (job.robot, job.episode) and draw < int(draws)
+        for robot, episode, draws in (
+            spec.split(":") for spec in filter(None, os.environ.get(LOCKED_JOINT_ENV, "").split(","))
+        )
+    )
+    if not locked:
+        yield
+        return
+    model = sim.sim.model
+    dofs = [model.jnt_dofadr[model.joint_name2id(joint)] for joint in sim.env.robots[0].robot_joints]
+    damping = model.dof_damping[dofs].copy()
+    model.dof_damping[dofs] = LOCKED_DAMPING
+    try:
+        yield
+    finally:
+        model.dof_damping[dofs] = damping
+
+
 class Recorder:
     """Records jobs into finished episode parts under `parts`, keeping one simulator per robot in turn.
 
@@ -116,36 +170,50 @@ class Recorder:
         return self.save(job, *self.render(job, attempt))
 
     def render(self, job: EpisodeJob, attempt: int) -> tuple[list[dict], dict[str, Any]]:
-        """Run `job` in this recorder's simulator; return its frames and tracking record, nothing written."""
-        config = self.config
+        """Run `job` in this recorder's simulator, drawn again while its arm does not follow its path (at most
+        MAX_DRAWS draws, then EpisodeNotFollowed); return its frames and tracking record, nothing written."""
+        rejected: list[PathFault] = []
         try:
             _injected_fault(job, attempt)
-            gripper, scales = job.gripper(config), job.link_scales(config)
-            if self.sim is None or (self.sim.robot, self.sim.gripper, self.sim.link_scales) != (
-                job.robot,
-                gripper,
-                scales,
-            ):
-                self.close()
-                self.sim = ArmSim(
-                    job.robot,
-                    config.cameras,
-                    config.image_size,
-                    config.fps,
-                    kp=config.kp,
-                    appearance=config.robot_appearance,
-                    mesh_detail=config.mesh_detail,
-                    gripper=gripper,
-                    link_scales=scales,
+            for draw in range(MAX_DRAWS):
+                try:
+                    rows, err = self._render_draw(job, draw)
+                    break
+                except PathNotFollowed as failed:
+                    rejected.append(failed.fault)
+            else:
+                raise EpisodeNotFollowed(
+                    f"{job}: the arm did not follow its path in {MAX_DRAWS} draws (the last: "
+                    f"{rejected[-1].describe()}); leave {job.robot} out of --robots or collect with another --seed"
                 )
-            rows, err = record_episode(self.sim, job, config)
         except BaseException:
             self.close()  # a failed episode may leave the simulator in any state: start the next one fresh
             raise
         record = {"robot": job.robot, "episode": job.episode, "gripper": self.sim.gripper}
-        if scales is not None:  # the arm of this episode: one scale per arm body, in robosuite's tree order
+        if self.sim.link_scales is not None:  # the arm of this episode: one scale per arm body, in tree order
             record["link_scales"] = self.sim.env.link_scales_used
+        record |= {"draws": len(rejected) + 1, "rejected": [fault.record() for fault in rejected]}
         return rows, record | err
+
+    def _render_draw(self, job: EpisodeJob, draw: int) -> tuple[list[dict], dict[str, float]]:
+        """One draw of `job`, in a simulator of its arm (kept from the last episode when it is the same arm)."""
+        config = self.config
+        gripper, scales = job.gripper(config), job.link_scales(config, draw)
+        if self.sim is None or (self.sim.robot, self.sim.gripper, self.sim.link_scales) != (job.robot, gripper, scales):
+            self.close()
+            self.sim = ArmSim(
+                job.robot,
+                config.cameras,
+                config.image_size,
+                config.fps,
+                kp=config.kp,
+                appearance=config.robot_appearance,
+                mesh_detail=config.mesh_detail,
+                gripper=gripper,
+                link_scales=scales,
+            )
+        with _locked_joint(self.sim, job, draw):
+            return record_episode(self.sim, job, config, draw)
 
     def save(self, job: EpisodeJob, rows: list[dict], tracking: dict[str, Any]) -> dict[str, Any]:
         """Write `rows` as the dataset `parts/<job.name>`; on any failure nothing of it is left behind.

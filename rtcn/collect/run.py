@@ -10,11 +10,13 @@ from typing import Any
 from rtcn import __version__
 from rtcn.collect.plan import plan_jobs
 from rtcn.collect.pool import record_jobs
+from rtcn.collect.recorder import MAX_DRAWS
 from rtcn.collect.resume import check_finished, check_plan, finished_parts, lock
 from rtcn.configs.collect import PARTS_DIR, PLAN_FILE, CollectConfig
 from rtcn.data.locate import is_dataset
-from rtcn.data.merge import aggregate_into, tracking_summary
+from rtcn.data.merge import aggregate_into, redraw_summary, tracking_summary
 from rtcn.output_dir import sync_dir
+from rtcn.path_following import BOX_MARGIN_M, MAX_SPEED_M_S, MAX_TRACKING_M, SETTLE_S
 from rtcn.robots import ARM_JOINTS, WORKSPACE
 from rtcn.workers import worker_count
 
@@ -54,7 +56,8 @@ def collect_dataset(
         finished = record_jobs(config, jobs, parts, finished_parts(parts, jobs), show_progress, verbose)
         tracking = [finished[job] for job in jobs]
         meta = _collection_meta(config, tracking)
-        aggregate_into([parts / job.name for job in jobs], config.repo_id, root, meta, verbose)  # validated, synced
+        # validated and synced, under a `join` bar after the recording one
+        aggregate_into([parts / job.name for job in jobs], config.repo_id, root, meta, verbose, show_progress)
         # The collection is complete the moment its plan is gone; the parts left after a kill here are
         # deleted by a resume, which finds a finished dataset.
         (parts / PLAN_FILE).unlink()
@@ -79,5 +82,13 @@ def _collection_meta(config: CollectConfig, episode_tracking: list[dict[str, Any
     # observation.state has 7 joint slots for every arm; the first `arm_joints[robot]` are real, the rest 0.
     meta["arm_joints"] = {robot: ARM_JOINTS[robot] for robot in config.robots}
     meta["tracking_error_cm"] = tracking_summary(episode_tracking)
+    meta["path_following"] = {  # the bounds every accepted episode kept (rtcn.path_following)
+        "settle_s": SETTLE_S,
+        "max_tracking_cm": 100 * MAX_TRACKING_M,
+        "max_speed_m_s": MAX_SPEED_M_S,
+        "box_margin_cm": 100 * BOX_MARGIN_M,
+        "max_draws": MAX_DRAWS,
+    }
+    meta["redrawn"] = redraw_summary(episode_tracking)
     meta["episode_tracking_cm"] = episode_tracking
     return meta

@@ -38,3 +38,19 @@ def read_collection(root: Path) -> dict[str, Any] | None:
     if not isinstance(record, dict):
         raise RtcnError(f"{path} is not a collection record (a JSON object); collect the dataset again")
     return record
+
+
+def collection_embodiment(record: dict[str, Any]) -> str:
+    """How the collection built its arms (`rtcn collect --embodiment`); a record from before the flag existed
+    built every arm as robosuite does ("own")."""
+    return record.get("embodiment", "own")
+
+
+def collection_robots(record: dict[str, Any], root: Path) -> list[str]:
+    """The arms the collection at `root` recorded, or one RtcnError when its record lacks them (edited by hand)."""
+    if not isinstance(record.get("robots"), list):
+        raise RtcnError(
+            f"{Path(root) / COLLECTION_PATH} lacks 'robots' (the arms it recorded, a list): restore the file as "
+            "`rtcn collect` wrote it, or collect the dataset again"
+        )
+    return record["robots"]

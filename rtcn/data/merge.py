@@ -9,11 +9,13 @@ import contextlib
 import json
 import os
 import shutil
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
+from tqdm.auto import tqdm
 
 from rtcn.data.locate import COLLECTION_PATH, read_collection, require_dataset
 from rtcn.data.validate import Report, check_readable, validate_dataset
@@ -23,7 +25,15 @@ from rtcn.output_dir import sync_dir, sync_tree
 MERGING_DIR = ".merging"
 DATASET_DIRS = ("data", "videos", "meta")  # moved in this order: meta/ (with info.json) comes last
 # Collection settings that may differ between shards of one plan (they do not change the episodes).
-SHARD_KEYS = ("shard", "num_shards", "workers", "rtcn_version", "tracking_error_cm", "episode_tracking_cm")
+SHARD_KEYS = (
+    "shard",
+    "num_shards",
+    "workers",
+    "rtcn_version",
+    "tracking_error_cm",
+    "episode_tracking_cm",
+    "redrawn",
+)
 DERIVED_KEYS = ("arm_joints",)  # follows from --robots: a difference there is reported as --robots
 
 
@@ -80,10 +90,58 @@ def tracking_summary(episode_tracking: list[dict[str, Any]]) -> dict[str, dict[s
     }
 
 
+def redraw_summary(episode_tracking: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
+    """Per robot (in first-seen order), its episodes drawn again because the arm did not follow its path
+    (rtcn.collect.recorder): how many episodes, how many draws were rejected, and by which check."""
+    summary: dict[str, dict[str, Any]] = {}
+    for record in episode_tracking:
+        robot = summary.setdefault(record["robot"], {"episodes": 0, "redrawn_episodes": 0, "rejected_draws": {}})
+        robot["episodes"] += 1
+        rejected = record.get("rejected", [])
+        robot["redrawn_episodes"] += bool(rejected)
+        for fault in rejected:
+            robot["rejected_draws"][fault["check"]] = robot["rejected_draws"].get(fault["check"], 0) + 1
+    return summary
+
+
+# LeRobot's aggregate_datasets loops over its sources under a tqdm bar of this name (lerobot 0.6.1).
+LEROBOT_COPY_BAR = "Copy data and videos"
+
+
+@contextlib.contextmanager
+def join_progress(parts: int, show: bool) -> Iterator[tqdm]:
+    """A `join` bar counting the parts LeRobot's aggregate_datasets has copied (its own bars stay hidden with the
+    rest of its output; --verbose shows them instead), then the validation of the joined dataset."""
+    from lerobot.datasets import aggregate
+
+    bar = tqdm(total=parts, desc="join", unit="part", disable=not show, dynamic_ncols=True)
+
+    def counting(iterable: Iterable[Any]) -> Iterator[Any]:
+        for item in iterable:
+            yield item
+            bar.update()  # asked for the next part: this one is copied
+
+    def lerobot_bar(iterable: Iterable[Any], desc: str | None = None, **_: Any) -> Iterable[Any]:
+        return counting(iterable) if desc == LEROBOT_COPY_BAR else iterable
+
+    lerobot_tqdm, aggregate.tqdm = aggregate.tqdm, SimpleNamespace(tqdm=lerobot_bar)
+    try:
+        yield bar
+    finally:
+        aggregate.tqdm = lerobot_tqdm
+        bar.close()
+
+
 def aggregate_into(
-    roots: list[Path], repo_id: str, dest: Path, collection: dict[str, Any] | None = None, verbose: bool = False
+    roots: list[Path],
+    repo_id: str,
+    dest: Path,
+    collection: dict[str, Any] | None = None,
+    verbose: bool = False,
+    show_progress: bool = False,
 ) -> Report:
-    """Join the datasets at `roots`, in order, into `dest` (which may hold hidden folders, no dataset).
+    """Join the datasets at `roots`, in order, into `dest` (which may hold hidden folders, no dataset); with
+    `show_progress` (and not `verbose`) under a `join` bar (`join_progress`).
 
     The join is validated (rtcn.data.validate) and flushed to disk before it is moved into place; returns that
     report.
@@ -96,13 +154,16 @@ def aggregate_into(
     for name in DATASET_DIRS:  # left by a join that was killed while moving into place
         shutil.rmtree(dest / name, ignore_errors=True)
     dest.mkdir(parents=True, exist_ok=True)
-    with quiet_progress(verbose):
-        aggregate_datasets(
-            repo_ids=[repo_id] * len(roots), aggr_repo_id=repo_id, roots=[Path(r) for r in roots], aggr_root=staging
-        )
-    if collection is not None:
-        (staging / COLLECTION_PATH).write_text(json.dumps(collection, indent=2))
-    report = validate_dataset(staging)
+    with join_progress(len(roots), show_progress and not verbose) as bar:
+        with quiet_progress(verbose):
+            aggregate_datasets(
+                repo_ids=[repo_id] * len(roots), aggr_repo_id=repo_id, roots=[Path(r) for r in roots], aggr_root=staging
+            )
+        if collection is not None:
+            (staging / COLLECTION_PATH).write_text(json.dumps(collection, indent=2))
+        bar.set_postfix_str("validating")
+        report = validate_dataset(staging)
+        bar.set_postfix_str("validated")
     if not report.ok:
         raise RtcnError(
             f"the joined dataset failed validation, so {dest} was left without it: {'; '.join(report.problems[:3])}"
@@ -135,7 +196,9 @@ def _shard_order(roots: list[Path], records: list[dict[str, Any]]) -> tuple[list
     return [roots[i] for i in order], [records[i] for i in order]
 
 
-def merge_datasets(roots: list[Path], out: Path, repo_id: str | None = None, verbose: bool = False) -> Report:
+def merge_datasets(
+    roots: list[Path], out: Path, repo_id: str | None = None, verbose: bool = False, show_progress: bool = False
+) -> Report:
     """Join datasets into a new one at `out`: shards of one rtcn collection in shard order, others as given."""
     roots = [check_readable(require_dataset(r, flag="--roots")) for r in roots]
     if len(roots) < 2:
@@ -153,13 +216,14 @@ def merge_datasets(roots: list[Path], out: Path, repo_id: str | None = None, ver
             "num_shards": 1,
             "episode_tracking_cm": tracking,
             "tracking_error_cm": tracking_summary(tracking),
+            "redrawn": redraw_summary(tracking),
         }
         repo_id = repo_id or records[0]["repo_id"]
         collection["repo_id"] = repo_id
     repo_id = repo_id or f"local/{out.name}"
     created = not out.exists()
     try:
-        return aggregate_into(roots, repo_id, out, collection, verbose)
+        return aggregate_into(roots, repo_id, out, collection, verbose, show_progress)
     except (ValueError, KeyError) as err:  # LeRobot's validate_all_metadata: fps, robot type or features differ
         raise RtcnError(f"cannot merge {', '.join(map(str, roots))}: {err}") from err
     finally:

@@ -3,7 +3,8 @@
 Metadata against files (totals, episode ranges, every referenced parquet and mp4 present and readable),
 every episode's frames in every video (count and size), the documented features and shapes, the cameras
 the collection recorded (meta/rtcn_collection.json, when there is one), one robot per episode agreeing with
-its task, no NaN or Inf, actions inside the workspace box, gripper state in [0, 1], the camera labels (when
+its task, no NaN or Inf, actions inside the workspace box, the arm following its actions (rtcn.path_following: the
+collector's own acceptance test), gripper state in [0, 1], the camera labels (when
 recorded: all of them, and each frame's pixel the projection of its end-effector through its camera),
 meta/stats.json agreeing with the data once it passed (`Report.stats`). Each problem is one line naming the file or episode;
 `collect` runs this before it calls a collection finished, `push` before upload.
@@ -38,6 +39,7 @@ from rtcn.data.features import (
 from rtcn.data.layout import COLLECTION_PATH, is_unfinished_collection, read_collection
 from rtcn.errors import RtcnError
 from rtcn.geometry import in_view, project
+from rtcn.path_following import path_fault
 from rtcn.robots import ROBOTS, WORKSPACE, robot_from_task
 
 INFO = "meta/info.json"
@@ -62,6 +64,7 @@ class Report:
     frames: int = 0
     videos: int = 0  # mp4 files decoded
     problems: list[str] = field(default_factory=list)
+    unfollowed: list[int] = field(default_factory=list)  # episodes whose arm did not follow its path (in `problems`)
     documented: set[str] = field(default_factory=set)  # features present with their documented dtype and shape
     # count/min/max/mean/std of each documented non-video feature over every frame, from the data files: what
     # meta/stats.json (LeRobot's stats, which the policy's normalizer copies) must agree with.
@@ -70,6 +73,12 @@ class Report:
     @property
     def ok(self) -> bool:
         return not self.problems
+
+    @property
+    def only_unfollowed(self) -> bool:
+        """Sound files whose only problems are episodes whose arm did not follow its path: drop those episodes
+        (`lerobot-edit-dataset`) and the rest is a dataset."""
+        return bool(self.problems) and len(self.unfollowed) == len(self.problems)
 
     def lines(self) -> list[str]:
         head = f"{self.root}: {self.episodes} episodes, {self.frames} frames, {self.videos} video files decoded"
@@ -224,6 +233,7 @@ def _check_data(
             if list(rows["frame_index"]) != list(range(length)):
                 report.problems.append(f"{where}: frame_index is not 0..{length - 1}")
             _check_episode_values(rows, where, task_names, report)
+            _check_followed(rows, index, where, int(info["fps"]), report)
             _check_camera_labels(rows, where, cameras, size, report)
             for key in report.documented & set(rows.columns):
                 values.setdefault(key, []).append(np.stack(rows[key].to_numpy()).reshape(len(rows), -1))
@@ -320,6 +330,21 @@ def _check_episode_values(rows: pd.DataFrame, where: str, task_names: dict[int, 
         grip = np.stack(rows[STATE].to_numpy())[:, -1]
         if np.any((grip < 0) | (grip > 1)):
             report.problems.append(f"{where}: gripper state outside [0, 1]")
+
+
+def _check_followed(rows: pd.DataFrame, index: int, where: str, fps: int, report: Report) -> None:
+    """The arm followed its commanded path (rtcn.path_following, the collector's own acceptance test): an
+    episode written before the collector checked, or edited since, may hold an arm that did not."""
+    if not {EEF_POS, ACTION} <= report.documented:
+        return
+    achieved = np.stack(rows[EEF_POS].to_numpy())
+    targets = np.stack(rows[ACTION].to_numpy())[:, :3]
+    if not (np.all(np.isfinite(achieved)) and np.all(np.isfinite(targets))):
+        return  # reported as NaN or Inf
+    fault = path_fault(achieved, targets, fps)
+    if fault is not None:
+        report.problems.append(f"{where}: the arm did not follow its path ({fault.check}): {fault.describe()}")
+        report.unfollowed.append(index)
 
 
 def _check_camera_labels(rows: pd.DataFrame, where: str, cameras: list[str], size: int, report: Report) -> None:

@@ -25,6 +25,7 @@ from rtcn.data.features import (
     STATE,
     camera_from_key,
 )
+from rtcn.data.layout import collection_embodiment
 from rtcn.data.summary import DatasetSummary, summarize
 from rtcn.errors import RtcnError
 from rtcn.hub.cards import CITATIONS, render
@@ -123,6 +124,9 @@ def describe(summary: DatasetSummary, config: CardConfig) -> str:
         eef_high=summary.eef_pos_range[1],
         controller=collection["controller"],
         tracking_error_cm=collection.get("tracking_error_cm"),  # written by collectors that measure it
+        path_following=collection.get("path_following"),  # recorded since the collector checks it
+        redrawn=collection.get("redrawn", {}),
+        embodiment=collection_embodiment(collection),
         motion=collection.get("motion"),
         seed=collection["seed"],
         size_mb=summary.size_mb,

@@ -16,7 +16,7 @@ from huggingface_hub import ModelCard, ModelCardData
 
 from rtcn import __version__
 from rtcn.data.features import camera_from_key
-from rtcn.data.layout import read_collection
+from rtcn.data.layout import collection_embodiment, collection_robots, read_collection
 from rtcn.errors import RtcnError
 from rtcn.eval.metrics_schema import SMOOTHED_BASELINES, UNSMOOTHED, ErrorStats, EvalMetrics
 from rtcn.eval.smoothing import ORDER as SMOOTHING_ORDER
@@ -67,8 +67,8 @@ def training_summary(train_config: dict[str, Any], dataset_repo_id: str | None) 
         "optimizer": train_config["optimizer"]["type"],
         "lr": train_config["optimizer"]["lr"],
         "eval_split": dataset.get("eval_split", 0.0),
-        "arms": collection["robots"] if collection else None,
-        "embodiment": collection.get("embodiment", "own") if collection else None,
+        "arms": collection_robots(collection, dataset["root"]) if collection else None,
+        "embodiment": collection_embodiment(collection) if collection else None,
     }
 
 
