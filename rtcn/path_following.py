@@ -47,7 +47,10 @@ class PathFault:
         elif self.check == "jump":
             what, rule = f"a jump of {value:.1f} cm in one frame", f"bound {bound:.2g} cm"
         else:
-            what, rule = f"{value:.1f} cm outside the workspace box", f"bound {bound:g} cm, the box stretched to its home"
+            what, rule = (
+                f"{value:.1f} cm outside the workspace box",
+                f"bound {bound:g} cm, the box stretched to its home",
+            )
         return f"{what} at frame {self.frame} ({rule})"
 
     def record(self) -> dict[str, Any]:
