@@ -2,7 +2,7 @@
 arguments (otherwise the defaults), on this machine, in one run.
 
     python benchmarks/collect_vs_ref.py [--ref REF] [--robots ROBOT ...] [--episodes 1] [--frames 60] \\
-        [--repeats 2]
+        [--repeats 2] [--title TITLE]
 
 The ref is checked out with `git worktree` and runs from the same venv (benchmarks/git_ref.py). The two
 alternate `--repeats` times, each a whole `rtcn collect` timed from process start to exit (imports, the
@@ -51,6 +51,7 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=1, help="per robot")
     parser.add_argument("--frames", type=int, default=60)
     parser.add_argument("--repeats", type=int, default=2, help="runs of each, alternating")
+    parser.add_argument("--title", default=TITLE, help="the docs/RESULTS.md section it writes")
     args = parser.parse_args()
     frames = len(args.robots) * args.episodes * args.frames
     plan = ["--robots", *args.robots, "--episodes", str(args.episodes), "--frames", str(args.frames)]
@@ -102,7 +103,7 @@ def main() -> None:
             rows,
         )
     )
-    write_section(TITLE, body, command=" ".join(["python benchmarks/collect_vs_ref.py", *sys.argv[1:]]))
+    write_section(args.title, body, command=" ".join(["python benchmarks/collect_vs_ref.py", *sys.argv[1:]]))
     print(body)
 
 

@@ -131,7 +131,8 @@ def main() -> None:
         "the collector's check off; per episode the largest of each figure of `rtcn.path_following`, then their "
         "median and largest over the episodes. Bounds: tracking "
         f"{100 * limits['tracking']:g} cm after the first second, a move of {100 * limits['jump']:g} cm in one "
-        f"frame ({args.fps} fps), {100 * limits['workspace']:g} cm outside the workspace box. An episode whose "
+        f"frame ({args.fps} fps), {100 * limits['workspace']:g} cm outside the workspace box stretched to hold the "
+        "episode's first position (its home); the column gives that distance. An episode whose "
         "first draw breaks one is drawn again as the collector draws it until one is kept (last column).\n\n"
         + markdown_table(header, rows)
     )

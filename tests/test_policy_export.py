@@ -1,6 +1,7 @@
 """`rtcn export-policy`: a trained checkpoint copied into a standalone folder that loads, with its card."""
 
 import dataclasses
+import json
 import shutil
 
 import numpy as np
@@ -10,7 +11,7 @@ from huggingface_hub import ModelCard
 from rtcn.cli.main import main
 from rtcn.data.episodes import load_episode
 from rtcn.data.features import EXTRINSICS, INTRINSICS
-from rtcn.data.layout import read_collection
+from rtcn.data.layout import COLLECTION_PATH, read_collection
 from rtcn.errors import RtcnError
 from rtcn.hub.policy_card import (
     TCN_TAG,
@@ -70,6 +71,15 @@ def test_card_names_the_training_arms_only_while_the_collection_is_on_disk(tiny_
     assert summary["arms"] == read_collection(root)["robots"] and summary["embodiment"] == "own"
     train_config["dataset"]["root"] = str(tmp_path / "moved")
     assert training_summary(train_config, None)["arms"] is None
+    # A record edited by hand without its arms: one line naming the file, not a KeyError.
+    edited = tmp_path / "edited"
+    (edited / "meta").mkdir(parents=True)
+    record = read_collection(root)
+    del record["robots"]
+    (edited / COLLECTION_PATH).write_text(json.dumps(record))
+    train_config["dataset"]["root"] = str(edited)
+    with pytest.raises(RtcnError, match=rf"{edited / COLLECTION_PATH} lacks 'robots'"):
+        training_summary(train_config, None)
 
 
 def _snippet(card: str) -> str:
