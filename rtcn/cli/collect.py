@@ -93,5 +93,5 @@ def handle_collect(args: argparse.Namespace) -> None:
 def handle_merge(args: argparse.Namespace) -> None:
     from rtcn.data.merge import merge_datasets
 
-    report = merge_datasets(args.roots, args.out, repo_id=args.repo_id, verbose=args.verbose)
+    report = merge_datasets(args.roots, args.out, repo_id=args.repo_id, verbose=args.verbose, show_progress=True)
     print("\n".join(report.lines()))

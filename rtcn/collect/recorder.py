@@ -127,23 +127,24 @@ def camera_labels(
     return row
 
 
+def _named_count(env: str, job: EpisodeJob) -> int:
+    """N where the testing aid `env` ("ROBOT:EPISODE:N", comma-separated) names `job`, else 0."""
+    for spec in filter(None, os.environ.get(env, "").split(",")):
+        robot, episode, count = spec.split(":")
+        if (robot, int(episode)) == (job.robot, job.episode):
+            return int(count)
+    return 0
+
+
 def _injected_fault(job: EpisodeJob, attempt: int) -> None:
-    for spec in filter(None, os.environ.get(FAULT_ENV, "").split(",")):
-        robot, episode, times = spec.split(":")
-        if (robot, int(episode)) == (job.robot, job.episode) and attempt < int(times):
-            raise RuntimeError(f"fault injected by {FAULT_ENV} (attempt {attempt + 1})")
+    if attempt < _named_count(FAULT_ENV, job):
+        raise RuntimeError(f"fault injected by {FAULT_ENV} (attempt {attempt + 1})")
 
 
 @contextlib.contextmanager
 def _locked_joint(sim: ArmSim, job: EpisodeJob, draw: int) -> Iterator[None]:
     """Inside, the arm's joints do not move when LOCKED_JOINT_ENV names this draw (a testing aid)."""
-    locked = any(
-        (robot, int(episode)) == (job.robot, job.episode) and draw < int(draws)
-        for robot, episode, draws in (
-            spec.split(":") for spec in filter(None, os.environ.get(LOCKED_JOINT_ENV, "").split(","))
-        )
-    )
-    if not locked:
+    if draw >= _named_count(LOCKED_JOINT_ENV, job):
         yield
         return
     model = sim.sim.model
