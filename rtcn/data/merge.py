@@ -9,7 +9,8 @@ import contextlib
 import json
 import os
 import shutil
-from collections.abc import Iterable, Iterator
+import sys
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
@@ -109,27 +110,37 @@ LEROBOT_COPY_BAR = "Copy data and videos"
 
 
 @contextlib.contextmanager
-def join_progress(parts: int, show: bool) -> Iterator[tqdm]:
+def join_progress(parts: int, show: bool) -> Iterator[Callable[[str], None]]:
     """A `join` bar counting the parts LeRobot's aggregate_datasets has copied (its own bars stay hidden with the
-    rest of its output; --verbose shows them instead), then the validation of the joined dataset."""
+    rest of its output; --verbose shows them instead); yields a function that sets the bar's status text.
+
+    The bar starts with the copying, once LeRobot has checked that the parts fit together: a join refused
+    there (another fps, other features) leaves its one error line alone on the screen."""
     from lerobot.datasets import aggregate
 
-    bar = tqdm(total=parts, desc="join", unit="part", disable=not show, dynamic_ncols=True)
+    bars: list[tqdm] = []
+    screen = sys.stderr  # as it is now: quiet_progress hides sys.stderr while LeRobot copies
 
     def counting(iterable: Iterable[Any]) -> Iterator[Any]:
+        bars.append(tqdm(total=parts, desc="join", unit="part", disable=not show, dynamic_ncols=True, file=screen))
         for item in iterable:
             yield item
-            bar.update()  # asked for the next part: this one is copied
+            bars[0].update()  # asked for the next part: this one is copied
 
     def lerobot_bar(iterable: Iterable[Any], desc: str | None = None, **_: Any) -> Iterable[Any]:
         return counting(iterable) if desc == LEROBOT_COPY_BAR else iterable
 
+    def status(text: str) -> None:
+        for bar in bars:
+            bar.set_postfix_str(text)
+
     lerobot_tqdm, aggregate.tqdm = aggregate.tqdm, SimpleNamespace(tqdm=lerobot_bar)
     try:
-        yield bar
+        yield status
     finally:
         aggregate.tqdm = lerobot_tqdm
-        bar.close()
+        for bar in bars:
+            bar.close()
 
 
 def aggregate_into(
@@ -154,16 +165,16 @@ def aggregate_into(
     for name in DATASET_DIRS:  # left by a join that was killed while moving into place
         shutil.rmtree(dest / name, ignore_errors=True)
     dest.mkdir(parents=True, exist_ok=True)
-    with join_progress(len(roots), show_progress and not verbose) as bar:
+    with join_progress(len(roots), show_progress and not verbose) as status:
         with quiet_progress(verbose):
             aggregate_datasets(
                 repo_ids=[repo_id] * len(roots), aggr_repo_id=repo_id, roots=[Path(r) for r in roots], aggr_root=staging
             )
         if collection is not None:
             (staging / COLLECTION_PATH).write_text(json.dumps(collection, indent=2))
-        bar.set_postfix_str("validating")
+        status("validating")
         report = validate_dataset(staging)
-        bar.set_postfix_str("validated")
+        status("validated")
     if not report.ok:
         raise RtcnError(
             f"the joined dataset failed validation, so {dest} was left without it: {'; '.join(report.problems[:3])}"
