@@ -56,8 +56,9 @@ def test_torch_triangulation_is_the_geometry_one_and_one_camera_gives_the_point_
     assert abs(np.dot(prior.numpy() - on_ray[0], ray)) < 1e-3  # ... where it passes nearest the prior
 
 
-def test_keypoint_reader_trains_in_lerobot_train_and_reads_pixels(tiny_dataset, tmp_path):
-    """Its loss falls within a few dozen steps; the checkpoint reads positions and per-camera pixels, and the
+def test_keypoint_reader_trains_in_lerobot_train_and_reads_pixels(tiny_dataset, tmp_path, monkeypatch):
+    """Its loss falls within a few dozen steps; the checkpoint reads positions and per-camera pixels, in one
+    encoder pass per frame and camera, the numbers of LeRobot's select_action and of a pass of their own, and the
     held-out scoring reports each camera's pixel error."""
     repo_id, root = tiny_dataset
     overrides = [*KEYPOINT, "--policy.augment=false", "--log_freq=5"]
@@ -78,6 +79,20 @@ def test_keypoint_reader_trains_in_lerobot_train_and_reads_pixels(tiny_dataset, 
     assert set(pixels) == {"front", "side"} and pixels["side"].shape == (len(episode), 2)
     with pytest.raises(RtcnError, match="lacks observation.cameras.front.intrinsics"):
         runner.predict_eef(episode.images)
+
+    encoded = []  # frames through the encoder's trunk, per call (the encoder itself runs as it is)
+    maps = runner.policy.encoder.maps
+    monkeypatch.setattr(runner.policy.encoder, "maps", lambda images: encoded.append(len(images)) or maps(images))
+    reading = runner.read_episode(episode.images, camera_labels=episode.camera_labels)
+    assert sum(encoded) == 2 * len(episode)  # front and side, once each per frame
+    batches = list(runner._batches(episode.images, None, episode.camera_labels))
+    with torch.no_grad():
+        actions = [runner.postprocessor(runner.policy.select_action(batch))[:, :3].numpy() for batch in batches]
+        read = [runner.policy.read_keypoints(batch)[1] for batch in batches]
+    np.testing.assert_array_equal(reading.eef, np.concatenate(actions).astype(np.float64))
+    for cam in ("front", "side"):
+        np.testing.assert_array_equal(reading.pixels[cam], np.concatenate([r[cam].numpy() for r in read]))
+        np.testing.assert_array_equal(reading.pixels[cam], pixels[cam])
 
     (score,) = score_checkpoints(out, episodes=[1])
     assert set(score.pixel_median_px) == {"front", "side"}

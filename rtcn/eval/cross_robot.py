@@ -75,7 +75,7 @@ from rtcn.eval.metrics_schema import (
 from rtcn.eval.partial import PARTIAL_DIR, PartialResults
 from rtcn.eval.smoothing import check_cutoff, smooth_path
 from rtcn.metrics import distance_stats, error_stats_cm
-from rtcn.policies.tcn.inference import TCNRunner, load_tcn
+from rtcn.policies.tcn.inference import TCNRunner, load_tcn, pixel_errors
 from rtcn.robots import ROBOTS, check_robots
 from rtcn.runs.checkpoint import Checkpoint, episodes_seen_in_training, load_checkpoint
 from rtcn.sim.lead import resolve_lead
@@ -303,7 +303,8 @@ def _evaluate_episode(ctx: _EvalContext, ep: Episode, tally: _Tally) -> tuple[Ep
     cfg, index, errors, ep_index = ctx.cfg, ctx.index, tally.errors, ep.index
     source, true = ep.robot, np.asarray(ep.eef_pos, dtype=np.float64)
     images = {cam: ep.images[cam] for cam in ctx.cameras}
-    raw = ctx.runner.predict_eef(images, camera_labels=ep.camera_labels)
+    reading = ctx.runner.read_episode(images, camera_labels=ep.camera_labels)
+    raw = reading.eef
     predicted = smooth_path(raw, index.fps, cfg.smoothing_hz)
     predictions = {MEAN_POSITION: np.broadcast_to(ctx.mean_position, true.shape)}
     if cfg.smoothing_hz:
@@ -325,9 +326,8 @@ def _evaluate_episode(ctx: _EvalContext, ep: Episode, tally: _Tally) -> tuple[Ep
             for name, path in predictions.items()
         },
     )
-    if ctx.runner.reads_keypoints:
-        for cam, distances in ctx.runner.pixel_errors(images, ep.camera_labels).items():
-            record.pixel_px[cam] = ErrorStats(**distance_stats(distances))
+    for cam, distances in pixel_errors(reading.pixels, ep.camera_labels).items():
+        record.pixel_px[cam] = ErrorStats(**distance_stats(distances))
     if len(ctx.cameras) >= 2:
         first, second = ctx.cameras[:2]
         cross = Alignment(**alignment_stats(embeddings[first], embeddings[second]))

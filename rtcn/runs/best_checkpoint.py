@@ -13,7 +13,7 @@ from tqdm import tqdm
 
 from rtcn.data.episodes import Episode, EpisodeReader
 from rtcn.metrics import error_stats_cm
-from rtcn.policies.tcn.inference import TCNRunner, load_tcn
+from rtcn.policies.tcn.inference import EpisodeReading, load_tcn, pixel_errors
 from rtcn.runs.checkpoint import BEST_FILE, checkpoint_dirs, held_out_episodes, resolve_checkpoint, training_dataset
 
 SCORES_FILE = BEST_FILE  # written next to checkpoints/ by write_scores; read by resolve_checkpoint
@@ -43,20 +43,21 @@ def score_checkpoints(run_dir: str | Path, episodes: list[int] | None = None) ->
     for step, path in tqdm(checkpoints, desc="checkpoints", unit="ckpt"):
         runner = load_tcn(path)
         images = [{c: ep.images[c] for c in runner.cameras if c in ep.images} for ep in data]
-        predicted = [
-            runner.predict_eef(im, camera_labels=ep.camera_labels) for im, ep in zip(images, data, strict=True)
+        readings = [
+            runner.read_episode(im, camera_labels=ep.camera_labels) for im, ep in zip(images, data, strict=True)
         ]
-        errors = error_stats_cm(np.concatenate(predicted), np.concatenate([ep.eef_pos for ep in data]))
-        pixels = pixel_errors(runner, images, data) if runner.reads_keypoints else None
+        eef = np.concatenate([reading.eef for reading in readings])
+        errors = error_stats_cm(eef, np.concatenate([ep.eef_pos for ep in data]))
+        pixels = median_pixel_errors(readings, data) if runner.reads_keypoints else None
         scores.append(CheckpointScore(step, path, errors["mean"], errors["median"], pixels))
     return scores
 
 
-def pixel_errors(runner: TCNRunner, images: list[dict[str, np.ndarray]], episodes: list[Episode]) -> dict[str, float]:
+def median_pixel_errors(readings: list[EpisodeReading], episodes: list[Episode]) -> dict[str, float]:
     """Camera -> median pixel error of a keypoint reader over the frames where the recorded pixel is in view."""
     errors: dict[str, list[np.ndarray]] = {}
-    for frames, ep in zip(images, episodes, strict=True):
-        for cam, distances in runner.pixel_errors(frames, ep.camera_labels).items():
+    for reading, ep in zip(readings, episodes, strict=True):
+        for cam, distances in pixel_errors(reading.pixels, ep.camera_labels).items():
             errors.setdefault(cam, []).append(distances)
     return {cam: float(np.median(np.concatenate(parts))) for cam, parts in errors.items()}
 

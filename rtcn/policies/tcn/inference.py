@@ -23,6 +23,24 @@ PROCESSOR_FILES = ("policy_preprocessor.json", "policy_postprocessor.json")
 
 
 @dataclass
+class EpisodeReading:
+    """What a policy reads from one episode's frames."""
+
+    eef: np.ndarray  # (T, 3) world-frame end-effector positions (m)
+    pixels: dict[str, np.ndarray]  # keypoint reader: camera -> (T, 2) the gripper's pixel it reads; else empty
+
+
+def pixel_errors(pixels: dict[str, np.ndarray], camera_labels: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Camera -> the distances (pixels of the recorded image) between the pixel a keypoint reader read
+    (`EpisodeReading.pixels`) and the recorded eef pixel, on the frames where that pixel is in the image."""
+    errors = {}
+    for cam, read in pixels.items():
+        shown = camera_labels[camera_label_key(cam, EEF_IN_VIEW)][:, 0] > 0.5
+        errors[cam] = np.linalg.norm(read - camera_labels[camera_label_key(cam, EEF_PIXEL)], axis=1)[shown]
+    return errors
+
+
+@dataclass
 class TCNRunner:
     """A loaded policy with its processors; runs frames through them in batches of `batch_size`."""
 
@@ -104,6 +122,30 @@ class TCNRunner:
             yield self.preprocessor(batch)
 
     @torch.no_grad()
+    def read_episode(
+        self,
+        images: dict[str, np.ndarray],
+        state: np.ndarray | None = None,
+        camera_labels: dict[str, np.ndarray] | None = None,
+    ) -> EpisodeReading:
+        """`predict_eef`'s positions and, for the keypoint reader, the pixels it read on the way, from one pass of
+        the encoder per frame (the eval and `rtcn best-checkpoint` report both)."""
+        eef: list[np.ndarray] = []
+        pixels: dict[str, list[np.ndarray]] = {}
+        for batch in self._batches(images, state, camera_labels):
+            if self.reads_keypoints:
+                xyz, read = self.policy.read_keypoints(batch)
+                action = self.policy.to_action(xyz)  # what select_action returns: it reads the same keypoints
+                for cam, px in read.items():
+                    pixels.setdefault(cam, []).append(px.cpu().numpy())
+            else:
+                action = self.policy.select_action(batch)
+            eef.append(self.postprocessor(action)[:, :3].cpu().numpy())
+        return EpisodeReading(
+            eef=np.concatenate(eef).astype(np.float64),
+            pixels={cam: np.concatenate(parts).astype(np.float64) for cam, parts in pixels.items()},
+        )
+
     def predict_eef(
         self,
         images: dict[str, np.ndarray],
@@ -117,32 +159,15 @@ class TCNRunner:
         `camera_labels` (`observation.cameras.<cam>.<label>` -> (T, n), as `Episode.camera_labels` holds them) give
         the keypoint reader the recorded cameras it triangulates through.
         """
-        out = [
-            self.postprocessor(self.policy.select_action(batch))[:, :3].cpu().numpy()
-            for batch in self._batches(images, state, camera_labels)
-        ]
-        return np.concatenate(out).astype(np.float64)
+        return self.read_episode(images, state, camera_labels).eef
 
-    @torch.no_grad()
     def predict_pixels(
         self, images: dict[str, np.ndarray], camera_labels: dict[str, np.ndarray]
     ) -> dict[str, np.ndarray]:
         """Keypoint reader only: camera -> (T, 2) the gripper's pixel it reads in that camera's frames."""
         if not self.reads_keypoints:
             raise RtcnError("predict_pixels needs a policy with policy.reader=keypoint")
-        parts = [self.policy.read_keypoints(batch)[1] for batch in self._batches(images, None, camera_labels)]
-        return {cam: np.concatenate([p[cam].cpu().numpy() for p in parts]).astype(np.float64) for cam in parts[0]}
-
-    def pixel_errors(
-        self, images: dict[str, np.ndarray], camera_labels: dict[str, np.ndarray]
-    ) -> dict[str, np.ndarray]:
-        """Keypoint reader only: camera -> the distances (pixels of the recorded image) between the pixel it reads
-        and the recorded eef pixel, on the frames where that pixel is in the image."""
-        errors = {}
-        for cam, read in self.predict_pixels(images, camera_labels).items():
-            shown = camera_labels[camera_label_key(cam, EEF_IN_VIEW)][:, 0] > 0.5
-            errors[cam] = np.linalg.norm(read - camera_labels[camera_label_key(cam, EEF_PIXEL)], axis=1)[shown]
-        return errors
+        return self.read_episode(images, camera_labels=camera_labels).pixels
 
     @torch.no_grad()
     def embed(self, frames: np.ndarray, camera: str) -> np.ndarray:

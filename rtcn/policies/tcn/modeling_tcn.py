@@ -169,7 +169,10 @@ class TCNPolicy(PreTrainedPolicy):
     @torch.no_grad()
     def select_action(self, batch: dict[str, Tensor], **kwargs: Any) -> Tensor:
         """(B, 4): the world-frame end-effector target in metres + the held gripper command."""
-        eef = self.predict_targets(batch)[:, :3]
+        return self.to_action(self.predict_targets(batch)[:, :3])
+
+    def to_action(self, eef: Tensor) -> Tensor:
+        """(B, 3) world-frame end-effector targets (m) -> (B, 4) the action, with the held gripper command."""
         gripper = torch.full_like(eef[:, :1], self.config.held_gripper)
         return torch.cat([eef, gripper], dim=1)
 
