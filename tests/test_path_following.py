@@ -133,7 +133,8 @@ def test_an_arm_that_follows_no_draw_stops_the_run_with_one_line(tmp_path):
     assert "Traceback" not in screen
     last = screen.strip().splitlines()[-1]
     assert re.fullmatch(
-        rf"rtcn collect: error: Panda episode 0: the arm did not follow its path in {MAX_DRAWS} draws \(the last: "
+        rf"rtcn collect: error: Panda episode 0: the arm did not follow its path in {MAX_DRAWS} draws \(the last broke "
+        r"tracking: "
         r"\d+\.\d cm from its commanded position at frame \d+ \(bound 8 cm after the first 1 s\)\); leave Panda "
         r"out of --robots or collect with another --seed",
         last,

@@ -184,7 +184,7 @@ class Recorder:
                     rejected.append(failed.fault)
             else:
                 raise EpisodeNotFollowed(
-                    f"{job}: the arm did not follow its path in {MAX_DRAWS} draws (the last: "
+                    f"{job}: the arm did not follow its path in {MAX_DRAWS} draws (the last broke {rejected[-1].check}: "
                     f"{rejected[-1].describe()}); leave {job.robot} out of --robots or collect with another --seed"
                 )
         except BaseException:
