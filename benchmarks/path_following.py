@@ -1,10 +1,10 @@
 """How closely each arm follows the collector's paths, and how often the collector draws an episode again.
 
-    python benchmarks/path_following.py [--robots ARM ...] [--embodiments own scaled] [--episodes 40]
+    python benchmarks/path_following.py [--robots ARM ...] [--embodiments own scaled ...] [--episodes 40]
         [--frames 60] [--seed 7] [--workers 2]
 
 For every arm and embodiment, the episodes `rtcn collect --seed S --episodes N --frames F --embodiment E` plans
-(the same seeds, paths and, for `scaled`, link scales), run unrendered with the check off: per episode the three
+(the same seeds, paths and arms: link scales, generated designs), run unrendered with the check off: per episode the three
 figures of rtcn.path_following (the largest distance to the commanded position after its first second, the
 largest move in one frame, the largest distance outside the workspace box), their median and largest over the
 episodes, and the share of first draws that break a bound. An episode whose first draw breaks one is drawn
@@ -31,13 +31,22 @@ from rtcn.sim.env import ArmSim
 
 def drive(config: CollectConfig, job: EpisodeJob, draw: int, sims: dict) -> tuple[np.ndarray, np.ndarray]:
     """(achieved, commanded) end-effector paths of one draw, unrendered, in a simulator of the draw's arm."""
-    gripper, scales = job.gripper(config), job.link_scales(config, draw)
-    key = (job.robot, gripper, None if scales is None else tuple(scales))
+    arm = job.arm(config, draw)
+    key = (arm.robot, arm.gripper, None if arm.link_scales is None else tuple(arm.link_scales), arm.design)
     if key not in sims:
         for sim in sims.values():
             sim.close()
         sims.clear()
-        sims[key] = ArmSim(job.robot, [], 32, config.fps, kp=config.kp, gripper=gripper, link_scales=scales)
+        sims[key] = ArmSim(
+            arm.robot,
+            [],
+            32,
+            config.fps,
+            kp=config.kp,
+            gripper=arm.gripper,
+            link_scales=arm.link_scales,
+            arm_design=arm.design,
+        )
     rows, _ = record_episode(sims[key], job, config, draw, check=False)
     return np.stack([row[EEF_POS] for row in rows]), np.stack([row[ACTION][:3] for row in rows])
 
@@ -70,7 +79,7 @@ def measure(config: CollectConfig) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--robots", nargs="+", default=list(DEFAULT_ROBOTS))
-    parser.add_argument("--embodiments", nargs="+", default=list(EMBODIMENTS), choices=EMBODIMENTS)
+    parser.add_argument("--embodiments", nargs="+", default=["own", "scaled"], choices=EMBODIMENTS)
     parser.add_argument("--episodes", type=int, default=40)
     parser.add_argument("--frames", type=int, default=60)
     parser.add_argument("--fps", type=int, default=20)

@@ -31,6 +31,9 @@ TRAIN_ROBOTS=${TRAIN_ROBOTS:-$ROBOTS}  # a fold trains on these, less its left-o
 TRAIN_FLAGS=${TRAIN_FLAGS:-}    # extra lerobot-train flags for every fold, e.g. "--policy.reader=keypoint"
 EMBODIMENT=${EMBODIMENT:-own}   # own: the folds train on DATA; scaled: on TRAIN_DATA, procedural TRAIN_ROBOTS
 EVAL_SPLIT=0.1                  # rtcn train's split: the last ceil(EPISODES / 10) episodes of each arm are held out
+# The left-out arm's episodes watched: the last ceil(EPISODES x UNSEEN_SPLIT) (no fold trains on that arm at all;
+# 0.5: 8 of 16, where the seen arms' split gives 2 and single folds moved with them).
+UNSEEN_SPLIT=${UNSEEN_SPLIT:-0.5}
 ARMS_NOTE=$([ "$TRAIN_ROBOTS" = "Panda Sawyer IIWA Jaco Kinova3 UR5e" ] || echo ", training arms: $TRAIN_ROBOTS")
 [ "$EMBODIMENT" = own ] || ARMS_NOTE="$ARMS_NOTE, --embodiment $EMBODIMENT"
 RESULTS_TITLE=${RESULTS_TITLE-"Unseen-arm benchmark (leave one arm out; ${EPISODES} episodes x ${FRAMES} frames per arm, ${STEPS} steps per fold${TRAIN_FLAGS:+, $TRAIN_FLAGS}$ARMS_NOTE)"}
@@ -58,7 +61,7 @@ for ARM in $FOLDS; do
     STEPS=$STEPS RTCN=$RTCN stage "train no_$ARM" bash recipes/train_supervised.sh "$TRAIN_DATA" "$RUN" \
       "--dataset.episodes=[$TRAIN]" $TRAIN_FLAGS
   fi
-  UNSEEN=$("$RTCN" episodes --root "$DATA" --robots "$ARM" --held-out "$EVAL_SPLIT")
+  UNSEEN=$("$RTCN" episodes --root "$DATA" --robots "$ARM" --held-out "$UNSEEN_SPLIT")
   # shellcheck disable=SC2086
   SEEN=$("$RTCN" episodes --root "$TRAIN_DATA" --robots $OTHERS --held-out "$EVAL_SPLIT")
   [ -f "$OUT/eval/no_$ARM/unseen/metrics.json" ] || stage "eval no_$ARM, $ARM watched" \

@@ -8,7 +8,9 @@ import numpy as np
 from rtcn.errors import RtcnError, check_choice
 
 # Appended, never reordered: a robot's position is its `observation.robot_index` in every dataset written.
-ROBOTS: tuple[str, ...] = ("Panda", "Sawyer", "IIWA", "Jaco", "Kinova3", "UR5e", "Arx5", "VX300S")
+# "Generated": a new arm every episode, from random kinematic parameters (rtcn.sim.generated_arm).
+ROBOTS: tuple[str, ...] = ("Panda", "Sawyer", "IIWA", "Jaco", "Kinova3", "UR5e", "Arx5", "VX300S", "Generated")
+GENERATED = "Generated"
 # robosuite's own six arms: what collect, eval, compare and the demo use unless told otherwise (the shipped
 # policy and the recipes were made on them). The others come from the robosuite-models package.
 DEFAULT_ROBOTS: tuple[str, ...] = ROBOTS[:6]

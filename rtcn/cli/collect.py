@@ -44,9 +44,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "physics is the same)",
             "grippers": "each arm with its own gripper (own), or every episode with one drawn from all six arms' own "
             "grippers (mixed)",
-            "embodiment": "each arm as robosuite builds it (own), or every episode's arm with each link rescaled by "
-            "a factor drawn from 0.75-1.3, meshes included (scaled: no two episodes show the same arm; the scales "
-            "are recorded per episode in meta/rtcn_collection.json)",
+            "embodiment": "each arm as robosuite builds it (own); every episode's arm with each link rescaled by "
+            "a factor drawn from 0.75-1.3, meshes included (scaled); every episode a new arm generated from random "
+            "kinematic parameters, 5-7 joints, on a random pedestal with a random gripper, its frames naming robot "
+            "Generated (random; --robots then only seed and order the episodes); or each episode one of those, a "
+            "third each, one of each in every three episodes of an arm (mix). Scales and designs are recorded per episode in meta/rtcn_collection.json",
             "vcodec": "video codec of the cameras: libsvtav1 (LeRobot's default AV1), h264 or hevc",
             "seed": "collection seed (same seed, same dataset)",
             "workers": "parallel collection processes; unset: one per CPU core, at most "

@@ -43,9 +43,10 @@ class DemoConfig:
     batch_size: int = 8
 
 
-def contact_sheet(root: Path, out: Path, frames_per_robot: int = 4) -> Path:
-    """One row per robot (first episode of each), a few frames across, all cameras side by side, each with the
-    end-effector's recorded pixel marked (the camera labels, where the dataset has them)."""
+def contact_sheet(root: Path, out: Path, frames_per_robot: int = 4, episodes: list[int] | None = None) -> Path:
+    """One row per robot (first episode of each), or per episode of `episodes` (a collection of generated arms
+    is one robot), a few frames across, all cameras side by side, each with the end-effector's recorded pixel
+    marked (the camera labels, where the dataset has them)."""
     import imageio.v3 as iio
 
     from rtcn.data.episodes import EpisodeReader
@@ -57,14 +58,14 @@ def contact_sheet(root: Path, out: Path, frames_per_robot: int = 4) -> Path:
         return ep.images[cam][t] if pixel is None else mark_pixel(ep.images[cam][t], pixel[t])
 
     reader = EpisodeReader.open(root)
-    firsts: dict[str, int] = {}
-    for ep, robot in enumerate(reader.index.robots):
-        firsts.setdefault(robot, ep)
+    if episodes is None:
+        firsts: dict[str, int] = {}
+        for ep, robot in enumerate(reader.index.robots):
+            firsts.setdefault(robot, ep)
+        episodes = [firsts[robot] for robot in ROBOTS if robot in firsts]
     rows = []
-    for robot in ROBOTS:
-        if robot not in firsts:
-            continue
-        ep = reader.read(firsts[robot])
+    for index in episodes:
+        ep = reader.read(index)
         picks = np.linspace(0, len(ep) - 1, frames_per_robot).round().astype(int)
         rows.append(
             np.concatenate([np.concatenate([view(ep, c, t) for c in ep.cameras], axis=1) for t in picks], axis=1)

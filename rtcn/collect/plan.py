@@ -1,12 +1,25 @@
-"""A collection's plan: its episodes, robot-major, each with the seed, gripper and link scales it draws."""
+"""A collection's plan: its episodes, robot-major, each with the seed and the arm (gripper, link scales or a
+generated design) it draws."""
 
 from dataclasses import dataclass
 
 import numpy as np
 
-from rtcn.configs.collect import CollectConfig
-from rtcn.robots import GRIPPERS, OWN_GRIPPERS, robot_index
+from rtcn.configs.collect import MIX_BLOCK, CollectConfig
+from rtcn.robots import GENERATED, GRIPPERS, OWN_GRIPPERS, robot_index
+from rtcn.sim.arm_design import ArmDesign, draw_arm_design
 from rtcn.sim.embodiment import draw_link_scales
+
+
+@dataclass(frozen=True)
+class EpisodeArm:
+    """The arm an episode shows: the robot its frames name, its gripper, and what makes it an arm of its own
+    (rescaled links, or a generated design; neither: the arm as robosuite builds it)."""
+
+    robot: str
+    gripper: str
+    link_scales: list[float] | None = None
+    design: ArmDesign | None = None
 
 
 @dataclass(frozen=True)
@@ -28,13 +41,32 @@ class EpisodeJob:
         seq = np.random.SeedSequence([config.seed, robot_index(self.robot), self.episode, 1])
         return GRIPPERS[np.random.default_rng(seq).integers(len(GRIPPERS))]
 
-    def link_scales(self, config: "CollectConfig", draw: int = 0) -> list[float] | None:
-        """With `--embodiment scaled`, the episode's link scales drawn from its seed (rtcn.sim.embodiment); a
-        redraw (`draw` > 0, see `seed`) gets an arm of its own too."""
-        if config.embodiment == "own":
-            return None
-        seq = np.random.SeedSequence([config.seed, robot_index(self.robot), self.episode, 2] + ([draw] if draw else []))
-        return draw_link_scales(np.random.default_rng(seq))
+    def embodiment(self, config: "CollectConfig") -> str:
+        """How this episode's arm is built: `--embodiment`, or with `mix` its place in its block of MIX_BLOCK
+        (the block's order drawn from the seed; the same for every draw); a Generated slot is always generated."""
+        if self.robot == GENERATED:
+            return "random"
+        if config.embodiment != "mix":
+            return config.embodiment
+        block, place = divmod(self.episode, len(MIX_BLOCK))
+        seq = np.random.SeedSequence([config.seed, robot_index(self.robot), block, 5])
+        return MIX_BLOCK[np.random.default_rng(seq).permutation(len(MIX_BLOCK))[place]]
+
+    def arm(self, config: "CollectConfig", draw: int = 0) -> EpisodeArm:
+        """The arm of draw `draw`: rescaled links (rtcn.sim.embodiment) or a generated design
+        (rtcn.sim.arm_design) are drawn from the episode's seed, and a redraw (`draw` > 0, see `seed`) gets an
+        arm of its own too."""
+        kind = self.embodiment(config)
+        if kind == "own":
+            return EpisodeArm(self.robot, self.gripper(config))
+        tag = {"scaled": 2, "random": 4}[kind]
+        rng = np.random.default_rng(
+            np.random.SeedSequence([config.seed, robot_index(self.robot), self.episode, tag] + ([draw] if draw else []))
+        )
+        if kind == "scaled":
+            return EpisodeArm(self.robot, self.gripper(config), link_scales=draw_link_scales(rng))
+        design = draw_arm_design(rng)
+        return EpisodeArm(GENERATED, design.gripper, design=design)
 
     @property
     def name(self) -> str:

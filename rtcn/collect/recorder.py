@@ -80,7 +80,7 @@ def record_episode(
         frame.eef_pos, config.frames, config.fps, WORKSPACE, np.random.default_rng(seed), config.motion
     )
     rows, achieved = [], []
-    index, task = np.array([robot_index(job.robot)], dtype=np.int64), robot_task(job.robot)
+    index, task = np.array([robot_index(sim.robot)], dtype=np.int64), robot_task(sim.robot)  # the arm shown
     per_camera = randomizer is not None and randomizer.per_camera
     try:
         with sim.before_render(randomizer.show) if per_camera else contextlib.nullcontext():
@@ -191,27 +191,37 @@ class Recorder:
             self.close()  # a failed episode may leave the simulator in any state: start the next one fresh
             raise
         record = {"robot": job.robot, "episode": job.episode, "gripper": self.sim.gripper}
+        if self.sim.robot != job.robot:  # the arm shown is not the plan's (a generated one): its frames name it
+            record["arm"] = self.sim.robot
         if self.sim.link_scales is not None:  # the arm of this episode: one scale per arm body, in tree order
             record["link_scales"] = self.sim.env.link_scales_used
+        if self.sim.arm_design is not None:  # the generated arm of this episode, enough to build it again
+            record["arm_design"] = self.sim.arm_design.record()
         record |= {"draws": len(rejected) + 1, "rejected": [fault.record() for fault in rejected]}
         return rows, record | err
 
     def _render_draw(self, job: EpisodeJob, draw: int) -> tuple[list[dict], dict[str, float]]:
         """One draw of `job`, in a simulator of its arm (kept from the last episode when it is the same arm)."""
         config = self.config
-        gripper, scales = job.gripper(config), job.link_scales(config, draw)
-        if self.sim is None or (self.sim.robot, self.sim.gripper, self.sim.link_scales) != (job.robot, gripper, scales):
+        arm = job.arm(config, draw)
+        if self.sim is None or (self.sim.robot, self.sim.gripper, self.sim.link_scales, self.sim.arm_design) != (
+            arm.robot,
+            arm.gripper,
+            arm.link_scales,
+            arm.design,
+        ):
             self.close()
             self.sim = ArmSim(
-                job.robot,
+                arm.robot,
                 config.cameras,
                 config.image_size,
                 config.fps,
                 kp=config.kp,
                 appearance=config.robot_appearance,
                 mesh_detail=config.mesh_detail,
-                gripper=gripper,
-                link_scales=scales,
+                gripper=arm.gripper,
+                link_scales=arm.link_scales,
+                arm_design=arm.design,
             )
         with _locked_joint(self.sim, job, draw):
             return record_episode(self.sim, job, config, draw)

@@ -79,8 +79,9 @@ def _collection_meta(config: CollectConfig, episode_tracking: list[dict[str, Any
         "kp": config.kp,
         "orientation": "held at the home pose (gripper down)",
     }
-    # observation.state has 7 joint slots for every arm; the first `arm_joints[robot]` are real, the rest 0.
-    meta["arm_joints"] = {robot: ARM_JOINTS[robot] for robot in config.robots}
+    # observation.state has 7 joint slots for every arm; the first `arm_joints[robot]` are real, the rest 0. A
+    # generated arm's count is its episode's: the length of `arm_design.links` in its tracking record.
+    meta["arm_joints"] = {robot: ARM_JOINTS[robot] for robot in config.robots if robot in ARM_JOINTS}
     meta["tracking_error_cm"] = tracking_summary(episode_tracking)
     meta["path_following"] = {  # the bounds every accepted episode kept (rtcn.path_following)
         "settle_s": SETTLE_S,

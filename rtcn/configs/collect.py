@@ -28,7 +28,12 @@ RUN_ONLY = ("workers",)
 MIN_IMAGE_SIZE = 32
 VIDEO_CODECS = ("libsvtav1", "h264", "hevc")  # LeRobot's software encoders
 GRIPPER_CHOICES = ("own", "mixed")
-EMBODIMENTS = ("own", "scaled")  # scaled: every episode's arm with its links rescaled (rtcn.sim.embodiment)
+# How each episode's arm is built: as robosuite builds it; every link rescaled (rtcn.sim.embodiment); a new arm
+# generated from random kinematic parameters (rtcn.sim.arm_design); or each episode one of those, in MIX_SHARES.
+EMBODIMENTS = ("own", "scaled", "random", "mix")
+# `--embodiment mix`: every block of three episodes of an arm holds one of each, in a drawn order, so the arms as
+# robosuite builds them (the arms users film) keep a third of the episodes however many are collected.
+MIX_BLOCK: tuple[str, ...] = ("own", "scaled", "random")
 
 
 @dataclass
@@ -47,7 +52,7 @@ class CollectConfig:
     robot_appearance: str = "rendered"  # or "silhouette": the arm drawn as its mask (rtcn.sim.env)
     mesh_detail: str = "simplified"  # or "full": robosuite's own visual meshes (rtcn.sim.meshes)
     grippers: str = "own"  # or "mixed": each episode's gripper drawn from every arm's own (rtcn.robots.GRIPPERS)
-    embodiment: str = "own"  # or "scaled": each episode's arm with every link rescaled, an arm of its own
+    embodiment: str = "own"  # or "scaled", "random", "mix" (EMBODIMENTS)
     vcodec: str = "libsvtav1"  # LeRobot's default AV1, or h264/hevc (training speed per codec: train_speed.py)
     seed: int = 0
     # Processes the episodes are spread over; None: one per CPU core, at most rtcn.workers.AUTO_WORKERS (the

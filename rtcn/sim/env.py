@@ -6,7 +6,7 @@ command is an absolute world-frame end-effector position, the gripper held point
 
 import os
 from collections.abc import Callable, Iterator
-from contextlib import AbstractContextManager, contextmanager
+from contextlib import AbstractContextManager, contextmanager, nullcontext
 from dataclasses import dataclass
 
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -31,6 +31,7 @@ from rtcn.robots import (  # noqa: E402
     ALL_GRIPPERS,
     ARM_JOINTS,
     BASE_OFFSETS,
+    GENERATED,
     GRIP_SITE_POS,
     GRIPPER_HOME_QPOS,
     HOME_QPOS,
@@ -38,8 +39,10 @@ from rtcn.robots import (  # noqa: E402
     OWN_GRIPPERS,
     ROBOTS,
 )
+from rtcn.sim.arm_design import ArmDesign  # noqa: E402
 from rtcn.sim.cameras import CAMERAS, camera_pose  # noqa: E402
 from rtcn.sim.embodiment import scale_links  # noqa: E402
+from rtcn.sim.generated_arm import building, solve_home  # noqa: E402
 from rtcn.sim.meshes import simplify_visual_meshes  # noqa: E402
 from rtcn.sim.settings import DEFAULT_KP, MESH_DETAILS, ROBOT_APPEARANCES  # noqa: E402
 
@@ -198,8 +201,18 @@ class ArmSim:
         reflections: bool = True,
         link_scales: list[float] | None = None,
         mesh_detail: str = "simplified",
+        arm_design: ArmDesign | None = None,
     ):
         check_choice("robot", robot, ROBOTS)
+        if robot == GENERATED and arm_design is None:
+            raise RtcnError(
+                f"robot {GENERATED} is a new arm every episode, built from the design its episode records; it "
+                f"cannot be built without one: choose an arm of {', '.join(r for r in ROBOTS if r != GENERATED)}"
+            )
+        if robot != GENERATED and arm_design is not None:
+            raise RtcnError(f"an arm design (rtcn.sim.arm_design) builds robot {GENERATED}, not {robot}")
+        if arm_design is not None:
+            gripper = arm_design.gripper
         check_choice("mesh detail", mesh_detail, MESH_DETAILS)
         check_choice("robot appearance", appearance, ROBOT_APPEARANCES)
         self.gripper = OWN_GRIPPERS[robot] if gripper is None else check_choice("gripper", gripper, ALL_GRIPPERS)
@@ -208,7 +221,7 @@ class ArmSim:
         check_positive("image size", image_size)
         check_positive("control frequency", control_freq)
         self.robot, self.cameras, self.image_size = robot, list(cameras), image_size
-        self.link_scales = link_scales
+        self.link_scales, self.arm_design = link_scales, arm_design
         self.render = render and bool(cameras)
 
         config = load_composite_controller_config(controller="BASIC", robot=robot)
@@ -216,34 +229,38 @@ class ArmSim:
             config["body_parts"]["right"] if "right" in config["body_parts"] else config["body_parts"]["arms"]["right"]
         )
         arm.update(input_type="absolute", input_ref_frame="world", kp=kp, kp_limits=[0, max(1000, kp)])
-        self.env = RtcnTable(
-            robots=robot,
-            gripper_types=self.gripper,
-            controller_configs=config,
-            has_renderer=False,
-            has_offscreen_renderer=self.render,
-            use_camera_obs=self.render,
-            camera_names=self.cameras if self.render else [],
-            camera_heights=image_size,
-            camera_widths=image_size,
-            control_freq=control_freq,
-            horizon=10**9,
-            ignore_done=True,
-            hard_reset=False,
-            initialization_noise=None,
-            link_scales=link_scales,
-            mesh_detail=mesh_detail,
-        )
+        with building(arm_design) if arm_design is not None else nullcontext():
+            self.env = RtcnTable(
+                robots=robot,
+                gripper_types=self.gripper,
+                controller_configs=config,
+                has_renderer=False,
+                has_offscreen_renderer=self.render,
+                use_camera_obs=self.render,
+                camera_names=self.cameras if self.render else [],
+                camera_heights=image_size,
+                camera_widths=image_size,
+                control_freq=control_freq,
+                horizon=10**9,
+                ignore_done=True,
+                hard_reset=False,
+                initialization_noise=None,
+                link_scales=link_scales,
+                mesh_detail=mesh_detail,
+            )
         self._arm = self.env.robots[0]
         if robot in HOME_QPOS:
             self._arm.init_qpos = np.array(HOME_QPOS[robot])  # the arm's model's own home does not hold it down
-        self._obs = self.env.reset()
         self._eef_site = self.env.sim.model.site_name2id(self._arm.gripper["right"].important_sites["grip_site"])
         self._arm_qpos_idx = np.asarray(self._arm._ref_joint_pos_indexes)
-        if len(self._arm_qpos_idx) != ARM_JOINTS[robot]:
-            raise RtcnError(
-                f"{robot} has {len(self._arm_qpos_idx)} arm joints; rtcn.robots.ARM_JOINTS says {ARM_JOINTS[robot]}"
-            )
+        if arm_design is not None:  # its home: solved on the model as built, gripper included
+            sim = self.env.sim
+            dofs = np.asarray(self._arm._ref_joint_vel_indexes)
+            self._arm.init_qpos = solve_home(sim.model._model, sim.data._data, self._arm_qpos_idx, dofs, self._eef_site)
+        self._obs = self.env.reset()
+        joints = arm_design.joints if arm_design is not None else ARM_JOINTS[robot]
+        if len(self._arm_qpos_idx) != joints:
+            raise RtcnError(f"{robot} has {len(self._arm_qpos_idx)} arm joints; its model says {joints}")
         grip_joints = self._arm.gripper["right"].joints
         model = self.env.sim.model
         ids = [model.joint_name2id(j) for j in grip_joints]
