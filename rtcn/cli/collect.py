@@ -49,6 +49,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "kinematic parameters, 5-7 joints, on a random pedestal with a random gripper, its frames naming robot "
             "Generated (random; --robots then only seed and order the episodes); or each episode one of those, a "
             "third each, one of each in every three episodes of an arm (mix). Scales and designs are recorded per episode in meta/rtcn_collection.json",
+            "camera_rig": "where the cameras stand: the named ones of --cameras (named), or every episode "
+            "--cameras-per-episode cameras of its own on a shell around the workspace, 0.9-1.5 m away, azimuth "
+            "-110..110 deg, 5-50 deg up, field of view 40-60 deg, named rig0, rig1, ... (random; each frame's camera "
+            "is recorded as with named ones)",
+            "cameras_per_episode": "with --camera-rig random: cameras per episode",
             "vcodec": "video codec of the cameras: libsvtav1 (LeRobot's default AV1), h264 or hevc",
             "seed": "collection seed (same seed, same dataset)",
             "workers": "parallel collection processes; unset: one per CPU core, at most "

@@ -6,8 +6,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from rtcn.configs.collect import MIX_BLOCK, CollectConfig
-from rtcn.robots import GENERATED, GRIPPERS, OWN_GRIPPERS, robot_index
+from rtcn.robots import GENERATED, GRIPPERS, OWN_GRIPPERS, WORKSPACE, robot_index
 from rtcn.sim.arm_design import ArmDesign, draw_arm_design
+from rtcn.sim.cameras import CameraSpec, draw_rig
 from rtcn.sim.embodiment import draw_link_scales
 
 
@@ -67,6 +68,14 @@ class EpisodeJob:
             return EpisodeArm(self.robot, self.gripper(config), link_scales=draw_link_scales(rng))
         design = draw_arm_design(rng)
         return EpisodeArm(GENERATED, design.gripper, design=design)
+
+    def rig(self, config: "CollectConfig", draw: int = 0) -> dict[str, CameraSpec] | None:
+        """With `--camera-rig random`, the episode's cameras drawn from its seed (a redraw gets its own)."""
+        if config.camera_rig == "named":
+            return None
+        seq = np.random.SeedSequence([config.seed, robot_index(self.robot), self.episode, 6] + ([draw] if draw else []))
+        centre = (np.asarray(WORKSPACE.low) + np.asarray(WORKSPACE.high)) / 2
+        return draw_rig(np.random.default_rng(seq), config.cameras_per_episode, centre)
 
     @property
     def name(self) -> str:

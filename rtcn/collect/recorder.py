@@ -34,6 +34,7 @@ from rtcn.metrics import error_stats_cm
 from rtcn.output_dir import sync_dir, sync_tree
 from rtcn.path_following import PathFault, path_fault
 from rtcn.robots import WORKSPACE, robot_index, robot_task
+from rtcn.sim.cameras import rig_record
 from rtcn.sim.env import ArmSim
 from rtcn.sim.randomization import DomainRandomizer
 from rtcn.sim.settings import RandomizeSchedule
@@ -75,6 +76,9 @@ def record_episode(
     seed = job.seed(config.seed, draw)
     schedule = RandomizeSchedule.parse(config.randomize)
     frame = sim.reset()
+    rig = job.rig(config, draw)
+    if rig is not None:  # before the randomizer, which jitters the cameras about where they stand now
+        sim.place_cameras(rig)
     randomizer = DomainRandomizer(sim.sim, sim.cameras, seed, config.randomize_parts) if schedule.every else None
     targets, gripper = random_path(
         frame.eef_pos, config.frames, config.fps, WORKSPACE, np.random.default_rng(seed), config.motion
@@ -197,6 +201,9 @@ class Recorder:
             record["link_scales"] = self.sim.env.link_scales_used
         if self.sim.arm_design is not None:  # the generated arm of this episode, enough to build it again
             record["arm_design"] = self.sim.arm_design.record()
+        rig = job.rig(self.config, len(rejected))
+        if rig is not None:  # where this episode's cameras stood (each frame's pose, jitter included, is in its labels)
+            record["rig"] = rig_record(rig)
         record |= {"draws": len(rejected) + 1, "rejected": [fault.record() for fault in rejected]}
         return rows, record | err
 

@@ -9,7 +9,7 @@ from typing import Any
 from rtcn.data.layout import UNFINISHED_PATH, is_dataset
 from rtcn.errors import RtcnError, check_choice, check_positive
 from rtcn.robots import DEFAULT_ROBOTS, ROBOTS
-from rtcn.sim.cameras import CAMERAS
+from rtcn.sim.cameras import CAMERAS, MAX_RIG_CAMERAS, RIG_CAMERAS
 from rtcn.sim.settings import (
     DEFAULT_KP,
     DEFAULT_PARTS,
@@ -34,6 +34,10 @@ EMBODIMENTS = ("own", "scaled", "random", "mix")
 # `--embodiment mix`: every block of three episodes of an arm holds one of each, in a drawn order, so the arms as
 # robosuite builds them (the arms users film) keep a third of the episodes however many are collected.
 MIX_BLOCK: tuple[str, ...] = ("own", "scaled", "random")
+# Where the cameras stand: the named ones of --cameras (rtcn.sim.cameras.CAMERAS), or every episode K cameras of
+# its own, drawn on a shell around the workspace (rtcn.sim.cameras.draw_rig), named rig0 .. rig{K-1}.
+CAMERA_RIGS = ("named", "random")
+DEFAULT_CAMERAS = ["front", "side"]
 
 
 @dataclass
@@ -45,7 +49,9 @@ class CollectConfig:
     robots: list[str] = field(default_factory=lambda: list(DEFAULT_ROBOTS))  # robosuite's six
     episodes: int = 20  # per robot
     frames: int = 120
-    cameras: list[str] = field(default_factory=lambda: ["front", "side"])
+    cameras: list[str] = field(default_factory=lambda: list(DEFAULT_CAMERAS))
+    camera_rig: str = "named"  # or "random": every episode `cameras_per_episode` cameras of its own (CAMERA_RIGS)
+    cameras_per_episode: int = 3
     image_size: int = 128
     randomize: str = "every-frame"
     randomize_parts: list[str] = field(default_factory=lambda: list(DEFAULT_PARTS))  # what each randomization redraws
@@ -64,6 +70,10 @@ class CollectConfig:
     shard: int = 0  # this collection is part `shard` of `num_shards` disjoint parts of the plan
     num_shards: int = 1
 
+    def __post_init__(self) -> None:
+        if self.camera_rig == "random" and self.cameras == DEFAULT_CAMERAS:  # a random rig names its own cameras
+            self.cameras = list(RIG_CAMERAS[: self.cameras_per_episode])
+
     def validate(self, resume: bool = False, check_root: bool = True) -> None:
         """Raise one RtcnError naming the first bad setting; `check_root` False leaves the root unchecked."""
         for robot in self.robots:
@@ -72,8 +82,19 @@ class CollectConfig:
             raise RtcnError(f"no robots given; valid: {', '.join(ROBOTS)}")
         if len(set(self.robots)) != len(self.robots):
             raise RtcnError(f"--robots must be distinct, got {' '.join(self.robots)}")
+        check_choice("--camera-rig", self.camera_rig, CAMERA_RIGS)
+        if self.camera_rig == "random":
+            if not 1 <= self.cameras_per_episode <= MAX_RIG_CAMERAS:
+                raise RtcnError(
+                    f"--cameras-per-episode must be in 1..{MAX_RIG_CAMERAS}, got {self.cameras_per_episode}"
+                )
+            if self.cameras != list(RIG_CAMERAS[: self.cameras_per_episode]):
+                raise RtcnError(
+                    f"--camera-rig random names its cameras {' '.join(RIG_CAMERAS[: self.cameras_per_episode])}; "
+                    f"leave out --cameras (got {' '.join(self.cameras)})"
+                )
         for cam in self.cameras:
-            check_choice("camera", cam, list(CAMERAS))
+            check_choice("camera", cam, list(CAMERAS) if self.camera_rig == "named" else list(RIG_CAMERAS))
         if len(set(self.cameras)) != len(self.cameras) or not self.cameras:
             raise RtcnError(f"--cameras must be distinct and non-empty, got {' '.join(self.cameras)}")
         for name in ("episodes", "frames", "image_size", "workers", "fps", "kp", "num_shards"):

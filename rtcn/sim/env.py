@@ -40,7 +40,7 @@ from rtcn.robots import (  # noqa: E402
     ROBOTS,
 )
 from rtcn.sim.arm_design import ArmDesign  # noqa: E402
-from rtcn.sim.cameras import CAMERAS, camera_pose  # noqa: E402
+from rtcn.sim.cameras import CAMERAS, RIG_CAMERAS, CameraSpec, camera_pose, spec_pose  # noqa: E402
 from rtcn.sim.embodiment import scale_links  # noqa: E402
 from rtcn.sim.generated_arm import building, solve_home  # noqa: E402
 from rtcn.sim.meshes import simplify_visual_meshes  # noqa: E402
@@ -80,9 +80,11 @@ class RtcnTable(ManipulationEnv):
         exclude_base_contacts(robot_model)
         arena = TableArena(table_full_size=self.table_full_size, table_offset=self.table_offset)
         arena.set_origin([0, 0, 0])
-        for name in CAMERAS:
+        for name in [*CAMERAS, *(cam for cam in self.camera_names if cam in RIG_CAMERAS)]:
             pos, quat_wxyz = camera_pose(name)
-            arena.set_camera(name, pos, quat_wxyz, camera_attribs={"fovy": str(CAMERAS[name].fovy)})
+            arena.set_camera(
+                name, pos, quat_wxyz, camera_attribs={"fovy": str(CAMERAS.get(name, CAMERAS["front"]).fovy)}
+            )
         self.model = ManipulationTask(mujoco_arena=arena, mujoco_robots=[robot_model])
         if self.mesh_detail == "simplified":
             simplify_visual_meshes(self.model.root)
@@ -217,7 +219,7 @@ class ArmSim:
         check_choice("robot appearance", appearance, ROBOT_APPEARANCES)
         self.gripper = OWN_GRIPPERS[robot] if gripper is None else check_choice("gripper", gripper, ALL_GRIPPERS)
         for cam in cameras:
-            check_choice("camera", cam, list(CAMERAS))
+            check_choice("camera", cam, [*CAMERAS, *RIG_CAMERAS])
         check_positive("image size", image_size)
         check_positive("control frequency", control_freq)
         self.robot, self.cameras, self.image_size = robot, list(cameras), image_size
@@ -369,6 +371,17 @@ class ArmSim:
             eef_pos=np.array(data.site_xpos[self._eef_site], dtype=np.float32),
             eef_quat=quat.astype(np.float32),
         )
+
+    def place_cameras(self, rig: dict[str, CameraSpec]) -> None:
+        """Put these cameras (rtcn.sim.cameras.draw_rig) where their specs say, from the next render on."""
+        model = self.sim.model._model
+        for name, spec in rig.items():
+            i = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, name)
+            if i < 0:
+                raise RtcnError(f"camera {name!r} is not in this simulator; its cameras: {', '.join(self.cameras)}")
+            model.cam_pos[i], model.cam_quat[i] = spec_pose(spec)
+            model.cam_fovy[i] = spec.fovy
+        mujoco.mj_forward(model, self.sim.data._data)  # the cameras' world poses, for camera_geometry before a step
 
     def camera_geometry(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         """Each camera's (intrinsics, extrinsics) (rtcn.geometry) as the last step rendered it, the

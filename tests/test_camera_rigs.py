@@ -1,0 +1,90 @@
+"""Random camera rigs (`rtcn collect --camera-rig random`): each episode's cameras stand where its record says,
+render from there, and reproject the gripper to its recorded pixel; a bad rig setting is one line."""
+
+import json
+import re
+
+import numpy as np
+import pytest
+from test_generated_arms import gripper_pixels
+
+from rtcn.cli.main import main
+from rtcn.collect.plan import EpisodeJob
+from rtcn.collect.recorder import camera_labels
+from rtcn.configs.collect import CollectConfig
+from rtcn.data.episodes import EpisodeReader
+from rtcn.data.features import EEF_IN_VIEW, EEF_PIXEL, EXTRINSICS, INTRINSICS, camera_label_key
+from rtcn.data.layout import COLLECTION_PATH
+from rtcn.data.validate import validate_dataset
+from rtcn.errors import RtcnError
+from rtcn.robots import WORKSPACE
+from rtcn.sim.cameras import RIG_CAMERAS, draw_rig, rig_record
+from rtcn.sim.env import ArmSim
+
+SIZE = 64
+
+
+def test_a_random_rig_renders_the_gripper_at_its_recorded_pixel():
+    centre = (np.asarray(WORKSPACE.low) + np.asarray(WORKSPACE.high)) / 2
+    rig = draw_rig(np.random.default_rng(2), 3, centre)
+    with ArmSim("Panda", list(rig), SIZE) as sim:
+        sim.reset()
+        sim.place_cameras(rig)
+        frame = sim.step(centre + [0.05, -0.05, 0.05], -1.0)
+        labels = camera_labels(frame.eef_pos, sim.camera_geometry(), SIZE)
+        seen = 0
+        for cam, spec in rig.items():
+            _, extrinsics = sim.camera_geometry()[cam]
+            rotation, translation = extrinsics[:3, :3], extrinsics[:3, 3]
+            assert np.allclose(-rotation.T @ translation, spec.pos, atol=1e-4)  # it stands where the rig says
+            if labels[camera_label_key(cam, EEF_IN_VIEW)][0] < 0.5:
+                continue
+            seen += 1
+            u, v = labels[camera_label_key(cam, EEF_PIXEL)]
+            rows, cols = np.nonzero(gripper_pixels(sim, cam))
+            assert np.min(np.hypot(cols + 0.5 - u, rows + 0.5 - v)) < 3.0, cam
+        assert seen >= 2
+
+
+def test_a_random_rig_collection_records_each_episodes_cameras(tmp_path):
+    root = tmp_path / "rig"
+    plan = ["--robots", "Panda", "--episodes", "2", "--frames", "6", "--image-size", "32", "--seed", "4"]
+    code = main(["collect", "--root", str(root), "--repo-id", "local/rig", *plan, "--camera-rig", "random"])
+    assert code == 0
+    assert validate_dataset(root).ok
+    record = json.loads((root / COLLECTION_PATH).read_text())
+    assert record["cameras"] == list(RIG_CAMERAS[:3])
+    config = CollectConfig(root=root, repo_id="local/rig", robots=["Panda"], episodes=2, camera_rig="random", seed=4)
+    reader = EpisodeReader.open(root)
+    rigs = []
+    for tracking in record["episode_tracking_cm"]:
+        rig = EpisodeJob("Panda", tracking["episode"]).rig(config, tracking["draws"] - 1)
+        assert tracking["rig"] == json.loads(json.dumps(rig_record(rig)))
+        ep = reader.read(tracking["episode"])
+        for cam, spec in rig.items():
+            extrinsics = ep.camera_labels[camera_label_key(cam, EXTRINSICS)].reshape(-1, 3, 4)
+            centres = -np.einsum("tji,tj->ti", extrinsics[:, :3, :3], extrinsics[:, :3, 3])
+            # Each frame's recorded camera: the rig's, moved by the randomizer's jitter (2 cm) at most.
+            assert np.abs(centres - spec.pos).max() < 0.021 * np.sqrt(3) + 1e-3
+            focal = ep.camera_labels[camera_label_key(cam, INTRINSICS)][:, 1]  # fx, fy, cx, cy
+            fovy = np.degrees(2 * np.arctan(32 / 2 / focal))
+            assert np.abs(fovy - spec.fovy).max() < 3.01  # and the randomizer's fovy jitter (3 deg)
+        rigs.append(rig)
+    assert rigs[0] != rigs[1]  # every episode a rig of its own
+
+
+@pytest.mark.parametrize(
+    ("flags", "message"),
+    [
+        (["--camera-rig", "random", "--cameras-per-episode", "9"], r"--cameras-per-episode must be in 1\.\.6, got 9"),
+        (["--camera-rig", "random", "--cameras", "front"], "names its cameras rig0 rig1 rig2; leave out --cameras"),
+        (["--camera-rig", "ring"], "--camera-rig"),
+    ],
+)
+def test_a_bad_rig_setting_is_one_line(tmp_path, capsys, flags, message):
+    code = main(["collect", "--root", str(tmp_path / "x"), "--repo-id", "local/rig", *flags])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and re.search(message, err), err
+    with pytest.raises(RtcnError):
+        CollectConfig(root=tmp_path, repo_id="local/rig", camera_rig="random", cameras=["front"]).validate()
