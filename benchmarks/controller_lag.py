@@ -17,7 +17,7 @@ from results import arms_title, markdown_table, write_section
 from scipy.optimize import minimize_scalar
 
 from rtcn.metrics import error_stats_cm
-from rtcn.robots import ROBOTS, WORKSPACE, check_robots
+from rtcn.robots import FIXED_ROBOTS, WORKSPACE, check_robots
 from rtcn.sim.lead import lead_path
 from rtcn.sim.replay import replay_trajectory
 from rtcn.sim.trajectory import random_path
@@ -64,7 +64,7 @@ def main() -> None:
     parser.add_argument("--paths", type=int, default=5, help="random paths to fit on, and as many to evaluate on")
     parser.add_argument("--frames", type=int, default=400)
     parser.add_argument("--fps", type=int, default=20)
-    parser.add_argument("--robots", nargs="+", default=list(ROBOTS), help="arms to measure (default: all)")
+    parser.add_argument("--robots", nargs="+", default=list(FIXED_ROBOTS), help="arms to measure (default: all)")
     args = parser.parse_args()
     robots = check_robots(args.robots)
     fitting = paths(args.paths, args.frames, args.fps, seed=0)
@@ -97,7 +97,7 @@ def main() -> None:
         f"other paths (seeds {EVAL_SEED}-{EVAL_SEED + args.paths - 1}), frames pooled. The leads are "
         "`rtcn.sim.lead.CONTROLLER_LEAD_FRAMES`.\n\n" + markdown_table(header, rows)
     )
-    arms = "" if robots == list(ROBOTS) else f" --robots {' '.join(robots)}"
+    arms = "" if robots == list(FIXED_ROBOTS) else f" --robots {' '.join(robots)}"
     write_section(
         arms_title("Controller lag", robots),
         body,

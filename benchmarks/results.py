@@ -12,7 +12,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from rtcn.eval.report import markdown_table
-from rtcn.robots import ROBOTS
+from rtcn.robots import FIXED_ROBOTS
 
 RESULTS_PATH = Path(__file__).resolve().parent.parent / "docs" / "RESULTS.md"
 __all__ = ["RESULTS_PATH", "arms_title", "markdown_table", "markers", "write_section"]
@@ -21,7 +21,7 @@ __all__ = ["RESULTS_PATH", "arms_title", "markdown_table", "markers", "write_sec
 def arms_title(title: str, robots: list[str]) -> str:
     """`title` for a per-arm table of every arm in rtcn.robots.ROBOTS; `title: A, B` for a run on some of
     them (as when arms are added), so that it writes a section of its own and keeps the others' table."""
-    return title if list(robots) == list(ROBOTS) else f"{title}: {', '.join(robots)}"
+    return title if list(robots) == list(FIXED_ROBOTS) else f"{title}: {', '.join(robots)}"
 
 
 def markers(title: str) -> tuple[str, str]:

@@ -15,7 +15,7 @@ import numpy as np
 from results import arms_title, markdown_table, write_section
 
 from rtcn.metrics import error_stats_cm
-from rtcn.robots import ROBOTS, WORKSPACE, check_robots
+from rtcn.robots import FIXED_ROBOTS, WORKSPACE, check_robots
 from rtcn.sim.env import ArmSim
 from rtcn.sim.lead import controller_lead, lead_path
 from rtcn.sim.settings import DEFAULT_KP
@@ -48,7 +48,7 @@ def main() -> None:
     parser.add_argument("--frames", type=int, default=400)
     parser.add_argument("--baseline-kp", type=float, default=500.0)
     parser.add_argument("--fps", type=int, default=20)
-    parser.add_argument("--robots", nargs="+", default=list(ROBOTS), help="arms to measure (default: all)")
+    parser.add_argument("--robots", nargs="+", default=list(FIXED_ROBOTS), help="arms to measure (default: all)")
     args = parser.parse_args()
     robots = check_robots(args.robots)
     rows = []
@@ -82,7 +82,7 @@ def main() -> None:
         f"orientation held gripper-down, {args.frames}-frame random min-jerk path at {args.fps} Hz.\n\n"
         + markdown_table(header, rows)
     )
-    arms = "" if robots == list(ROBOTS) else f" --robots {' '.join(robots)}"
+    arms = "" if robots == list(FIXED_ROBOTS) else f" --robots {' '.join(robots)}"
     write_section(
         arms_title("Workspace reach and tracking", robots),
         body,

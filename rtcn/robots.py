@@ -11,6 +11,8 @@ from rtcn.errors import RtcnError, check_choice
 # "Generated": a new arm every episode, from random kinematic parameters (rtcn.sim.generated_arm).
 ROBOTS: tuple[str, ...] = ("Panda", "Sawyer", "IIWA", "Jaco", "Kinova3", "UR5e", "Arx5", "VX300S", "Generated")
 GENERATED = "Generated"
+# The arms with one model of their own: those that can replay a path (robot B), and those measured arm by arm.
+FIXED_ROBOTS: tuple[str, ...] = tuple(robot for robot in ROBOTS if robot != GENERATED)
 # robosuite's own six arms: what collect, eval, compare and the demo use unless told otherwise (the shipped
 # policy and the recipes were made on them). The others come from the robosuite-models package.
 DEFAULT_ROBOTS: tuple[str, ...] = ROBOTS[:6]

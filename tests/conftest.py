@@ -39,7 +39,7 @@ from huggingface_hub.utils._paths import DEFAULT_IGNORE_PATTERNS  # noqa: E402
 
 from rtcn.collect.run import collect_dataset  # noqa: E402
 from rtcn.configs.collect import CollectConfig  # noqa: E402
-from rtcn.robots import DEFAULT_ROBOTS, ROBOTS  # noqa: E402
+from rtcn.robots import DEFAULT_ROBOTS, FIXED_ROBOTS  # noqa: E402
 
 TINY_REPO_ID = "local/rtcn_tiny"
 TINY_FRAMES = 20
@@ -65,7 +65,7 @@ def tiny_dataset(tmp_path_factory) -> tuple[str, Path]:
 def new_arms_dataset(tmp_path_factory) -> tuple[str, Path]:
     """The arms after robosuite's six (robosuite-models' Arx5 and VX300S) x 1 episode x 10 frames, 48 px, cameras
     front + side."""
-    robots = list(ROBOTS[len(DEFAULT_ROBOTS) :])
+    robots = list(FIXED_ROBOTS[len(DEFAULT_ROBOTS) :])
     root = tmp_path_factory.mktemp("new_arms") / "dataset"
     return collect_tiny(root, "local/rtcn_new_arms", robots=robots, frames=10, image_size=48)
 

@@ -10,7 +10,7 @@ from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from rtcn.collect.recorder import camera_labels
 from rtcn.data.features import EEF_IN_VIEW, EEF_PIXEL, EEF_POS, EXTRINSICS, INTRINSICS, camera_label_key
 from rtcn.geometry import project, triangulate
-from rtcn.robots import ROBOTS, WORKSPACE
+from rtcn.robots import FIXED_ROBOTS, WORKSPACE
 from rtcn.sim.embodiment import draw_link_scales
 from rtcn.sim.env import ArmSim
 from rtcn.sim.randomization import DomainRandomizer
@@ -29,7 +29,7 @@ def _gripper_pixels(sim: ArmSim, camera: str) -> np.ndarray:
     return (seg[..., 0] == mujoco.mjtObj.mjOBJ_GEOM) & gripper[np.maximum(seg[..., 1], 0)]
 
 
-@pytest.mark.parametrize(("robot", "scale_seed"), [*((r, None) for r in ROBOTS), ("UR5e", 2)])
+@pytest.mark.parametrize(("robot", "scale_seed"), [*((r, None) for r in FIXED_ROBOTS), ("UR5e", 2)])
 def test_the_recorded_pixel_lies_on_the_gripper_of_every_arm_under_camera_jitter(robot, scale_seed):
     """The grip site sits between the fingers, at about their tips, so the pixel must fall inside the box the
     gripper's own pixels span, give or take one pixel (a mirrored axis, a flipped row order or a stale camera

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from rtcn.errors import RtcnError
-from rtcn.robots import ROBOTS
+from rtcn.robots import FIXED_ROBOTS
 from rtcn.sim.lead import CONTROLLER_LEAD_FRAMES, LEAD_FPS, controller_lead, extrapolate, lead_path, resolve_lead
 
 # A path whose frame t is at (t^2, -t, 1): nonlinear, so interpolation is told apart from extrapolation.
@@ -43,7 +43,7 @@ def test_extrapolation_continues_the_recent_velocity_and_holds_a_lone_point():
 
 
 def test_every_arm_has_a_measured_lead_and_none_is_given_where_there_is_none():
-    for robot in ROBOTS:
+    for robot in FIXED_ROBOTS:
         assert 0 < controller_lead(robot, LEAD_FPS) == CONTROLLER_LEAD_FRAMES[robot] < 4
     assert resolve_lead("Sawyer", LEAD_FPS, None) == CONTROLLER_LEAD_FRAMES["Sawyer"]
     assert resolve_lead("Sawyer", 10, 0.0) == 0.0  # an explicit lead needs no measurement at that rate

@@ -204,6 +204,16 @@ def test_label_episodes_limit_regression_but_not_the_tcn_loss():
     assert unlabelled.forward(batch)[1]["reg_loss"] > 0.0
 
 
+def test_label_frames_limit_regression_to_those_frames():
+    torch.manual_seed(0)
+    policy = make_policy(label_frames=[12, 40]).train()
+    batch = training_batch(policy)
+    batch["index"] = torch.tensor([0, 1, 2, 3])
+    assert policy.forward(batch)[1]["reg_loss"] == 0.0
+    batch["index"] = torch.tensor([0, 40, 2, 3])
+    assert policy.forward(batch)[1]["reg_loss"] > 0.0
+
+
 def test_non_finite_loss_stops_training_naming_the_step():
     policy = make_policy().train()
     batch = training_batch(policy)

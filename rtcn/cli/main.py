@@ -9,12 +9,12 @@ import sys
 import traceback
 
 from rtcn import __version__
-from rtcn.cli import collect, compare, demo, eval, hub, replay, train, validate
+from rtcn.cli import adapt, collect, compare, demo, eval, hub, replay, train, validate
 from rtcn.cli.flags import Parser
 from rtcn.errors import RtcnError
 
 # Command modules, in the order `rtcn --help` lists their commands.
-COMMAND_MODULES = (collect, validate, replay, demo, hub, eval, compare, train)
+COMMAND_MODULES = (collect, validate, replay, demo, hub, eval, compare, train, adapt)
 
 
 def build_parser() -> argparse.ArgumentParser:

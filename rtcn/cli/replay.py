@@ -9,7 +9,7 @@ import numpy as np
 from rtcn.cli.flags import add_command, add_dataset_flags, add_lead_flag
 from rtcn.errors import check_choice
 from rtcn.metrics import error_stats_cm
-from rtcn.robots import ROBOTS
+from rtcn.robots import FIXED_ROBOTS
 
 REPLAY_SOURCES = ("pos", "action")
 
@@ -75,7 +75,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     add_dataset_flags(p)
     p.add_argument("--episode", type=int, required=True, help="episode index in the dataset")
-    p.add_argument("--robot", required=True, help=f"arm that replays: {', '.join(ROBOTS)}")
+    p.add_argument("--robot", required=True, help=f"arm that replays: {', '.join(FIXED_ROBOTS)}")
     p.add_argument("--out", type=Path, default=Path("outputs/replay"), help="folder for the video and JSON")
     p.add_argument(
         "--source",

@@ -29,7 +29,7 @@ from rtcn.data.layout import collection_embodiment
 from rtcn.data.summary import DatasetSummary, summarize
 from rtcn.errors import RtcnError
 from rtcn.hub.cards import CITATIONS, render
-from rtcn.robots import ROBOTS
+from rtcn.robots import FIXED_ROBOTS
 
 DATASET_TEMPLATE = "rtcn_dataset.md"
 BASE_TAGS = ["rtcn", "robosuite", "simulation", "time-contrastive-networks", "imitation-from-video"]
@@ -104,7 +104,7 @@ def describe(summary: DatasetSummary, config: CardConfig) -> str:
         rtcn_version=collection["rtcn_version"],
         robots=list(summary.episodes_per_robot),
         first_robot=first_robot,
-        replay_robot=next(robot for robot in ROBOTS if robot != first_robot),
+        replay_robot=next(robot for robot in FIXED_ROBOTS if robot != first_robot),
         episodes_per_robot=summary.episodes_per_robot,
         total_episodes=summary.total_episodes,
         total_frames=summary.total_frames,

@@ -20,7 +20,8 @@ class TrainJob:
     """One lerobot-train run of the tcn policy on CPU, offline: what `train_command` and `run_training` take.
 
     `loss` None keeps the policy's default objective (TCNConfig); "supervised" sets tcn_weight 0.
-    `overrides`: extra `--key=value` flags, placed last so they win over rtcn's own.
+    `overrides`: extra `--key=value` flags, placed last so they win over rtcn's own. `policy_path`: start from
+    that saved policy's config and weights instead of a new one.
     """
 
     dataset_root: str | Path
@@ -30,6 +31,7 @@ class TrainJob:
     batch_size: int = 8
     loss: str | None = None
     overrides: Sequence[str] = ()
+    policy_path: str | Path | None = None  # fine-tune this saved policy (lerobot-train's --policy.path)
 
     def __post_init__(self) -> None:
         if self.loss is not None:
@@ -43,10 +45,13 @@ class TrainJob:
         # alone); a later --policy.tcn_weight in `overrides` still wins.
         tcn_flags = [f"--policy.tcn_loss={self.loss}", f"--policy.tcn_weight={SEED_TCN_WEIGHT}"]
         loss_flags = {None: [], "supervised": ["--policy.tcn_weight=0"]}.get(self.loss, tcn_flags)
+        # A saved policy names its own type; the plugin (plugins/lerobot_policy_tcn) registers it with LeRobot.
+        policy = ["--policy.discover_packages_path=rtcn", "--policy.type=tcn"]
+        if self.policy_path is not None:
+            policy = [f"--policy.path={self.policy_path}"]
         return [
             "lerobot-train",
-            "--policy.discover_packages_path=rtcn",
-            "--policy.type=tcn",
+            *policy,
             f"--dataset.repo_id={self.repo_id}",
             f"--dataset.root={self.dataset_root}",
             "--policy.device=cpu",

@@ -107,6 +107,9 @@ class TCNConfig(PreTrainedConfig):
     # Semi-supervised training: regress only frames of these episode indices (None: all), while the
     # time-contrastive loss still sees every episode.
     label_episodes: list[int] | None = None
+    # Few-label training (`rtcn adapt --frames`): regress only samples whose frame is one of these dataset
+    # frame indices (LeRobot's `index`; None: all).
+    label_frames: list[int] | None = None
     held_gripper: float = -1.0  # gripper command select_action returns (-1 open, 1 closed)
 
     # Time-contrastive loss. Off by default: in the learning study (docs/learning.md) no TCN variant beat

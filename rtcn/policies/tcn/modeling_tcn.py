@@ -76,6 +76,8 @@ class TCNPolicy(PreTrainedPolicy):
         self.register_buffer("target_std", std)
         labels = torch.as_tensor(config.label_episodes or [], dtype=torch.long)
         self.register_buffer("label_episodes", labels, persistent=False)
+        frames = torch.as_tensor(config.label_frames or [], dtype=torch.long)
+        self.register_buffer("label_frames", frames, persistent=False)
         self._train_forwards = 0  # counts training steps, to name the step of a non-finite loss
 
     def get_optim_params(self) -> list[nn.Parameter]:
@@ -186,10 +188,13 @@ class TCNPolicy(PreTrainedPolicy):
         return torch.where(single[:, None, None], one_view[:, None, :].expand(b, k, v), present)
 
     def _regressed(self, batch: dict[str, Tensor], real: Tensor) -> Tensor:
-        """(B, K) frames the regression loss uses: real ones, of labelled episodes when labels are sparse."""
-        if self.config.label_episodes is None:
-            return real
-        labelled = torch.isin(batch["episode_index"].reshape(-1), self.label_episodes)
+        """(B, K) frames the regression loss uses: real ones, of labelled episodes and frames when labels are
+        sparse."""
+        labelled = torch.ones_like(real[:, 0])
+        if self.config.label_episodes is not None:
+            labelled &= torch.isin(batch["episode_index"].reshape(-1), self.label_episodes)
+        if self.config.label_frames is not None:
+            labelled &= torch.isin(batch["index"].reshape(-1), self.label_frames)
         return real & labelled[:, None]
 
     def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict[str, float]]:

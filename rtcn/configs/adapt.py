@@ -1,0 +1,21 @@
+"""`rtcn adapt`'s settings: which policy to fine-tune on which labelled episodes of a new arm (rtcn.runs.adapt)."""
+
+from dataclasses import dataclass
+from pathlib import Path
+
+
+@dataclass
+class AdaptConfig:
+    """Fine-tune `policy` inside lerobot-train on the labelled frames of `episodes` of the dataset at `root`."""
+
+    policy: str  # a run folder, checkpoints/<step>, its pretrained_model/, or a Hub model repo id
+    episodes: list[int]  # the new arm's labelled episodes; the dataset's other episodes are not read
+    out: Path  # new folder: the lerobot-train run, with OUT/pretrained_model the adapted policy
+    root: Path | None = None
+    repo_id: str | None = None
+    steps: int = 300
+    batch_size: int = 8
+    # Labelled frames per episode, evenly spaced over it (None: every frame): the rest only feed the
+    # time-contrastive term, when the policy has one.
+    frames: int | None = None
+    num_workers: int = 2  # lerobot-train data loader processes

@@ -1,0 +1,105 @@
+"""`rtcn adapt`: fine-tune a tcn policy on a few labelled episodes (or frames) of an arm it has not seen, inside
+lerobot-train (`--policy.path`), so that `rtcn eval` reads that arm with the adapted weights."""
+
+import os
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from rtcn.configs.adapt import AdaptConfig
+from rtcn.data.features import camera_from_key, camera_label_keys
+from rtcn.data.index import DatasetIndex, read_index
+from rtcn.errors import RtcnError, check_positive
+from rtcn.runs.checkpoint import CHECKPOINTS_DIR, LAST, PRETRAINED_DIR, Checkpoint, resolve_checkpoint
+from rtcn.runs.train import TrainJob, run_training
+
+
+@dataclass(frozen=True)
+class AdaptPlan:
+    """What `run_adapt` trains: the checked inputs, the labelled frames, and the lerobot-train run."""
+
+    checkpoint: Checkpoint
+    index: DatasetIndex
+    episodes: list[int]
+    label_frames: list[int] | None  # dataset frame indices (LeRobot's `index`); None: every frame of the episodes
+    job: TrainJob
+
+    def summary(self) -> str:
+        """One line: what the adapted policy trained on."""
+        robots = sorted({self.index.robots[ep] for ep in self.episodes})
+        frames = sum(self.index.lengths[ep] for ep in self.episodes)
+        labelled = frames if self.label_frames is None else len(self.label_frames)
+        return (
+            f"adapted {self.checkpoint.path} for {self.job.steps} steps on {', '.join(robots)} episodes "
+            f"{' '.join(map(str, self.episodes))} ({labelled} labelled frames of {frames}): "
+            f"{Path(self.job.output_dir) / PRETRAINED_DIR}"
+        )
+
+
+def labelled_frames(index: DatasetIndex, episodes: list[int], per_episode: int) -> list[int]:
+    """`per_episode` frames of each episode, evenly spaced from its first to its last, as dataset frame indices."""
+    starts = np.concatenate([[0], np.cumsum(index.lengths)])
+    frames = []
+    for ep in episodes:
+        n = min(per_episode, index.lengths[ep])
+        frames += [int(starts[ep] + f) for f in np.linspace(0, index.lengths[ep] - 1, n).round().astype(int)]
+    return frames
+
+
+def plan_adapt(config: AdaptConfig) -> AdaptPlan:
+    """Every check that can run before lerobot-train starts, each one line: the steps, the episodes (in the
+    dataset, no repeats), the frames, the policy, and the camera labels its reader needs."""
+    check_positive("--steps", config.steps)
+    check_positive("--batch-size", config.batch_size)
+    if config.frames is not None:
+        check_positive("--frames", config.frames)
+    if not config.episodes or len(set(config.episodes)) != len(config.episodes):
+        raise RtcnError(f"--episodes must be distinct and non-empty, got {' '.join(map(str, config.episodes))}")
+    if Path(config.out).exists():
+        raise RtcnError(f"--out {config.out} already exists; choose a new folder (lerobot-train refuses to overwrite)")
+    index = read_index(config.root, config.repo_id)
+    missing = [ep for ep in config.episodes if not 0 <= ep < len(index.robots)]
+    if missing:
+        raise RtcnError(
+            f"--episodes {' '.join(map(str, missing))} not in {index.root}: it has episodes 0..{len(index.robots) - 1}"
+        )
+    checkpoint = resolve_checkpoint(config.policy)
+    from lerobot.configs.policies import PreTrainedConfig
+
+    policy_config = PreTrainedConfig.from_pretrained(checkpoint.path)
+    cameras = [camera_from_key(key) for key in policy_config.camera_keys]
+    absent = [cam for cam in cameras if cam not in index.cameras]
+    if absent:
+        raise RtcnError(
+            f"the policy reads cameras {' '.join(cameras)}; {index.root} lacks {' '.join(absent)} (it has "
+            f"{' '.join(index.cameras)})"
+        )
+    policy_config.check_camera_labels(camera_label_keys(list(index.cameras)) if index.has_camera_labels else [])
+    label_frames = None if config.frames is None else labelled_frames(index, config.episodes, config.frames)
+    overrides = [
+        f"--dataset.episodes=[{','.join(map(str, config.episodes))}]",
+        f"--save_freq={config.steps}",
+        f"--log_freq={max(1, config.steps // 10)}",
+        f"--num_workers={config.num_workers}",
+    ]
+    if label_frames is not None:
+        overrides.append(f"--policy.label_frames=[{','.join(map(str, label_frames))}]")
+    job = TrainJob(
+        index.root,
+        index.repo_id,
+        config.out,
+        config.steps,
+        config.batch_size,
+        overrides=overrides,
+        policy_path=checkpoint.path,
+    )
+    return AdaptPlan(checkpoint, index, list(config.episodes), label_frames, job)
+
+
+def run_adapt(plan: AdaptPlan, quiet: bool = False) -> Path:
+    """Train the plan; return OUT/pretrained_model, the adapted policy (a link to the run's last checkpoint)."""
+    out = run_training(**asdict(plan.job), quiet=quiet)
+    adapted = out / PRETRAINED_DIR
+    os.symlink(Path(CHECKPOINTS_DIR) / LAST / PRETRAINED_DIR, adapted)
+    return adapted

@@ -1,0 +1,75 @@
+"""`rtcn adapt`: the shipped policy fine-tuned inside lerobot-train on a few labelled frames of one arm's
+episode, written where `rtcn eval` loads it; bad inputs are one line before lerobot-train starts."""
+
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from safetensors.torch import load_file
+
+from rtcn.cli.main import main
+from rtcn.data.episodes import EpisodeReader
+from rtcn.pretrained import DEFAULT_POLICY
+from rtcn.runs.checkpoint import load_checkpoint, resolve_checkpoint
+
+WEIGHTS = "model.safetensors"
+
+
+def test_adapt_fine_tunes_on_the_labelled_frames_and_eval_loads_it(tiny_dataset, tmp_path, capsys):
+    _, root = tiny_dataset
+    reader = EpisodeReader.open(root)
+    episode = reader.index.robots.index("UR5e")
+    out = tmp_path / "adapted"
+    argv = ["adapt", "--policy", str(DEFAULT_POLICY), "--root", str(root), "--episodes", str(episode)]
+    argv += ["--out", str(out), "--steps", "3", "--batch-size", "4", "--frames", "4", "--num-workers", "0"]
+    assert main(argv) == 0
+    line = capsys.readouterr().out.strip().splitlines()[-1]
+    assert line.startswith(f"adapted {resolve_checkpoint(DEFAULT_POLICY).path} for 3 steps on UR5e episodes")
+    assert line.endswith(f"(4 labelled frames of 20): {out / 'pretrained_model'}")
+
+    adapted = resolve_checkpoint(out)
+    assert adapted.path == out / "pretrained_model"
+    start = sum(reader.index.lengths[:episode])
+    config = json.loads((adapted.path / "config.json").read_text())
+    assert config["label_frames"] == [start, start + 6, start + 13, start + 19]  # evenly spaced, first to last
+    train_config = json.loads((adapted.path / "train_config.json").read_text())
+    assert train_config["dataset"]["episodes"] == [episode]  # the other episodes not read
+    before, after = load_file(resolve_checkpoint(DEFAULT_POLICY).path / WEIGHTS), load_file(adapted.path / WEIGHTS)
+    assert any(not torch.equal(before[k], after[k]) for k in before)  # it trained
+
+    _, runner = load_checkpoint(out)
+    ep = reader.read(episode)
+    eef = runner.predict_eef(ep.images, camera_labels=ep.camera_labels)
+    assert eef.shape == (len(ep), 3) and np.isfinite(eef).all()
+
+
+@pytest.mark.parametrize(
+    ("flags", "message"),
+    [
+        (["--episodes", "0", "99"], r"--episodes 99 not in .*: it has episodes 0\.\.5"),
+        (["--episodes", "1", "1"], "--episodes must be distinct and non-empty, got 1 1"),
+        (["--episodes", "1", "--frames", "0"], "--frames must be"),
+        (["--episodes", "1", "--policy", "/no/such/policy"], "no policy at /no/such/policy"),
+    ],
+)
+def test_bad_adapt_input_is_one_line(tiny_dataset, tmp_path, capsys, flags, message):
+    _, root = tiny_dataset
+    argv = ["adapt", "--root", str(root), "--out", str(tmp_path / "out")]
+    argv += flags if "--policy" in flags else ["--policy", str(DEFAULT_POLICY), *flags]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and re.search(message, err), err
+    assert not Path(tmp_path / "out").exists()
+
+
+def test_adapt_names_the_cameras_a_dataset_lacks(tmp_path, capsys):
+    root = tmp_path / "front_only"
+    plan = ["--robots", "Panda", "--episodes", "1", "--frames", "4", "--image-size", "32", "--cameras", "front"]
+    assert main(["collect", "--root", str(root), "--repo-id", "local/front", *plan, "--workers", "1"]) == 0
+    argv = ["adapt", "--policy", str(DEFAULT_POLICY), "--root", str(root), "--episodes", "0"]
+    assert main([*argv, "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert "the policy reads cameras front side; " in err and "lacks side (it has front)" in err
