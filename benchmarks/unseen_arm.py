@@ -35,9 +35,25 @@ def fold_row(arm: str, unseen: EvalMetrics, seen: EvalMetrics) -> dict:
         "unseen": u,
         "seen": s,
         "ratio": u.prediction_cm.median / s.prediction_cm.median,
+        "unseen_interval": mean_interval(unseen),
+        "seen_interval": mean_interval(seen),
         "step": unseen.policy.step,
         "episodes": (len(unseen.evaluated_episodes), len(seen.evaluated_episodes)),
     }
+
+
+def mean_interval(metrics: EvalMetrics, draws: int = 2000, seed: int = 0) -> str:
+    """95% bootstrap interval of the smoothed prediction mean over the eval's episodes (cm): episodes resampled
+    with replacement, each draw's mean weighted by frames, as the pooled mean weights them (metrics.json keeps
+    each episode's mean, not its frames, so the interval is the mean's, not the median's)."""
+    import numpy as np
+
+    means = np.array([ep.prediction_cm.mean for ep in metrics.episodes])
+    frames = np.array([ep.frames for ep in metrics.episodes], dtype=float)
+    picks = np.random.default_rng(seed).integers(len(means), size=(draws, len(means)))
+    resampled = (means[picks] * frames[picks]).sum(1) / frames[picks].sum(1)
+    low, high = np.percentile(resampled, [2.5, 97.5])
+    return f"{low:.2f}-{high:.2f}"
 
 
 def raw_prediction(table: OverallErrors) -> ErrorStats:

@@ -127,6 +127,7 @@ def describe(summary: DatasetSummary, config: CardConfig) -> str:
         path_following=collection.get("path_following"),  # recorded since the collector checks it
         redrawn=collection.get("redrawn", {}),
         embodiment=collection_embodiment(collection),
+        camera_rig=collection.get("camera_rig", "named"),
         motion=collection.get("motion"),
         seed=collection["seed"],
         size_mb=summary.size_mb,
