@@ -126,3 +126,37 @@ def test_keypoint_reader_on_a_dataset_without_camera_labels_is_one_line_naming_t
     assert "\n" not in message and "policy.reader=regression" in message
     for cam in ("front", "side"):
         assert camera_label_key(cam, INTRINSICS) in message and camera_label_key(cam, EEF_PIXEL) in message
+
+
+@pytest.mark.parametrize("backbone", ["conv_softargmax", "encdec"])
+def test_the_reader_reads_one_two_or_three_cameras(tmp_path, backbone):
+    """Each camera's pixel comes from its own image alone, so any subset of the cameras reads the same pixels for
+    the cameras it has; one camera gives the point on its ray, two or three a triangulated one."""
+    from test_tcn_policy import make_policy
+
+    from rtcn.cli.main import main
+    from rtcn.data.features import image_key
+
+    cams = ["front", "side", "diagonal"]
+    root = tmp_path / "three"
+    plan = ["--robots", "UR5e", "--episodes", "1", "--frames", "4", "--image-size", "32", "--cameras", *cams]
+    assert main(["collect", "--root", str(root), "--repo-id", "local/three", *plan, "--workers", "1"]) == 0
+    episode = load_episode(root, 0, "local/three")
+    policy = make_policy(cameras=cams, reader="keypoint", backbone=backbone).eval()
+    batch = {image_key(cam): torch.as_tensor(episode.images[cam]).permute(0, 3, 1, 2) / 255.0 for cam in cams}
+    batch |= {key: torch.as_tensor(value) for key, value in episode.camera_labels.items()}
+    with torch.no_grad():
+        xyz_all, pixels_all = policy.read_keypoints(batch)
+        for subset in (["front"], ["side", "diagonal"], cams):
+            sub = {k: v for k, v in batch.items() if not k.startswith("observation.images.")}
+            sub |= {image_key(cam): batch[image_key(cam)] for cam in subset}
+            xyz, pixels = policy.read_keypoints(sub)
+            assert set(pixels) == set(subset) and torch.isfinite(xyz).all()
+            for cam in subset:
+                torch.testing.assert_close(pixels[cam], pixels_all[cam])
+            if subset == cams:
+                torch.testing.assert_close(xyz, xyz_all)
+            if subset == ["front"]:  # one camera: the point on its ray
+                labels = (episode.camera_labels[camera_label_key("front", n)] for n in (INTRINSICS, EXTRINSICS))
+                reprojected, _ = project(xyz.numpy(), *labels)
+                np.testing.assert_allclose(reprojected, pixels["front"].numpy(), atol=1e-2)

@@ -72,7 +72,7 @@ def test_npairs_loss_prefers_matching_pairs():
 
 
 @pytest.mark.parametrize("tcn_loss", ["triplet", "mv_triplet", "npairs"])
-@pytest.mark.parametrize("backbone", ["conv_softargmax", "resnet18"])
+@pytest.mark.parametrize("backbone", ["conv_softargmax", "resnet18", "encdec"])
 def test_forward_finite_and_trains(tcn_loss, backbone):
     policy = make_policy(tcn_loss=tcn_loss, tcn_weight=0.4, backbone=backbone, regress_state=True)
     policy.train()

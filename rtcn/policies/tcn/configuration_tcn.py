@@ -12,7 +12,9 @@ from rtcn.configs.train import TCN_LOSSES
 from rtcn.data.features import CAMERA_LABEL_NAMES, EEF_POS, IMAGE_KEY_PREFIX, STATE, camera_label_key
 from rtcn.errors import RtcnError, check_choice, check_positive
 
-BACKBONES: tuple[str, ...] = ("conv_softargmax", "resnet18")
+# encdec: an encoder-decoder trunk (rtcn.policies.tcn.encoders.EncoderDecoderEncoder) for the keypoint reader.
+BACKBONES: tuple[str, ...] = ("conv_softargmax", "resnet18", "encdec")
+MAP_BACKBONES: tuple[str, ...] = ("conv_softargmax", "encdec")  # the ones with maps a heatmap reads
 CONV_NORMS: tuple[str, ...] = ("batch", "group", "none")
 FUSIONS: tuple[str, ...] = ("concat", "mean")
 SCHEDULERS: tuple[str, ...] = ("cosine", "constant")
@@ -61,7 +63,8 @@ class TCNConfig(PreTrainedConfig):
     # Encoder phi.
     backbone: str = "conv_softargmax"
     embedding_dim: int = 32
-    # conv_softargmax only: widths c, c, 2c, 2c of its four conv layers, and the normalisation after each
+    # conv_softargmax (encdec: c, 2c, 4c down, 2c up): widths c, c, 2c, 2c of its four conv layers, and the
+    # normalisation after each
     # (batch norm trains several times faster than none at equal steps; "group" for batch-size-1 training).
     conv_channels: int = 32
     conv_norm: str = "batch"
@@ -137,10 +140,10 @@ class TCNConfig(PreTrainedConfig):
         check_choice("scheduler", self.scheduler, SCHEDULERS)
         check_choice("reader", self.reader, READERS)
         check_positive("policy.conv_dilation", self.conv_dilation)
-        if self.reader == "keypoint" and (self.backbone != "conv_softargmax" or self.regress_state):
+        if self.reader == "keypoint" and (self.backbone not in MAP_BACKBONES or self.regress_state):
             raise RtcnError(
-                "policy.reader=keypoint reads the conv_softargmax backbone's maps and regresses the end-effector "
-                f"only; got backbone={self.backbone!r}, regress_state={self.regress_state}"
+                f"policy.reader=keypoint reads the maps of a {' or '.join(MAP_BACKBONES)} backbone and regresses the "
+                f"end-effector only; got backbone={self.backbone!r}, regress_state={self.regress_state}"
             )
         if self.keypoint_weight < 0:
             raise RtcnError(f"policy.keypoint_weight must be >= 0, got {self.keypoint_weight}")

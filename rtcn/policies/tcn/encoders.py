@@ -3,6 +3,7 @@
 from pathlib import Path
 
 import torch
+import torch.nn.functional as F  # noqa: N812
 import torchvision
 from torch import Tensor, nn
 
@@ -84,6 +85,49 @@ class ConvSoftArgmaxEncoder(nn.Module):
         return self.embed_maps(self.maps(images))
 
 
+class EncoderDecoderEncoder(nn.Module):
+    """A wide-field encoder-decoder trunk for the keypoint reader (`backbone=encdec`, about 0.55M parameters at
+    32 channels): down to 1/8 of the image (widths c, 2c, 4c), two dilated convs there (dilation 2 and 4: a field
+    that spans the whole arm), then back up to 1/2 with skips from the 1/4 and 1/2 maps, so the heatmap is as
+    fine as conv_softargmax's while each cell sees the arm around the gripper, not only the gripper.
+    Embeddings: a spatial soft-argmax over its last maps, as conv_softargmax's."""
+
+    def __init__(self, channels: int, embedding_dim: int, norm: str = "batch") -> None:
+        super().__init__()
+        c = channels
+
+        def block(c_in: int, c_out: int, stride: int = 1, dilation: int = 1, kernel: int = 3) -> nn.Sequential:
+            pad = dilation * (kernel // 2)
+            conv = nn.Conv2d(c_in, c_out, kernel, stride=stride, padding=pad, dilation=dilation)
+            return nn.Sequential(conv, _norm(norm, c_out), nn.ReLU())
+
+        self.down1 = block(3, c, stride=2, kernel=5)  # 1/2
+        self.down2 = block(c, 2 * c, stride=2)  # 1/4
+        self.down3 = block(2 * c, 4 * c, stride=2)  # 1/8
+        self.middle = nn.Sequential(block(4 * c, 4 * c, dilation=2), block(4 * c, 4 * c, dilation=4))
+        self.up2 = block(4 * c + 2 * c, 2 * c)  # 1/4, with the 1/4 skip
+        self.up1 = nn.Conv2d(2 * c + c, 2 * c, 3, padding=1)  # 1/2, with the 1/2 skip: the maps
+        self.map_channels = 2 * c
+        self.keypoints = SpatialSoftArgmax()
+        self.project = nn.Linear(2 * self.map_channels, embedding_dim)
+
+    def maps(self, images: Tensor) -> Tensor:
+        """(N, 3, H, W) -> (N, 2c, H / 2, W / 2)."""
+        half = self.down1(images - 0.5)
+        quarter = self.down2(half)
+        deep = self.middle(self.down3(quarter))
+        up = F.interpolate(deep, size=quarter.shape[-2:], mode="bilinear", align_corners=False)
+        up = self.up2(torch.cat([up, quarter], dim=1))
+        up = F.interpolate(up, size=half.shape[-2:], mode="bilinear", align_corners=False)
+        return self.up1(torch.cat([up, half], dim=1))
+
+    def embed_maps(self, maps: Tensor) -> Tensor:
+        return self.project(self.keypoints(maps))
+
+    def forward(self, images: Tensor) -> Tensor:
+        return self.embed_maps(self.maps(images))
+
+
 class ResNet18Encoder(nn.Module):
     """torchvision ResNet-18 with its classifier replaced by a linear embedding layer."""
 
@@ -112,6 +156,8 @@ def make_encoder(config: TCNConfig, load_backbone_weights: bool) -> nn.Module:
     if config.backbone == "resnet18":
         weights = config.pretrained_backbone_path if load_backbone_weights else None
         return ResNet18Encoder(config.embedding_dim, weights)
+    if config.backbone == "encdec":
+        return EncoderDecoderEncoder(config.conv_channels, config.embedding_dim, config.conv_norm)
     return ConvSoftArgmaxEncoder(
         config.conv_channels, config.embedding_dim, config.conv_norm, config.conv_keypoints, config.conv_dilation
     )
