@@ -4,7 +4,7 @@
 
 Reads OUT/eval/<N>/metrics.json (recipes/adapt_curve.sh: the policy adapted on N labelled frames of the arm, 0 =
 not adapted, each watching the same held-out episodes of it), writes the table and docs/figures/adapt_curve.png
-into docs/RESULTS.md.
+into docs/learning.md.
 """
 
 import argparse
@@ -71,7 +71,7 @@ def main() -> None:
     figure = RESULTS_PATH.parent / "figures" / "adapt_curve.png"
     fig.savefig(figure, dpi=110)
     body = f"![adaptation curve](figures/{figure.name})\n\n" + markdown_table(header, rows)
-    write_section(args.title, body, command=args.command)
+    write_section(args.title, body, command=args.command, path=RESULTS_PATH.parent / "learning.md")
     print(body)
 
 

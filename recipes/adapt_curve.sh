@@ -2,7 +2,7 @@
 # The left-out arm's error against the labelled frames `rtcn adapt` fine-tunes on (0, 10, 60, 240): a policy
 # that never trained on ARM (a fold of recipes/unseen_arm.sh), adapted on ARM's first episodes in DATA, then
 # `rtcn eval` on ARM's last episodes (the same ones the fold's unseen eval watched; never adapted on).
-# benchmarks/adapt_curve.py writes the table and the curve (docs/RESULTS.md, docs/figures/adapt_curve.png).
+# benchmarks/adapt_curve.py writes the table and the curve (docs/learning.md, docs/figures/adapt_curve.png).
 #
 #   POLICY=outputs/unseen_arm/train/no_UR5e DATA=outputs/unseen_arm/dataset bash recipes/adapt_curve.sh
 #   STEPS=2 FRAMES_LIST="0 10" POLICY=... DATA=... OUT=/tmp/curve RESULTS_TITLE= bash recipes/adapt_curve.sh  # smoke

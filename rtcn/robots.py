@@ -83,6 +83,17 @@ def check_robots(robots: list[str]) -> list[str]:
     return [check_choice("robot", r, ROBOTS) for r in robots]
 
 
+def check_targets(robots: list[str]) -> list[str]:
+    """`robots` as arms that replay a path (robot B): each in FIXED_ROBOTS; Generated is named as what it is."""
+    for robot in check_robots(robots):
+        if robot == GENERATED:
+            raise RtcnError(
+                f"robot {GENERATED} is a new arm every episode, with no model of its own to replay a path on; "
+                f"choose a target of {', '.join(FIXED_ROBOTS)}"
+            )
+    return robots
+
+
 def robot_task(name: str) -> str:
     """Task string of an episode: the robot name comes first, so it is recoverable from the dataset alone."""
     return f"{check_choice('robot', name, ROBOTS)}: random end-effector motion"

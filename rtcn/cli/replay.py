@@ -9,7 +9,7 @@ import numpy as np
 from rtcn.cli.flags import add_command, add_dataset_flags, add_lead_flag
 from rtcn.errors import check_choice
 from rtcn.metrics import error_stats_cm
-from rtcn.robots import FIXED_ROBOTS
+from rtcn.robots import FIXED_ROBOTS, check_targets
 
 REPLAY_SOURCES = ("pos", "action")
 
@@ -28,6 +28,7 @@ def replay_episode(
     measured controller lag for `pos`, 0 for `action`; 0: off); write a video of all cameras and the errors as
     JSON."""
     check_choice("replay source", source, REPLAY_SOURCES)
+    check_targets([robot])
     from rtcn.data.episodes import load_episode
     from rtcn.sim.replay import replay_trajectory
     from rtcn.video import tile_views, write_mp4

@@ -23,7 +23,7 @@ from rtcn.data.features import ACTION_NAMES, STATE_NAMES
 from rtcn.data.index import DatasetIndex
 from rtcn.envs.camera_state import camera_state_size, pack_camera_state
 from rtcn.errors import RtcnError, check_positive
-from rtcn.robots import check_robots, robot_task
+from rtcn.robots import check_robots, check_targets, robot_task
 from rtcn.sim.env import ArmSim
 from rtcn.sim.lead import LIVE_FIT_FRAMES, extrapolate, resolve_lead
 from rtcn.sim.replay import settle
@@ -52,7 +52,8 @@ class CrossRobotImitationEnv(gym.Env):
         lerobot-eval); else the env opens it."""
         if root is None and repo_id is None:
             raise RtcnError("rtcn_imitation needs the source dataset: pass --env.root=DIR or --env.repo_id=USER/NAME")
-        check_robots([source_robot, target_robot])
+        check_robots([source_robot])
+        check_targets([target_robot])
         self._reader = EpisodeReader.open(root, repo_id) if dataset is None else EpisodeReader(dataset)
         self.index = self._reader.index
         of_source = self.index.episodes_of([source_robot])

@@ -76,7 +76,7 @@ from rtcn.eval.partial import PARTIAL_DIR, PartialResults
 from rtcn.eval.smoothing import check_cutoff, smooth_path
 from rtcn.metrics import distance_stats, error_stats_cm
 from rtcn.policies.tcn.inference import TCNRunner, load_tcn, pixel_errors
-from rtcn.robots import ROBOTS, check_robots
+from rtcn.robots import ROBOTS, check_robots, check_targets
 from rtcn.runs.checkpoint import Checkpoint, episodes_seen_in_training, load_checkpoint
 from rtcn.sim.lead import resolve_lead
 from rtcn.sim.replay import ReplayResult, SimPool, replay_trajectory
@@ -87,7 +87,7 @@ METRICS_FILE = "metrics.json"
 
 def source_robots(cfg: CrossRobotEvalConfig) -> list[str]:
     """The robots to watch, after checking every robot name the user gave (targets too)."""
-    check_robots(cfg.targets)
+    check_targets(cfg.targets)
     if cfg.holdout_robot is not None:
         return check_robots([cfg.holdout_robot])
     return check_robots(cfg.sources) if cfg.sources else list(ROBOTS)
