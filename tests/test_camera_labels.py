@@ -20,7 +20,7 @@ CAMERAS = ["front", "side", "diagonal"]
 SIZE = 64
 
 
-def _gripper_pixels(sim: ArmSim, camera: str) -> np.ndarray:
+def gripper_pixels(sim: ArmSim, camera: str) -> np.ndarray:
     """(H, W) bool: where `camera` sees the gripper now (MuJoCo's segmentation render, rows upright)."""
     model = sim.sim.model._model
     bodies = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or "" for b in model.geom_bodyid]
@@ -46,7 +46,7 @@ def test_the_recorded_pixel_lies_on_the_gripper_of_every_arm_under_camera_jitter
                 continue
             labels = camera_labels(frame.eef_pos, sim.camera_geometry(), SIZE)
             for cam in CAMERAS:
-                rows, cols = np.nonzero(_gripper_pixels(sim, cam))
+                rows, cols = np.nonzero(gripper_pixels(sim, cam))
                 u, v = labels[camera_label_key(cam, EEF_PIXEL)]
                 assert labels[camera_label_key(cam, EEF_IN_VIEW)][0] == 1.0
                 assert cols.min() - 1 <= u <= cols.max() + 2 and rows.min() - 1 <= v <= rows.max() + 2, (cam, t, u, v)

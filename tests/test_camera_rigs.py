@@ -6,7 +6,8 @@ import re
 
 import numpy as np
 import pytest
-from test_generated_arms import gripper_pixels
+from test_camera_labels import SIZE, gripper_pixels
+from test_generated_arms import collected
 
 from rtcn.cli.main import main
 from rtcn.collect.plan import EpisodeJob
@@ -14,14 +15,10 @@ from rtcn.collect.recorder import camera_labels
 from rtcn.configs.collect import CollectConfig
 from rtcn.data.episodes import EpisodeReader
 from rtcn.data.features import EEF_IN_VIEW, EEF_PIXEL, EXTRINSICS, INTRINSICS, camera_label_key
-from rtcn.data.layout import COLLECTION_PATH
-from rtcn.data.validate import validate_dataset
 from rtcn.errors import RtcnError
 from rtcn.robots import WORKSPACE
 from rtcn.sim.cameras import RIG_CAMERAS, draw_rig, rig_record
 from rtcn.sim.env import ArmSim
-
-SIZE = 64
 
 
 def test_a_random_rig_renders_the_gripper_at_its_recorded_pixel():
@@ -49,10 +46,7 @@ def test_a_random_rig_renders_the_gripper_at_its_recorded_pixel():
 def test_a_random_rig_collection_records_each_episodes_cameras(tmp_path):
     root = tmp_path / "rig"
     plan = ["--robots", "Panda", "--episodes", "2", "--frames", "6", "--image-size", "32", "--seed", "4"]
-    code = main(["collect", "--root", str(root), "--repo-id", "local/rig", *plan, "--camera-rig", "random"])
-    assert code == 0
-    assert validate_dataset(root).ok
-    record = json.loads((root / COLLECTION_PATH).read_text())
+    record = collected(root, *plan, "--camera-rig", "random")
     assert record["cameras"] == list(RIG_CAMERAS[:3])
     config = CollectConfig(root=root, repo_id="local/rig", robots=["Panda"], episodes=2, camera_rig="random", seed=4)
     reader = EpisodeReader.open(root)

@@ -6,9 +6,9 @@ import json
 from collections import Counter
 from pathlib import Path
 
-import mujoco
 import numpy as np
 import pytest
+from test_camera_labels import SIZE, gripper_pixels
 
 from rtcn.cli.main import main
 from rtcn.collect.plan import EpisodeJob
@@ -25,17 +25,15 @@ from rtcn.sim.arm_design import ArmDesign, draw_arm_design
 from rtcn.sim.env import ArmSim
 from rtcn.sim.trajectory import random_path
 
-SIZE, FPS = 64, 20
+FPS = 20
 SEEDS = {5: 11, 6: 1, 7: 0}  # a design of each joint count (draw_arm_design(default_rng(seed)).joints)
 
 
-def gripper_pixels(sim: ArmSim, camera: str) -> np.ndarray:
-    """(H, W) bool: where `camera` sees a geom of the gripper (robosuite's body prefix gripper0_)."""
-    model = sim.sim.model._model
-    bodies = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or "" for b in model.geom_bodyid]
-    ours = np.array([name.startswith("gripper0_") for name in bodies])
-    seg = sim.sim.render(camera_name=camera, width=SIZE, height=SIZE, depth=False, segmentation=True)[::-1]
-    return (seg[..., 0] == mujoco.mjtObj.mjOBJ_GEOM) & ours[np.maximum(seg[..., 1], 0)]
+def collected(root: Path, *flags: str) -> dict:
+    """`rtcn collect` of these flags into `root`, one worker, checked with `rtcn validate`'s checks; its record."""
+    assert main(["collect", "--root", str(root), "--repo-id", f"local/{root.name}", *flags, "--workers", "1"]) == 0
+    assert validate_dataset(root).ok
+    return json.loads((root / COLLECTION_PATH).read_text())
 
 
 @pytest.mark.parametrize("joints", sorted(SEEDS))
@@ -80,10 +78,7 @@ def test_a_design_record_round_trips_and_names_a_bad_one():
 def test_collected_generated_arms_are_a_valid_dataset_that_rebuilds_them(tmp_path):
     root = tmp_path / "generated"
     plan = ["--robots", "Panda", "--embodiment", "random", "--episodes", "2", "--frames", "12", "--image-size", "32"]
-    code = main(["collect", "--root", str(root), "--repo-id", "local/generated", *plan, "--workers", "1"])
-    assert code == 0
-    assert validate_dataset(root).ok
-    record = json.loads((root / COLLECTION_PATH).read_text())
+    record = collected(root, *plan)
     reader = EpisodeReader.open(root)
     assert reader.index.robots == (GENERATED, GENERATED)  # the frames name the arm they show
     config = CollectConfig(root=root, repo_id="local/generated", robots=["Panda"], episodes=2, embodiment="random")
