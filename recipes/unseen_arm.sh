@@ -29,11 +29,13 @@ FOLDS=${FOLDS:-"UR5e Kinova3 Jaco Panda"}
 ROBOTS=${ROBOTS:-"Panda Sawyer IIWA Jaco Kinova3 UR5e"}  # collected into DATA
 TRAIN_ROBOTS=${TRAIN_ROBOTS:-$ROBOTS}  # a fold trains on these, less its left-out arm
 TRAIN_FLAGS=${TRAIN_FLAGS:-}    # extra lerobot-train flags for every fold, e.g. "--policy.reader=keypoint"
-EMBODIMENT=${EMBODIMENT:-own}   # own: the folds train on DATA; scaled: on TRAIN_DATA, procedural TRAIN_ROBOTS
+EMBODIMENT=${EMBODIMENT:-own}   # own: the folds train on DATA; scaled, random, mix: on TRAIN_DATA, TRAIN_ROBOTS so built
 EVAL_SPLIT=0.1                  # rtcn train's split: the last ceil(EPISODES / 10) episodes of each arm are held out
 # The left-out arm's episodes watched: the last ceil(EPISODES x UNSEEN_SPLIT) (no fold trains on that arm at all;
 # 0.5: 8 of 16, where the seen arms' split gives 2 and single folds moved with them).
 UNSEEN_SPLIT=${UNSEEN_SPLIT:-0.5}
+# random and mix collections name their generated arms' episodes Generated: a fold trains on those too.
+GENERATED=$([[ "$EMBODIMENT" = random || "$EMBODIMENT" = mix ]] && echo Generated || true)
 ARMS_NOTE=$([ "$TRAIN_ROBOTS" = "Panda Sawyer IIWA Jaco Kinova3 UR5e" ] || echo ", training arms: $TRAIN_ROBOTS")
 [ "$EMBODIMENT" = own ] || ARMS_NOTE="$ARMS_NOTE, --embodiment $EMBODIMENT"
 RESULTS_TITLE=${RESULTS_TITLE-"Unseen-arm benchmark (leave one arm out; ${EPISODES} episodes x ${FRAMES} frames per arm, ${STEPS} steps per fold${TRAIN_FLAGS:+, $TRAIN_FLAGS}$ARMS_NOTE)"}
@@ -56,14 +58,14 @@ for ARM in $FOLDS; do
   if [ ! -e "$RUN/best_checkpoint.json" ]; then
     rm -rf "$RUN"  # an unfinished run: start over
     # shellcheck disable=SC2086
-    TRAIN=$("$RTCN" episodes --root "$TRAIN_DATA" --robots $OTHERS)
+    TRAIN=$("$RTCN" episodes --root "$TRAIN_DATA" --robots $OTHERS $GENERATED)
     # shellcheck disable=SC2086  # TRAIN_FLAGS is a word list
     STEPS=$STEPS RTCN=$RTCN stage "train no_$ARM" bash recipes/train_supervised.sh "$TRAIN_DATA" "$RUN" \
       "--dataset.episodes=[$TRAIN]" $TRAIN_FLAGS
   fi
   UNSEEN=$("$RTCN" episodes --root "$DATA" --robots "$ARM" --held-out "$UNSEEN_SPLIT")
   # shellcheck disable=SC2086
-  SEEN=$("$RTCN" episodes --root "$TRAIN_DATA" --robots $OTHERS --held-out "$EVAL_SPLIT")
+  SEEN=$("$RTCN" episodes --root "$TRAIN_DATA" --robots $OTHERS $GENERATED --held-out "$EVAL_SPLIT")
   [ -f "$OUT/eval/no_$ARM/unseen/metrics.json" ] || stage "eval no_$ARM, $ARM watched" \
     "$RTCN" eval --policy "$RUN" --root "$DATA" --out "$OUT/eval/no_$ARM/unseen" --holdout-robot "$ARM" \
     --workers "$WORKERS" --episodes ${UNSEEN//,/ }
