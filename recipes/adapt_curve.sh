@@ -28,7 +28,7 @@ source recipes/stage.sh
 
 WATCHED=$("$RTCN" episodes --root "$DATA" --robots "$ARM" --held-out "$UNSEEN_SPLIT")
 ALL=$("$RTCN" episodes --root "$DATA" --robots "$ARM")
-LABELLED=$(comm -23 <(tr , '\n' <<< "$ALL" | sort -n) <(tr , '\n' <<< "$WATCHED" | sort -n) | sort -n | tr '\n' ' ')
+LABELLED=$(tr , '\n' <<< "$ALL" | grep -vxF -f <(tr , '\n' <<< "$WATCHED") | tr '\n' ' ')  # ARM's others, in order
 FIRST=${LABELLED%% *}
 LENGTH=$("$PY" -c "from rtcn.data.index import read_index; print(read_index('$DATA').lengths[$FIRST])")
 for N in $FRAMES_LIST; do
