@@ -73,3 +73,68 @@ def test_adapt_names_the_cameras_a_dataset_lacks(tmp_path, capsys):
     assert main([*argv, "--out", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err
     assert "the policy reads cameras front side; " in err and "lacks side (it has front)" in err
+
+
+def test_clicked_pixels_train_in_place_of_the_datasets_labels(tiny_dataset, tmp_path, capsys):
+    _, root = tiny_dataset
+    episode = EpisodeReader.open(root).index.robots.index("Jaco")
+    clicks = [
+        {"episode": episode, "frame": 0, "camera": "front", "pixel": [30.0, 20.5]},
+        {"episode": episode, "frame": 0, "camera": "side", "pixel": [12.0, 40.0]},
+        {"episode": episode, "frame": 7, "camera": "front", "pixel": [33.0, 22.0]},
+    ]
+    labels = tmp_path / "clicks.json"
+    labels.write_text(json.dumps({"labels": clicks}))
+    out = tmp_path / "adapted"
+    argv = ["adapt", "--policy", str(DEFAULT_POLICY), "--root", str(root), "--episodes", str(episode)]
+    argv += [
+        "--out",
+        str(out),
+        "--steps",
+        "2",
+        "--batch-size",
+        "20",
+        "--num-workers",
+        "0",
+        "--pixel-labels",
+        str(labels),
+    ]
+    assert main(argv) == 0
+    assert capsys.readouterr().out.strip().endswith(f"(3 clicked pixels in 2 of 20 frames): {out / 'pretrained_model'}")
+    start = 20 * episode  # every episode of the tiny dataset has 20 frames
+    config = json.loads((out / "pretrained_model" / "config.json").read_text())
+    assert config["pixel_labels"] == [[start, 0, 30.0, 20.5], [start, 1, 12.0, 40.0], [start + 7, 0, 33.0, 22.0]]
+    steps = [line for line in (out / "train.log").read_text().splitlines() if "reg_loss:" in line]
+    assert steps and all("reg_loss:0.000" in line for line in steps)  # no recorded label trained
+
+
+@pytest.mark.parametrize(
+    ("labels", "message"),
+    [
+        ("not json", "not a file of clicked pixels"),
+        (
+            {"labels": [{"episode": 1, "frame": 0, "camera": "top", "pixel": [1, 1]}]},
+            "unknown camera 'top'; the policy reads front, side",
+        ),
+        (
+            {"labels": [{"episode": 1, "frame": 20, "camera": "front", "pixel": [1, 1]}]},
+            r"frame 20 is not in episode 1 \(frames 0\.\.19\)",
+        ),
+        (
+            {"labels": [{"episode": 2, "frame": 0, "camera": "front", "pixel": [1, 1]}]},
+            "episode 2 is not one of --episodes 1",
+        ),
+        (
+            {"labels": [{"episode": 1, "frame": 0, "camera": "front", "pixel": [70, 1]}]},
+            r"pixel \[70, 1\] is not \[u, v\] inside the 64x64 image",
+        ),
+    ],
+)
+def test_a_bad_pixel_label_file_is_one_line(tiny_dataset, tmp_path, capsys, labels, message):
+    _, root = tiny_dataset
+    path = tmp_path / "clicks.json"
+    path.write_text(labels if isinstance(labels, str) else json.dumps(labels))
+    argv = ["adapt", "--policy", str(DEFAULT_POLICY), "--root", str(root), "--episodes", "1"]
+    assert main([*argv, "--out", str(tmp_path / "out"), "--pixel-labels", str(path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and re.search(message, err), err

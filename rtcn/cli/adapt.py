@@ -28,10 +28,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "batch_size": "samples per step",
             "frames": "labelled frames per episode, evenly spaced (unset: every frame)",
             "num_workers": "lerobot-train data loader processes",
+            "pixel_labels": "a JSON file of clicked gripper pixels (docs/policy.md) that train the keypoint reader in "
+            "place of the dataset's labels",
         },
         episodes={"metavar": "E"},
         root={"metavar": "DIR"},
         repo_id={"metavar": "USER/NAME"},
+        pixel_labels={"metavar": "FILE"},
     )
     p.set_defaults(func=handle_adapt)
 

@@ -19,3 +19,6 @@ class AdaptConfig:
     # time-contrastive term, when the policy has one.
     frames: int | None = None
     num_workers: int = 2  # lerobot-train data loader processes
+    # A JSON file of clicked gripper pixels (format: rtcn.runs.pixel_labels) that train the keypoint reader in
+    # place of the dataset's labels, for video without a simulator's.
+    pixel_labels: Path | None = None

@@ -1,6 +1,7 @@
 """`rtcn adapt`: fine-tune a tcn policy on a few labelled episodes (or frames) of an arm it has not seen, inside
 lerobot-train (`--policy.path`), so that `rtcn eval` reads that arm with the adapted weights."""
 
+import json
 import os
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -12,6 +13,7 @@ from rtcn.data.features import camera_from_key, camera_label_keys
 from rtcn.data.index import DatasetIndex, read_index
 from rtcn.errors import RtcnError, check_positive
 from rtcn.runs.checkpoint import CHECKPOINTS_DIR, LAST, PRETRAINED_DIR, Checkpoint, resolve_checkpoint
+from rtcn.runs.pixel_labels import read_pixel_labels
 from rtcn.runs.train import TrainJob, run_training
 
 
@@ -24,15 +26,19 @@ class AdaptPlan:
     episodes: list[int]
     label_frames: list[int] | None  # dataset frame indices (LeRobot's `index`); None: every frame of the episodes
     job: TrainJob
+    clicks: list[list[float]] | None = None  # `--pixel-labels` as policy rows; None: the dataset's labels
 
     def summary(self) -> str:
         """One line: what the adapted policy trained on."""
         robots = sorted({self.index.robots[ep] for ep in self.episodes})
         frames = sum(self.index.lengths[ep] for ep in self.episodes)
         labelled = frames if self.label_frames is None else len(self.label_frames)
+        what = f"{labelled} labelled frames of {frames}"
+        if self.clicks is not None:
+            what = f"{len(self.clicks)} clicked pixels in {len({row[0] for row in self.clicks})} of {frames} frames"
         return (
             f"adapted {self.checkpoint.path} for {self.job.steps} steps on {', '.join(robots)} episodes "
-            f"{' '.join(map(str, self.episodes))} ({labelled} labelled frames of {frames}): "
+            f"{' '.join(map(str, self.episodes))} ({what}): "
             f"{Path(self.job.output_dir) / PRETRAINED_DIR}"
         )
 
@@ -77,6 +83,11 @@ def plan_adapt(config: AdaptConfig) -> AdaptPlan:
         )
     policy_config.check_camera_labels(camera_label_keys(list(index.cameras)) if index.has_camera_labels else [])
     label_frames = None if config.frames is None else labelled_frames(index, config.episodes, config.frames)
+    clicks = None
+    if config.pixel_labels is not None:
+        if policy_config.reader != "keypoint":
+            raise RtcnError(f"--pixel-labels train the keypoint reader; {checkpoint.path} reads by regression")
+        clicks = read_pixel_labels(config.pixel_labels, index, list(config.episodes), cameras)
     overrides = [
         f"--dataset.episodes=[{','.join(map(str, config.episodes))}]",
         f"--save_freq={config.steps}",
@@ -85,6 +96,8 @@ def plan_adapt(config: AdaptConfig) -> AdaptPlan:
     ]
     if label_frames is not None:
         overrides.append(f"--policy.label_frames=[{','.join(map(str, label_frames))}]")
+    if clicks is not None:
+        overrides.append(f"--policy.pixel_labels={json.dumps(clicks, separators=(',', ':'))}")
     job = TrainJob(
         index.root,
         index.repo_id,
@@ -94,7 +107,7 @@ def plan_adapt(config: AdaptConfig) -> AdaptPlan:
         overrides=overrides,
         policy_path=checkpoint.path,
     )
-    return AdaptPlan(checkpoint, index, list(config.episodes), label_frames, job)
+    return AdaptPlan(checkpoint, index, list(config.episodes), label_frames, job, clicks)
 
 
 def run_adapt(plan: AdaptPlan, quiet: bool = False) -> Path:

@@ -113,6 +113,10 @@ class TCNConfig(PreTrainedConfig):
     # Few-label training (`rtcn adapt --frames`): regress only samples whose frame is one of these dataset
     # frame indices (LeRobot's `index`; None: all).
     label_frames: list[int] | None = None
+    # Clicked labels (`rtcn adapt --pixel-labels`): rows (dataset frame index, camera position in the policy's
+    # cameras, u, v); when set, the keypoint reader's pixel loss reads only these, in place of the recorded
+    # pixels, and no recorded label (3D or pixel) trains.
+    pixel_labels: list[list[float]] | None = None
     held_gripper: float = -1.0  # gripper command select_action returns (-1 open, 1 closed)
 
     # Time-contrastive loss. Off by default: in the learning study (docs/learning.md) no TCN variant beat

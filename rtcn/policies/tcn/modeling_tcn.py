@@ -78,6 +78,8 @@ class TCNPolicy(PreTrainedPolicy):
         self.register_buffer("label_episodes", labels, persistent=False)
         frames = torch.as_tensor(config.label_frames or [], dtype=torch.long)
         self.register_buffer("label_frames", frames, persistent=False)
+        clicks = torch.as_tensor(config.pixel_labels or [], dtype=torch.float64).reshape(-1, 4)
+        self.register_buffer("pixel_labels", clicks, persistent=False)
         self._train_forwards = 0  # counts training steps, to name the step of a non-finite loss
 
     def get_optim_params(self) -> list[nn.Parameter]:
@@ -195,7 +197,22 @@ class TCNPolicy(PreTrainedPolicy):
             labelled &= torch.isin(batch["episode_index"].reshape(-1), self.label_episodes)
         if self.config.label_frames is not None:
             labelled &= torch.isin(batch["index"].reshape(-1), self.label_frames)
+        if self.config.pixel_labels is not None:  # clicked pixels replace every recorded label
+            labelled = torch.zeros_like(labelled)
         return real & labelled[:, None]
+
+    def _clicked(self, batch: dict[str, Tensor], shape: tuple[int, int, int]) -> tuple[Tensor, Tensor]:
+        """(B, K, V, 2) the clicked pixels of the samples' anchor frames (0 elsewhere) and (B, K, V) where a click
+        is (anchor frames only: a click labels one frame)."""
+        b, k, v = shape
+        index = batch["index"].reshape(-1).to(torch.float64)
+        pixels = torch.zeros(b, k, v, 2, dtype=torch.float32, device=index.device)
+        clicked = torch.zeros(b, k, v, dtype=torch.float32, device=index.device)
+        for frame, camera, u, w in self.pixel_labels.tolist():
+            rows = index == frame
+            pixels[rows, 0, int(camera)] = torch.tensor([u, w], dtype=torch.float32)
+            clicked[rows, 0, int(camera)] = 1.0
+        return pixels, clicked
 
     def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict[str, float]]:
         cfg = self.config
@@ -269,13 +286,17 @@ class TCNPolicy(PreTrainedPolicy):
             return self._labels(batch, keys, name, (b, k))
 
         scale = torch.tensor(size, dtype=fractions.dtype, device=fractions.device)
-        in_view = label(EEF_IN_VIEW)[..., 0]
-        weight = in_view * regressed[..., None]
-        offset = fractions - label(EEF_PIXEL) / scale  # (B, K, V, 2), fractions of the image
+        if self.config.pixel_labels is None:
+            in_view, recorded = label(EEF_IN_VIEW)[..., 0], label(EEF_PIXEL)
+            weight, view_weight = in_view * regressed[..., None], regressed[..., None].expand(b, k, v)
+        else:  # clicked pixels only: each is in view where it was clicked
+            recorded, in_view = self._clicked(batch, (b, k, v))
+            weight = view_weight = in_view
+        offset = fractions - recorded / scale  # (B, K, V, 2), fractions of the image
         pixel_error = offset.abs().sum(-1)
         pixel_loss = (pixel_error * weight).sum() / weight.sum().clamp(min=1)
         bce = F.binary_cross_entropy_with_logits(in_view_logit, in_view, reduction="none")
-        view_loss = (bce * regressed[..., None]).sum() / (regressed.sum().clamp(min=1) * v)
+        view_loss = (bce * view_weight).sum() / view_weight.sum().clamp(min=1)
         weights = torch.sigmoid(in_view_logit) * present
         xyz = triangulate(fractions * scale, label(INTRINSICS), label(EXTRINSICS), weights, self.target_mean[:3])
         normalised = ((xyz - self.target_mean[:3]) / self.target_std[:3])[:, :, None]
