@@ -1,9 +1,9 @@
 """The adaptation curve: a left-out arm's error against the labelled frames `rtcn adapt` trained on.
 
-    python benchmarks/adapt_curve.py --out OUT --frames 0 10 60 240 --arm UR5e [--title T] [--command C]
+    python benchmarks/adapt_curve.py --out OUT --frames 0 10 60 240 --arm UR5e [--title T] [--command C] [--figure F]
 
 Reads OUT/eval/<N>/metrics.json (recipes/adapt_curve.sh: the policy adapted on N labelled frames of the arm, 0 =
-not adapted, each watching the same held-out episodes of it), writes the table and docs/figures/adapt_curve.png
+not adapted, each watching the same held-out episodes of it), writes the table and the curve (docs/figures/F)
 into docs/learning.md.
 """
 
@@ -25,6 +25,7 @@ def main() -> None:
     parser.add_argument("--arm", required=True, help="the arm adapted to")
     parser.add_argument("--title", default="Adapting to a new arm")
     parser.add_argument("--command", default=None, help="the command line the section names")
+    parser.add_argument("--figure", default="adapt_curve.png", help="file name under docs/figures/")
     args = parser.parse_args()
     metrics = {n: EvalMetrics.load(args.out / "eval" / str(n) / "metrics.json") for n in args.frames}
     header = [
@@ -47,7 +48,7 @@ def main() -> None:
                 median_mean(raw_prediction(overall)),
                 f"{overall.baselines[MEAN_POSITION].prediction_cm.median:.2f}",
                 str(len(m.evaluated_episodes)),
-                f"step {m.policy.step}" if n else "not adapted",
+                ("adapted" + (f", step {m.policy.step}" if m.policy.step else "")) if n else "not adapted",
             ]
         )
     import matplotlib
@@ -68,7 +69,7 @@ def main() -> None:
     ax.set_title(f"{args.arm}, held-out episodes")
     ax.legend(fontsize=8)
     fig.tight_layout()
-    figure = RESULTS_PATH.parent / "figures" / "adapt_curve.png"
+    figure = RESULTS_PATH.parent / "figures" / args.figure
     fig.savefig(figure, dpi=110)
     body = f"![adaptation curve](figures/{figure.name})\n\n" + markdown_table(header, rows)
     write_section(args.title, body, command=args.command, path=RESULTS_PATH.parent / "learning.md")

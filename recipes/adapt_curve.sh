@@ -15,6 +15,7 @@ DATA=${DATA:?DATA: a collection with ARM episodes}
 ARM=${ARM:-UR5e}
 OUT=${OUT:-outputs/adapt_curve}
 STEPS=${STEPS:-300}
+LR=${LR:-}  # rtcn adapt --lr (unset: its default, a tenth of the policy's own)
 FRAMES_LIST=${FRAMES_LIST:-"0 10 60 240"}  # labelled frames: 10 from one episode, else whole episodes
 UNSEEN_SPLIT=${UNSEEN_SPLIT:-0.5}  # ARM's watched episodes: the last ceil(n x UNSEEN_SPLIT), as unseen_arm.sh
 WORKERS=${WORKERS:-2}
@@ -44,7 +45,7 @@ for N in $FRAMES_LIST; do
       SPEC=(--episodes "${EPS[@]:0:$((N / LENGTH))}")
     fi
     [ -e "$RUN/pretrained_model" ] || { rm -rf "$RUN"; stage "adapt $N" "$RTCN" adapt --policy "$POLICY" \
-      --root "$DATA" --out "$RUN" --steps "$STEPS" "${SPEC[@]}"; }
+      --root "$DATA" --out "$RUN" --steps "$STEPS" ${LR:+--lr "$LR"} "${SPEC[@]}"; }
     POLICY_N=$RUN
   fi
   [ -f "$OUT/eval/$N/metrics.json" ] || stage "eval $N" "$RTCN" eval --policy "$POLICY_N" --root "$DATA" \
@@ -54,6 +55,6 @@ done
 if [ -n "$RESULTS_TITLE" ]; then
   # shellcheck disable=SC2086
   "$PY" benchmarks/adapt_curve.py --out "$OUT" --frames $FRAMES_LIST --arm "$ARM" --title "$RESULTS_TITLE" \
-    --command "POLICY=$POLICY DATA=$DATA ARM=$ARM STEPS=$STEPS OUT=$OUT bash recipes/adapt_curve.sh"
+    --command "POLICY=$POLICY DATA=$DATA ARM=$ARM STEPS=$STEPS${LR:+ LR=$LR} OUT=$OUT bash recipes/adapt_curve.sh"
 fi
 cat "$TIMES"

@@ -31,7 +31,12 @@ def test_adapt_fine_tunes_on_the_labelled_frames_and_eval_loads_it(tiny_dataset,
     assert line.endswith(f"(4 labelled frames of 20): {out / 'pretrained_model'}")
 
     adapted = resolve_checkpoint(out)
-    assert adapted.path == out / "pretrained_model"
+    assert (
+        adapted.path
+        == (out / "pretrained_model").resolve()
+        == (out / "checkpoints" / "000003" / "pretrained_model").resolve()
+    )
+    assert adapted.step == 3
     start = sum(reader.index.lengths[:episode])
     config = json.loads((adapted.path / "config.json").read_text())
     assert config["label_frames"] == [start, start + 6, start + 13, start + 19]  # evenly spaced, first to last

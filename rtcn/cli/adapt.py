@@ -26,6 +26,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "out": "new folder for the lerobot-train run; OUT/pretrained_model is the adapted policy",
             "steps": "optimizer steps",
             "batch_size": "samples per step",
+            "lr": "peak learning rate (unset: a tenth of the policy's own)",
             "frames": "labelled frames per episode, evenly spaced (unset: every frame)",
             "num_workers": "lerobot-train data loader processes",
             "pixel_labels": "a JSON file of clicked gripper pixels (docs/policy.md) that train the keypoint reader in "

@@ -15,6 +15,9 @@ class AdaptConfig:
     repo_id: str | None = None
     steps: int = 300
     batch_size: int = 8
+    # Peak learning rate (the policy's schedule: warm-up, then cosine); None: a tenth of the policy's own, since
+    # the weights start trained (docs/learning.md, "Adapting to a new arm", has both).
+    lr: float | None = None
     # Labelled frames per episode, evenly spaced over it (None: every frame): the rest only feed the
     # time-contrastive term, when the policy has one.
     frames: int | None = None

@@ -16,6 +16,8 @@ from rtcn.runs.checkpoint import CHECKPOINTS_DIR, LAST, PRETRAINED_DIR, Checkpoi
 from rtcn.runs.pixel_labels import read_pixel_labels
 from rtcn.runs.train import TrainJob, run_training
 
+FINE_TUNE_LR_DIVISOR = 10  # the unset --lr: the policy's own peak rate over this (its weights start trained)
+
 
 @dataclass(frozen=True)
 class AdaptPlan:
@@ -88,8 +90,12 @@ def plan_adapt(config: AdaptConfig) -> AdaptPlan:
         if policy_config.reader != "keypoint":
             raise RtcnError(f"--pixel-labels train the keypoint reader; {checkpoint.path} reads by regression")
         clicks = read_pixel_labels(config.pixel_labels, index, list(config.episodes), cameras)
+    if config.lr is not None and not config.lr > 0:
+        raise RtcnError(f"--lr must be positive, got {config.lr}")
+    lr = config.lr if config.lr is not None else policy_config.optimizer_lr / FINE_TUNE_LR_DIVISOR
     overrides = [
         f"--dataset.episodes=[{','.join(map(str, config.episodes))}]",
+        f"--policy.optimizer_lr={lr:g}",
         f"--save_freq={config.steps}",
         f"--log_freq={max(1, config.steps // 10)}",
         f"--num_workers={config.num_workers}",

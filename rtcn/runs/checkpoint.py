@@ -106,6 +106,9 @@ def _local(path: Path) -> Checkpoint | None:
     candidates += [(best, BEST)] if best is not None else [(path / CHECKPOINTS_DIR / LAST / PRETRAINED_DIR, LAST_STEP)]
     for candidate, how in candidates:
         if (candidate / CONFIG_FILE).is_file():
+            candidate = (
+                candidate.resolve() if candidate.is_symlink() else candidate
+            )  # rtcn adapt's OUT/pretrained_model
             return Checkpoint(path=candidate, run_dir=run_dir_of(candidate), step=step_of(candidate), selected_by=how)
     return None
 
