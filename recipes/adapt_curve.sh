@@ -20,6 +20,7 @@ FRAMES_LIST=${FRAMES_LIST:-"0 10 60 240"}  # labelled frames: 10 from one episod
 UNSEEN_SPLIT=${UNSEEN_SPLIT:-0.5}  # ARM's watched episodes: the last ceil(n x UNSEEN_SPLIT), as unseen_arm.sh
 WORKERS=${WORKERS:-2}
 RESULTS_TITLE=${RESULTS_TITLE-"Adapting to a new arm: $ARM's error against its labelled frames"}
+FIGURE=${FIGURE:-adapt_curve.png}  # under docs/figures/
 PY=${PY:-.venv/bin/python}
 RTCN=${RTCN:-.venv/bin/rtcn}
 export MUJOCO_GL=${MUJOCO_GL:-egl}
@@ -54,7 +55,7 @@ done
 
 if [ -n "$RESULTS_TITLE" ]; then
   # shellcheck disable=SC2086
-  "$PY" benchmarks/adapt_curve.py --out "$OUT" --frames $FRAMES_LIST --arm "$ARM" --title "$RESULTS_TITLE" \
-    --command "POLICY=$POLICY DATA=$DATA ARM=$ARM STEPS=$STEPS${LR:+ LR=$LR} OUT=$OUT bash recipes/adapt_curve.sh"
+  "$PY" benchmarks/adapt_curve.py --out "$OUT" --frames $FRAMES_LIST --arm "$ARM" --title "$RESULTS_TITLE" --figure "$FIGURE" \
+    --command "POLICY=$POLICY DATA=$DATA ARM=$ARM STEPS=$STEPS${LR:+ LR=$LR} OUT=$OUT FIGURE=$FIGURE bash recipes/adapt_curve.sh"
 fi
 cat "$TIMES"
