@@ -171,11 +171,11 @@ def test_comparison_table_labels_raw_runs_and_refuses_mixed_cutoffs(compared):
         (["--loo", "Jaco=x"], "--loo 'Jaco=x': expected ROBOT=NAME=CKPT"),
         (
             ["--loo", "Baxter=x=runs/x"],
-            "unknown robot 'Baxter'; valid: Panda, Sawyer, IIWA, Jaco, Kinova3, UR5e, Arx5, VX300S",
+            "unknown robot 'Baxter'; valid: Panda, Sawyer, IIWA, Jaco, Kinova3, UR5e, Arx5, VX300S, Generated",
         ),
         (
             ["--policy", "a=runs/a", "--targets", "R2D2"],
-            "unknown robot 'R2D2'; valid: Panda, Sawyer, IIWA, Jaco, Kinova3, UR5e, Arx5, VX300S",
+            "unknown robot 'R2D2'; valid: Panda, Sawyer, IIWA, Jaco, Kinova3, UR5e, Arx5, VX300S, Generated",
         ),
         ([], "nothing to compare: pass --policy NAME=CKPT and/or --loo ROBOT=NAME=CKPT"),
     ],
@@ -229,5 +229,5 @@ def test_episodes_exclude_robot_and_unknown_robot(three_per_robot, capsys):
     assert rtcn_main(["episodes", "--root", str(three_per_robot), "--exclude-robot", "Baxter"]) == 2
     assert (
         capsys.readouterr().err
-        == "rtcn episodes: error: unknown robot 'Baxter'; valid: Panda, Sawyer, IIWA, Jaco, Kinova3, UR5e, Arx5, VX300S\n"
+        == "rtcn episodes: error: unknown robot 'Baxter'; valid: Panda, Sawyer, IIWA, Jaco, Kinova3, UR5e, Arx5, VX300S, Generated\n"
     )

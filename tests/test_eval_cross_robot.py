@@ -375,7 +375,8 @@ def test_dataset_without_rtcn_features_is_refused(tmp_path, checkpoint):
 def test_unknown_robot_and_episode_out_of_range(tiny_dataset, checkpoint, tmp_path, capsys):
     repo_id, root = tiny_dataset
     with pytest.raises(
-        RtcnError, match=r"unknown robot 'Baxter'; valid: Panda, Sawyer, IIWA, Jaco, Kinova3, UR5e, Arx5, VX300S"
+        RtcnError,
+        match=r"unknown robot 'Baxter'; valid: Panda, Sawyer, IIWA, Jaco, Kinova3, UR5e, Arx5, VX300S, Generated",
     ):
         run_eval(_cfg(root, checkpoint, tmp_path, targets=["Baxter"]))
     with pytest.raises(RtcnError, match=r"unknown robot 'UR5'"):
@@ -388,7 +389,7 @@ def test_unknown_robot_and_episode_out_of_range(tiny_dataset, checkpoint, tmp_pa
     argv = ["eval", "--policy", str(checkpoint), "--root", str(root), "--out", str(tmp_path), "--targets", "R2D2"]
     assert rtcn_main(argv) == 2
     assert capsys.readouterr().err.strip() == (
-        "rtcn eval: error: unknown robot 'R2D2'; valid: Panda, Sawyer, IIWA, Jaco, Kinova3, UR5e, Arx5, VX300S"
+        "rtcn eval: error: unknown robot 'R2D2'; valid: Panda, Sawyer, IIWA, Jaco, Kinova3, UR5e, Arx5, VX300S, Generated"
     )
     with pytest.raises(RtcnError, match=r"episodes \[0\] are not Jaco episodes"):
         gym.make(

@@ -54,7 +54,7 @@ def test_every_arm_has_a_measured_lead_and_none_is_given_where_there_is_none():
     [
         (
             lambda: controller_lead("UR5", LEAD_FPS),
-            "unknown robot 'UR5'; valid: Panda, Sawyer, IIWA, Jaco, Kinova3, UR5e, Arx5, VX300S",
+            "unknown robot 'UR5'; valid: Panda, Sawyer, IIWA, Jaco, Kinova3, UR5e, Arx5, VX300S, Generated",
         ),
         (lambda: controller_lead("Sawyer", 10), "measured at 20 fps, not 10 fps; pass --lead FRAMES"),
         (lambda: resolve_lead("Panda", LEAD_FPS, -0.5), "lead must be a finite number of frames >= 0"),

@@ -11,11 +11,11 @@ import pytest
 from rtcn.cli.main import main
 from rtcn.data.episodes import load_episode
 from rtcn.data.validate import validate_dataset
-from rtcn.robots import ARM_JOINTS, DEFAULT_ROBOTS, OWN_GRIPPERS, ROBOTS, WORKSPACE, robot_index
+from rtcn.robots import ARM_JOINTS, DEFAULT_ROBOTS, FIXED_ROBOTS, OWN_GRIPPERS, WORKSPACE, robot_index
 from rtcn.sim.env import ArmSim
 from rtcn.sim.trajectory import min_jerk
 
-NEW_ARMS = list(ROBOTS[len(DEFAULT_ROBOTS) :])
+NEW_ARMS = list(FIXED_ROBOTS[len(DEFAULT_ROBOTS) :])  # Generated, after them, is a new arm per episode
 
 
 def test_the_new_arms_follow_robosuites_six_in_robots():
