@@ -208,10 +208,10 @@ class TCNPolicy(PreTrainedPolicy):
         index = batch["index"].reshape(-1).to(torch.float64)
         pixels = torch.zeros(b, k, v, 2, dtype=torch.float32, device=index.device)
         clicked = torch.zeros(b, k, v, dtype=torch.float32, device=index.device)
-        for frame, camera, u, w in self.pixel_labels.tolist():
-            rows = index == frame
-            pixels[rows, 0, int(camera)] = torch.tensor([u, w], dtype=torch.float32)
-            clicked[rows, 0, int(camera)] = 1.0
+        rows, hits = (index[:, None] == self.pixel_labels[None, :, 0]).nonzero(as_tuple=True)  # sample, click
+        cameras = self.pixel_labels[hits, 1].long()
+        pixels[rows, 0, cameras] = self.pixel_labels[hits, 2:].to(torch.float32)
+        clicked[rows, 0, cameras] = 1.0
         return pixels, clicked
 
     def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict[str, float]]:
