@@ -1,16 +1,16 @@
 """Live vs offline lag compensation: a policy watches source episodes and robot B imitates, in the
-`rtcn_imitation` env (causal: each frame's target extrapolated `lead` frames ahead from the last ones) and
-as `rtcn eval` does it (offline: the whole smoothed path, sampled `lead` frames ahead).
+`rtcn_imitation` env (causal: each frame's target through the live filter, led `lead` frames by its velocity)
+and as `rtcn eval` does it (offline: the whole smoothed path, sampled `lead` frames ahead).
 
     python benchmarks/live_lead.py --root DIR [--policy CKPT] [--episodes N ...] [--targets ROBOT ...]
-        [--fit-frames 3 5 8 12]
+        [--noise-ratios R ...]
 
 The policy predicts every frame from that frame's images alone, so the same per-frame predictions feed
 both; what differs is only what B is commanded. Errors are against the source's recorded path, frames
 pooled over the episodes and targets: offline as `rtcn eval` reports imitation (smoothed at its default
-cutoff, the target's measured lead) and unsmoothed; live with the measured lead (extrapolated along the line
-through the last targets, for each of the `--fit-frames` windows; the env's default is marked) and at lead 0
-(compensation off). The table goes into docs/RESULTS.md.
+cutoff, the target's measured lead) and unsmoothed; live with the measured lead (rtcn.sim.live_filter, at each
+of `--noise-ratios`; the env's default is marked) and at lead 0 (the filtered targets, compensation off). The
+live default is `rtcn eval`'s `causal` row. The table goes into docs/RESULTS.md.
 """
 
 import argparse
@@ -31,7 +31,8 @@ from rtcn.eval.smoothing import smooth_path
 from rtcn.metrics import error_stats_cm
 from rtcn.policies.tcn.inference import load_tcn
 from rtcn.pretrained import DEFAULT_POLICY
-from rtcn.sim.lead import LIVE_FIT_FRAMES, resolve_lead
+from rtcn.sim.lead import resolve_lead
+from rtcn.sim.live_filter import LIVE_NOISE_RATIO
 from rtcn.sim.replay import replay_trajectory
 
 SMOOTHING_HZ = CrossRobotEvalConfig.smoothing_hz  # the eval's default cutoff, as `rtcn eval` runs
@@ -46,7 +47,7 @@ def live_achieved(
     predicted: np.ndarray,
     gripper: float,
     lead: float,
-    fit_frames: int,
+    noise_ratio: float,
 ) -> np.ndarray:
     """Robot `target`'s achieved path in the env, stepped with the per-frame predictions as its actions."""
     env = gym.make(
@@ -57,7 +58,7 @@ def live_achieved(
         target_robot=target,
         episodes=[episode],
         lead=lead,
-        fit_frames=fit_frames,
+        noise_ratio=noise_ratio,
     )
     env.reset(seed=0)
     achieved = []
@@ -74,7 +75,7 @@ def main() -> None:
     parser.add_argument("--policy", default=os.path.relpath(DEFAULT_POLICY))
     parser.add_argument("--episodes", type=int, nargs="+", default=None, help="source episodes (default: all)")
     parser.add_argument("--targets", nargs="+", default=["Sawyer", "Jaco"])
-    parser.add_argument("--fit-frames", type=int, nargs="+", default=[3, 5, 8, 12], help="live windows")
+    parser.add_argument("--noise-ratios", type=float, nargs="+", default=[LIVE_NOISE_RATIO], help="live filters")
     args = parser.parse_args()
     index = read_index(args.root, None)
     runner = load_tcn(args.policy)
@@ -83,13 +84,13 @@ def main() -> None:
     episodes = args.episodes or list(range(len(index.robots)))
     offline_label = f"offline, as `rtcn eval`: the whole predicted path smoothed at {SMOOTHING_HZ:g} Hz, led tau"
     unsmoothed_label = "offline, unsmoothed (`rtcn eval`'s `unsmoothed` baseline): the per-frame path, led tau"
-    # Live runs: label -> (led by the target's lead?, the window of last targets the line is fitted to).
+    # Live runs: label -> (led by the target's lead?, the filter's noise ratio).
     live = {
-        f"live (`rtcn_imitation` env), led tau along the line through the last {k} targets"
-        + (" (the env's default)" if k == LIVE_FIT_FRAMES else ""): (True, k)
-        for k in args.fit_frames
+        f"live (`rtcn_imitation` env): the causal filter at noise ratio {r:g}, led tau by its velocity"
+        + (" (the env's default, `rtcn eval`'s `causal` row)" if r == LIVE_NOISE_RATIO else ""): (True, r)
+        for r in args.noise_ratios
     }
-    live["live, lead 0 (compensation off): each target as the policy gives it"] = (False, LIVE_FIT_FRAMES)
+    live["live, lead 0 (compensation off): the filtered targets"] = (False, LIVE_NOISE_RATIO)
     runs: dict[str, list[np.ndarray]] = {name: [] for name in [offline_label, unsmoothed_label, *live]}
     trues = []
     for episode in episodes:
@@ -107,7 +108,7 @@ def main() -> None:
                 runs[name].append(
                     replay_trajectory(target, path, held, [], index.image_size, fps=index.fps, lead=lead).achieved
                 )
-            for name, (led, window) in live.items():
+            for name, (led, ratio) in live.items():
                 runs[name].append(
                     live_achieved(
                         index.root,
@@ -118,7 +119,7 @@ def main() -> None:
                         predicted,
                         gripper,
                         lead if led else 0.0,
-                        window,
+                        ratio,
                     )
                 )
             trues.append(true)

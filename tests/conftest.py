@@ -77,6 +77,18 @@ def two_episode_dataset(tmp_path_factory) -> tuple[str, Path]:
     return collect_tiny(tmp_path_factory.mktemp("two") / "dataset", "local/rtcn_two", robots=["Panda"], episodes=2)
 
 
+@pytest.fixture(scope="session")
+def tiny_run(tiny_dataset, tmp_path_factory) -> Path:
+    """One real 2-step lerobot-train run on the tiny dataset, logging every step (for the loss curves) and keeping
+    both steps' checkpoints (two different policies for one training's cost). Shared: tests only read it."""
+    from rtcn.runs.train import run_training
+
+    repo_id, root = tiny_dataset
+    out = tmp_path_factory.mktemp("tiny_run") / "run"
+    overrides = ["--log_freq=1", "--save_freq=1", "--num_workers=0"]
+    return run_training(root, repo_id, out, steps=2, batch_size=4, overrides=overrides, quiet=True)
+
+
 def run_lerobot_eval(
     policy: Path | str, root: Path, repo_id: str, out: Path, source: str, target: str, *flags: str
 ) -> dict:

@@ -12,7 +12,7 @@ import pytest
 
 from rtcn.cli.main import build_parser
 from rtcn.eval.cross_robot import CrossRobotEvalConfig
-from rtcn.eval.metrics_schema import MEAN_POSITION, SUPERVISED, UNSMOOTHED
+from rtcn.eval.metrics_schema import CAUSAL, MEAN_POSITION, SUPERVISED, UNSMOOTHED
 from rtcn.policies.tcn.configuration_tcn import TCNConfig
 from rtcn.pretrained import DEFAULT_POLICY
 
@@ -134,8 +134,8 @@ def test_eval_doc_describes_every_eval_flag_and_baseline():
     assert documented - flags == set(), f"docs/eval.md rows for flags rtcn eval lacks: {sorted(documented - flags)}"
     assert f"(default {CrossRobotEvalConfig.smoothing_hz:g};" in rows["`--smoothing-hz`"]
     measures = " ".join(text.split("\n4. scores the embeddings", 1)[0].split())
-    assert "three **baselines**" in measures
-    for name in (MEAN_POSITION, UNSMOOTHED, SUPERVISED):
+    assert "four **baselines**" in measures
+    for name in (MEAN_POSITION, UNSMOOTHED, SUPERVISED, CAUSAL):
         assert f"- `{name}`:" in measures, name
     assert "predictions averaged" not in measures
     assert "`--policy.fusion=concat` a single regression head reads every camera's embedding" in measures

@@ -22,7 +22,6 @@ from rtcn.eval.cross_robot import METRICS_FILE
 from rtcn.eval.floor_cache import FLOOR_CACHE_FILE, FloorCache, FloorKey
 from rtcn.eval.metrics_schema import EvalMetrics
 from rtcn.metrics import error_stats_cm
-from rtcn.runs.train import run_training
 from rtcn.sim.lead import CONTROLLER_LEAD_FRAMES
 from rtcn.sim.replay import replay_trajectory
 
@@ -32,13 +31,12 @@ RUNS = ("early", "late")
 
 
 @pytest.fixture(scope="module")
-def two_checkpoints(tiny_dataset, tmp_path_factory) -> dict[str, Path]:
-    """Steps 1 and 2 of one real lerobot-train run: two different policies for one training's cost."""
-    repo_id, root = tiny_dataset
-    out = tmp_path_factory.mktemp("compare_train") / "run"
-    run_training(root, repo_id, out, steps=2, batch_size=4, overrides=["--save_freq=1", "--num_workers=0"], quiet=True)
+def two_checkpoints(tiny_run) -> dict[str, Path]:
+    """Steps 1 and 2 of the shared 2-step lerobot-train run: two different policies for one training's cost."""
+    steps = (1, 2)
     return {
-        name: out / "checkpoints" / f"{step:06d}" / "pretrained_model" for name, step in zip(RUNS, (1, 2), strict=True)
+        name: tiny_run / "checkpoints" / f"{step:06d}" / "pretrained_model"
+        for name, step in zip(RUNS, steps, strict=True)
     }
 
 
@@ -79,8 +77,9 @@ def test_compare_replays_each_floor_once_and_shares_it(compared, tiny_dataset):
     for target in TARGETS:
         # Two policies, one replay of each floor: at the arm's lead and uncompensated (lead 0).
         assert counter.replays_of(true, target) == 2, target
-    # Every other replay is per policy: per pair, the imitation and the mean-position and unsmoothed baselines.
-    assert len(counter.calls) == 2 * len(TARGETS) + len(RUNS) * len(TARGETS) * 3
+    # Every other replay is per policy: per pair, the imitation and the mean-position, unsmoothed and causal
+    # baselines.
+    assert len(counter.calls) == 2 * len(TARGETS) + len(RUNS) * len(TARGETS) * 4
     index = read_index(root, repo_id)
     gripper = runs["early"].policy.held_gripper
     for target in TARGETS:

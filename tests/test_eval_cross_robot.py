@@ -1,19 +1,14 @@
 """End to end: a few-step lerobot-train checkpoint on the tiny dataset, evaluated by `rtcn eval` and by
 `lerobot-eval --env.type=rtcn_imitation`, plus the clear errors for bad input."""
 
-import dataclasses
-import json
-import os
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import gymnasium as gym
 import imageio.v3 as iio
 import numpy as np
 import pytest
-from conftest import collect_tiny
+from conftest import collect_tiny, run_lerobot_eval
 from lerobot.configs import PreTrainedConfig
 from lerobot.datasets import LeRobotDataset
 
@@ -27,8 +22,8 @@ from rtcn.eval.metrics_schema import ErrorStats, EvalMetrics, Holdout
 from rtcn.eval.smoothing import smooth_path
 from rtcn.metrics import error_stats_cm
 from rtcn.runs.checkpoint import load_checkpoint, same_dataset, training_episodes
-from rtcn.runs.train import run_training
 from rtcn.sim.lead import CONTROLLER_LEAD_FRAMES
+from rtcn.sim.live_filter import filter_path
 from rtcn.sim.replay import replay_trajectory
 
 SOURCES = ["Panda", "Sawyer"]
@@ -38,14 +33,9 @@ FIGURES = ["imitation_heatmap", "floor_heatmap", "paths", "pca", "similarity", "
 
 
 @pytest.fixture(scope="module")
-def checkpoint(tiny_dataset, tmp_path_factory) -> Path:
-    """A 2-step tcn run through the real lerobot-train, logging every step (for the loss curves) and keeping
-    both steps' checkpoints (step 1 is the supervised baseline of the eval below)."""
-    repo_id, root = tiny_dataset
-    out = tmp_path_factory.mktemp("eval_train") / "run"
-    overrides = ["--log_freq=1", "--save_freq=1", "--num_workers=0"]
-    run_training(root, repo_id, out, steps=2, batch_size=4, overrides=overrides, quiet=True)
-    return out / "checkpoints" / "last" / "pretrained_model"
+def checkpoint(tiny_run) -> Path:
+    """The last checkpoint of the shared 2-step run (its step 1 is the supervised baseline of the eval below)."""
+    return tiny_run / "checkpoints" / "last" / "pretrained_model"
 
 
 @pytest.fixture(scope="module")
@@ -82,7 +72,7 @@ def test_metrics_json_has_every_number(eval_out, tiny_dataset):
     for pair in m.pairs:
         assert _finite_stats(pair.imitation_cm) and _finite_stats(pair.floor_cm)
         assert _finite_stats(pair.floor_uncompensated_cm) and pair.floor_uncompensated_cm != pair.floor_cm
-        assert set(pair.baselines) == {"mean_position", "supervised", "unsmoothed"}
+        assert set(pair.baselines) == {"causal", "mean_position", "supervised", "unsmoothed"}
         emb = pair.embedding.source_vs_imitation
         assert set(emb.cameras) == {"front", "side"}
         assert 0 <= emb.mean.alignment_error <= 1 and -1 <= emb.mean.kendall_tau <= 1
@@ -136,59 +126,32 @@ def test_figures_video_and_report_are_written(eval_out):
 
 
 def test_lerobot_eval_agrees_with_rtcn_eval(checkpoint, tiny_dataset, tmp_path):
-    """The stock evaluator, on the same episode and pair, gives the same mean imitation error as rtcn eval's
-    raw per-frame path (lerobot-eval acts frame by frame, so it cannot smooth the path offline): the `unsmoothed`
-    baseline of a default eval, and the headline of an eval at `--smoothing-hz 0` (docs/eval.md), both without
-    lag compensation (which each does its own way: offline on the whole path, live by extrapolation)."""
+    """The stock evaluator, on the same episode and pair, gives the mean imitation error of rtcn eval's `causal`
+    baseline (lerobot-eval acts frame by frame, so it cannot smooth the whole path offline: the env filters each
+    target from the past ones and leads it by the filter's velocity, rtcn.sim.live_filter), not the headline."""
     repo_id, root = tiny_dataset
-
-    def panda_on_sawyer(out: str, **settings) -> EvalMetrics:
-        config = CrossRobotEvalConfig(
-            policy=checkpoint,
-            root=root,
-            out=tmp_path / out,
-            repo_id=repo_id,
-            sources=["Panda"],
-            targets=["Sawyer"],
-            workers=1,
-        )
-        return run_eval(dataclasses.replace(config, lead=0.0, **settings))
-
-    m = panda_on_sawyer("eval")
-    assert m.lead_frames == {"Sawyer": 0.0}
+    config = CrossRobotEvalConfig(
+        policy=checkpoint,
+        root=root,
+        out=tmp_path / "eval",
+        repo_id=repo_id,
+        sources=["Panda"],
+        targets=["Sawyer"],
+        workers=1,
+    )
+    m = run_eval(config)
+    assert m.lead_frames == {"Sawyer": CONTROLLER_LEAD_FRAMES["Sawyer"]}
     (pair,) = m.pairs
-    assert pair.floor_cm == pair.floor_uncompensated_cm  # at lead 0 the two floors are one replay
     out = tmp_path / "lerobot_eval"
-    cmd = [
-        sys.executable,
-        "-m",
-        "lerobot.scripts.lerobot_eval",
-        f"--policy.path={checkpoint}",
-        "--policy.device=cpu",
-        "--env.discover_packages_path=rtcn",
-        "--env.type=rtcn_imitation",
-        "--env.source_robot=Panda",
-        "--env.target_robot=Sawyer",
-        f"--env.root={root}",
-        f"--env.repo_id={repo_id}",
-        "--env.lead=0",
-        "--eval.n_episodes=1",
-        "--eval.batch_size=1",
-        "--seed=0",
-        f"--output_dir={out}",
-    ]
-    run = subprocess.run(cmd, capture_output=True, text=True, env={**os.environ, "MUJOCO_GL": "egl"})
-    assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
-    info = json.loads((out / "eval_info.json").read_text())
+    info = run_lerobot_eval(
+        checkpoint, root, repo_id, out, "Panda", "Sawyer", "--eval.n_episodes=1", "--eval.batch_size=1"
+    )
     (sum_reward,) = info["per_task"][0]["metrics"]["sum_rewards"]
     frames = next(e.frames for e in m.episodes if e.episode == pair.episode)
-    assert -sum_reward / frames == pytest.approx(pair.baselines["unsmoothed"].imitation_cm.mean, abs=1e-3)
+    assert -sum_reward / frames == pytest.approx(pair.baselines["causal"].imitation_cm.mean, abs=1e-3)
     assert list((out / "videos").rglob("*.mp4")), "lerobot-eval rendered no video"
-    # The headline imitation follows the smoothed path, so it is not that number; at --smoothing-hz 0 it is.
+    # The headline imitation follows the zero-phase smoothed path, so it is not that number.
     assert -sum_reward / frames != pytest.approx(pair.imitation_cm.mean, abs=1e-3)
-    (raw_pair,) = panda_on_sawyer("eval_raw", smoothing_hz=0.0).pairs
-    assert "unsmoothed" not in raw_pair.baselines
-    assert -sum_reward / frames == pytest.approx(raw_pair.imitation_cm.mean, abs=1e-3)
 
 
 def test_mean_position_imitation_is_its_own_replay_of_the_held_point(eval_out, checkpoint, tiny_dataset):
@@ -208,10 +171,11 @@ def test_mean_position_imitation_is_its_own_replay_of_the_held_point(eval_out, c
 
 
 def test_imitation_env_steps_like_rtcn_replay(tiny_dataset):
-    """The env's reward is minus the cm distance to the source path, on the same physics as the eval (both at
-    lead 0: the env's live compensation is not the eval's offline one)."""
+    """The env's reward is minus the cm distance to the source path, on the same physics as the eval: robot B
+    follows the live filter's commands (rtcn.sim.live_filter.filter_path, at the arm's lead) as a replay of them
+    at lead 0 does, which is `rtcn eval`'s `causal` baseline."""
     repo_id, root = tiny_dataset
-    env = gym.make(ENV_ID, root=root, repo_id=repo_id, source_robot="Jaco", target_robot="IIWA", lead=0)
+    env = gym.make(ENV_ID, root=root, repo_id=repo_id, source_robot="Jaco", target_robot="IIWA")
     index = read_index(root, repo_id)
     obs, info = env.reset(seed=0)
     assert info["episode_index"] == index.episodes_of(["Jaco"])[0]
@@ -223,7 +187,8 @@ def test_imitation_env_steps_like_rtcn_replay(tiny_dataset):
         _, reward, done, _, info = env.step(np.concatenate([true[len(rewards)], [-1.0]]))
         rewards.append(reward)
     assert len(rewards) == len(true) and info["mean_distance_cm"] == pytest.approx(-np.mean(rewards))
-    replay = replay_trajectory("IIWA", true, np.full(len(true), -1.0), [], index.image_size, fps=index.fps, lead=0)
+    commands = filter_path(true, CONTROLLER_LEAD_FRAMES["IIWA"])
+    replay = replay_trajectory("IIWA", commands, np.full(len(true), -1.0), [], index.image_size, fps=index.fps, lead=0)
     expected = np.linalg.norm(replay.achieved - true, axis=1) * 100
     np.testing.assert_allclose(-np.array(rewards), expected, atol=1e-4)
     assert env.render().shape[1] == 2 * index.image_size

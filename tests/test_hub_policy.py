@@ -22,20 +22,15 @@ from rtcn.hub.policy_card import TCN_TAG
 from rtcn.policies.tcn import TCNPolicy
 from rtcn.policies.tcn.inference import load_tcn
 from rtcn.runs.checkpoint import resolve_checkpoint
-from rtcn.runs.train import run_training
 
 REPO_ID = "alice/rtcn_tcn"
 DATASET_ID = "alice/rtcn_tiny"
-STEPS = 2
+STEPS = 2  # the shared tiny_run's (conftest)
 
 
 @pytest.fixture(scope="module")
-def run_dir(tiny_dataset, tmp_path_factory) -> Path:
-    repo_id, root = tiny_dataset
-    out = tmp_path_factory.mktemp("tcn_run") / "run"
-    return run_training(
-        root, repo_id, out, steps=STEPS, batch_size=4, overrides=["--log_freq=1", "--num_workers=0"], quiet=True
-    )
+def run_dir(tiny_run) -> Path:
+    return tiny_run
 
 
 @pytest.fixture(scope="module")

@@ -1,14 +1,13 @@
-"""Controller-lag compensation's arithmetic: the led path (fractional, end held), the live extrapolation, and
-the lead lookup's errors."""
+"""Controller-lag compensation's arithmetic: the led path (fractional, end held) and the lead lookup's errors."""
 
 import numpy as np
 import pytest
 
 from rtcn.errors import RtcnError
 from rtcn.robots import FIXED_ROBOTS
-from rtcn.sim.lead import CONTROLLER_LEAD_FRAMES, LEAD_FPS, controller_lead, extrapolate, lead_path, resolve_lead
+from rtcn.sim.lead import CONTROLLER_LEAD_FRAMES, LEAD_FPS, controller_lead, lead_path, resolve_lead
 
-# A path whose frame t is at (t^2, -t, 1): nonlinear, so interpolation is told apart from extrapolation.
+# A path whose frame t is at (t^2, -t, 1): nonlinear, so interpolation is told apart from a straight line.
 PATH = np.stack([np.arange(6.0) ** 2, -np.arange(6.0), np.ones(6)], axis=1)
 
 
@@ -29,17 +28,6 @@ def test_a_fractional_lead_interpolates_linearly_between_frames():
     # 2.5 frames ahead: between frames t + 2 and t + 3, then held for the last frames.
     np.testing.assert_allclose(lead_path(PATH, 2.5)[0], (PATH[2] + PATH[3]) / 2)
     np.testing.assert_array_equal(lead_path(PATH, 2.5)[-3:], np.repeat(PATH[-1:], 3, axis=0))
-
-
-def test_extrapolation_continues_the_recent_velocity_and_holds_a_lone_point():
-    recent = np.array([[0.0, 1.0, 2.0], [0.1, 1.0, 1.8], [0.2, 1.0, 1.6]])
-    np.testing.assert_allclose(extrapolate(recent, 0.5), [0.25, 1.0, 1.5])
-    np.testing.assert_array_equal(extrapolate(recent[:1], 2.0), recent[0])
-    # Along the fitted line, not the last step: the last point's jitter is damped, not amplified.
-    jittered = recent + np.array([[0.0, 0, 0], [0.0, 0, 0], [0.03, 0, 0]])
-    assert extrapolate(jittered, 1.0)[0] == pytest.approx(0.34)  # from the last step alone: 0.23 + 0.13
-    # Lead 0 is compensation off: the last target as it is, jitter and all.
-    np.testing.assert_array_equal(extrapolate(jittered, 0.0), jittered[-1])
 
 
 def test_every_arm_has_a_measured_lead_and_none_is_given_where_there_is_none():

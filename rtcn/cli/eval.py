@@ -50,6 +50,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "smoothing_hz": "low-pass cutoff (Hz) of the predicted path before robot B replays it; 0: the raw "
             "per-frame path (the raw path is always reported too, as the `unsmoothed` baseline)",
             "lead": LEAD_HELP,
+            "noise_ratio": "the causal filter of the `causal` row (what lerobot-eval's rtcn_imitation env commands): "
+            "its process over measurement noise; smaller smooths more (default fitted on training episodes)",
             "device": "torch device for the policy",
             "workers": WORKERS_HELP,
             "resume": "continue the eval that failed, was interrupted or killed in --out: measure only the pairs "
@@ -69,6 +71,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         targets={"metavar": "ROBOT"},
         holdout_robot={"metavar": "ROBOT"},
         lead={"metavar": "FRAMES"},
+        noise_ratio={"metavar": "RATIO"},
         workers={"metavar": "N"},
         render={"metavar": "WHICH"},
     )
@@ -79,6 +82,7 @@ def handle_eval(args: argparse.Namespace) -> None:
     cfg = config_from_args(CrossRobotEvalConfig, args)
     cfg.validate()  # a bad choice is one line before torch and LeRobot load
     from rtcn.eval.cross_robot import METRICS_FILE, run_eval
+    from rtcn.eval.metrics_schema import CAUSAL
 
     metrics = run_eval(cfg)
     policy, overall = metrics.policy, metrics.aggregate.overall
@@ -86,6 +90,7 @@ def handle_eval(args: argparse.Namespace) -> None:
     print(f"evaluated {policy.path} at {step} ({policy.selected_by})")
     means = {"prediction": overall.prediction_cm, "imitation": overall.imitation_cm, "floor": overall.floor_cm}
     means["floor at lead 0"] = overall.floor_uncompensated_cm
+    means["live imitation (causal, as lerobot-eval)"] = overall.baselines[CAUSAL].imitation_cm
     print(", ".join(f"{k} {v.mean:.2f} cm" for k, v in means.items()) + " (means over frames)")
     rendered = "every pair" if cfg.render == RENDER_ALL else "the report's pairs; --render all for every pair"
     print(f"rendered robot B for {len(metrics.rendered_pairs)} of {len(metrics.pairs)} pairs ({rendered})")

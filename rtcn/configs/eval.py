@@ -5,6 +5,7 @@ from pathlib import Path
 
 from rtcn.errors import check_choice
 from rtcn.robots import DEFAULT_ROBOTS
+from rtcn.sim.live_filter import LIVE_NOISE_RATIO, check_noise_ratio
 
 # Which (source episode, target) pairs robot B's imitation is rendered for (its video and the source-vs-imitation
 # alignment): `report`, the first evaluated episode of each source robot onto every target, what the report can
@@ -31,6 +32,9 @@ class CrossRobotEvalConfig:
     # Frames ahead on its path every replay on robot B is commanded (rtcn.sim.lead); None: each target arm's
     # measured controller lag; 0: the path as it is (uncompensated).
     lead: float | None = None
+    # The causal filter of the `causal` row (rtcn.sim.live_filter, as the rtcn_imitation env's --env.noise_ratio):
+    # the per-frame path filtered from past frames only and led by its velocity, what lerobot-eval commands B.
+    noise_ratio: float = LIVE_NOISE_RATIO
     device: str = "cpu"
     # Processes the source episodes are spread over (each with its own policy copy and simulators); None: one per
     # CPU core, at most rtcn.workers.AUTO_WORKERS; never more than the episodes. The numbers do not depend on it.
@@ -44,3 +48,4 @@ class CrossRobotEvalConfig:
     def validate(self) -> None:
         """One RtcnError for a bad choice, before the heavy libraries load or any dataset or checkpoint is read."""
         check_choice("--render", self.render, RENDER_CHOICES)
+        check_noise_ratio(self.noise_ratio)

@@ -13,7 +13,7 @@ from lerobot.envs.configs import EnvConfig
 from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_IMAGES, OBS_STATE
 
 from rtcn.data.features import ACTION_NAMES, STATE_NAMES
-from rtcn.sim.lead import LIVE_FIT_FRAMES
+from rtcn.sim.live_filter import LIVE_NOISE_RATIO
 
 if TYPE_CHECKING:
     from rtcn.data.index import DatasetIndex
@@ -43,11 +43,12 @@ class RtcnImitationEnvConfig(EnvConfig):
     episodes: list[int] | None = None
     # `is_success`: the episode's mean end-effector distance (cm) stays under this.
     success_threshold_cm: float = 3.0
-    # Frames the target arm's command is extrapolated ahead of the policy's target, to make up for its
-    # controller lag (rtcn.sim.lead); unset: the target arm's measured lead; 0: each action as it is.
+    # Frames the target arm's command is led ahead of the filtered targets, to make up for its controller lag
+    # (rtcn.sim.lead); unset: the target arm's measured lead; 0: the filtered target itself.
     lead: float | None = None
-    # How many of the last targets the extrapolation fits its line to (with a lead other than 0).
-    fit_frames: int = LIVE_FIT_FRAMES
+    # The causal target filter's process-over-measurement noise (rtcn.sim.live_filter): smaller smooths more;
+    # the default is fitted on the shipped policy's predictions of training episodes.
+    noise_ratio: float = LIVE_NOISE_RATIO
     features: dict[str, PolicyFeature] = field(
         default_factory=lambda: {
             ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(len(ACTION_NAMES),)),
@@ -103,6 +104,6 @@ class RtcnImitationEnvConfig(EnvConfig):
             "episodes": self.episodes,
             "success_threshold_cm": self.success_threshold_cm,
             "lead": self.lead,
-            "fit_frames": self.fit_frames,
+            "noise_ratio": self.noise_ratio,
             "dataset": self.dataset,
         }

@@ -7,10 +7,10 @@ does: before the first step the arm moves, unrecorded, from its home pose to the
 end-effector position and the source's recorded one, so lerobot-eval's `avg_sum_reward / T` is minus the
 mean imitation error that `rtcn eval` reports.
 
-Live lag compensation: `rtcn eval` commands B the whole predicted path `lead` frames ahead (rtcn.sim.lead),
-which needs the future; here the policy's targets arrive one frame at a time, so each target is
-extrapolated to where the line fitted to the last `fit_frames` targets is `lead` frames later
-(`rtcn.sim.lead.extrapolate`). Lead 0 executes each action as it is, which is what `rtcn eval --lead 0` replays.
+Live lag compensation: `rtcn eval` smooths the whole predicted path and commands B `lead` frames ahead on it
+(rtcn.sim.lead), which needs the future; here the policy's targets arrive one frame at a time, so they go
+through a causal filter (rtcn.sim.live_filter.LeadFilter) whose position and velocity give the command `lead`
+frames ahead. `rtcn eval` reports the same filter's path as its `causal` row: what this env gets.
 """
 
 from pathlib import Path
@@ -22,10 +22,11 @@ from rtcn.data.episodes import Episode, EpisodeReader
 from rtcn.data.features import ACTION_NAMES, STATE_NAMES
 from rtcn.data.index import DatasetIndex
 from rtcn.envs.camera_state import camera_state_size, pack_camera_state
-from rtcn.errors import RtcnError, check_positive
+from rtcn.errors import RtcnError
 from rtcn.robots import check_robots, check_targets, robot_task
 from rtcn.sim.env import ArmSim
-from rtcn.sim.lead import LIVE_FIT_FRAMES, extrapolate, resolve_lead
+from rtcn.sim.lead import resolve_lead
+from rtcn.sim.live_filter import LIVE_NOISE_RATIO, LeadFilter
 from rtcn.sim.replay import settle
 from rtcn.video import side_by_side
 
@@ -45,7 +46,7 @@ class CrossRobotImitationEnv(gym.Env):
         success_threshold_cm: float = 3.0,
         render_mode: str = "rgb_array",
         lead: float | None = None,
-        fit_frames: int = LIVE_FIT_FRAMES,
+        noise_ratio: float = LIVE_NOISE_RATIO,
         dataset: DatasetIndex | None = None,
     ):
         """`dataset`: the one `root`/`repo_id` name, when the caller has opened it (the env config, under
@@ -65,9 +66,9 @@ class CrossRobotImitationEnv(gym.Env):
                 f"{source_robot} episodes in {self.index.root}: {of_source}"
             )
         self.source_robot, self.target_robot = source_robot, target_robot
-        # Frames ahead the target is extrapolated (None: the target arm's measured controller lag; 0: off).
+        # Frames ahead the target is led (None: the target arm's measured controller lag; 0: off).
         self.lead = resolve_lead(target_robot, self.index.fps, lead)
-        self.fit_frames = int(check_positive("fit frames", fit_frames))
+        self.filter = LeadFilter(self.lead, noise_ratio)
         self.success_threshold_cm = success_threshold_cm
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "render_fps": self.index.fps}
@@ -102,14 +103,14 @@ class CrossRobotImitationEnv(gym.Env):
             self._slot = seed % len(self.episodes)
         if self._episode is None or self._episode.index != self.episode_index:
             self._episode = self._reader.read(self.episode_index)
-        self._t, self._distances_cm, self._targets = 0, [], []
+        self._t, self._distances_cm = 0, []
+        self.filter.reset()
         self._frame = self.sim.reset()
         return self._observation(), {"episode_index": self.episode_index}
 
     def step(self, action: np.ndarray):
         action = np.asarray(action, dtype=np.float64)
-        self._targets.append(action[:3])
-        command = extrapolate(np.asarray(self._targets[-self.fit_frames :]), self.lead)
+        command = self.filter.update(action[:3])
         if self._t == 0:
             settle(self.sim, command, float(action[3]), self.index.fps)
         self._frame = self.sim.step(command, float(action[3]))

@@ -6,7 +6,7 @@ import numpy as np
 
 from rtcn import video
 from rtcn.eval import plots
-from rtcn.eval.metrics_schema import Alignment, ErrorStats, EvalMetrics, PolicyRecord
+from rtcn.eval.metrics_schema import CAUSAL, Alignment, ErrorStats, EvalMetrics, OverallErrors, PolicyRecord
 from rtcn.eval.report import Figure, Heading, Paragraph, Report, Table, write_report
 from rtcn.runs.checkpoint import LOG_FILE
 from rtcn.runs.train_log import read_train_log
@@ -145,6 +145,8 @@ def build_report(metrics: EvalMetrics, figures: dict) -> Report:
     report.add(Heading("Overall"), Table(["error (cm)", *STATS], rows))
     report.add(Paragraph(f"Imitation error / floor (means): {overall.imitation_over_floor:.2f}."))
     report.add(Paragraph(_lead_phrase(metrics.lead_frames)))
+    if CAUSAL in overall.baselines:
+        report.add(Paragraph(_live_phrase(overall)))
 
     header = ["source robot", "prediction", "imitation", "floor", "floor at lead 0"]
     header += [f"{b} {k}" for b in baselines for k in ("prediction", "imitation")]
@@ -225,9 +227,22 @@ def _lead_phrase(leads: dict[str, float]) -> str:
     """Which lead each target's replays were commanded with, for the reader comparing with older reports."""
     each = ", ".join(f"{robot} {lead:g}" for robot, lead in leads.items())
     return (
-        f"Every replay on a target (imitation, floor, baselines) was commanded this many frames ahead on its "
+        f"Every replay on a target (imitation, floor, baselines; the causal one by its filter) was commanded this "
+        f"many frames ahead on its "
         f"path, to make up for the arm's controller lag: {each}. The floor at lead 0 is the uncompensated "
         "one; all errors are against the source's recorded path."
+    )
+
+
+def _live_phrase(overall: OverallErrors) -> str:
+    """Offline vs live on the same predictions: what `lerobot-eval` (the rtcn_imitation env) would measure."""
+    live, offline = overall.baselines[CAUSAL].imitation_cm, overall.imitation_cm
+    ratio = f" ({live.mean / offline.mean:.2f}x)" if live and offline and offline.mean > 0 else ""
+    return (
+        f"Live: the `causal` baseline is what `lerobot-eval --env.type=rtcn_imitation` commands robot B on these "
+        f"same predictions, each frame's target filtered from past frames only and led by the filter's velocity "
+        f"(rtcn.sim.live_filter); its imitation mean is {_fmt(getattr(live, 'mean', None), 2)} cm against "
+        f"{_fmt(getattr(offline, 'mean', None), 2)} cm offline{ratio}, where the whole path is smoothed at once."
     )
 
 

@@ -46,6 +46,7 @@ from rtcn.eval.artifacts import write_artifacts
 from rtcn.eval.embedding_metrics import alignment_stats
 from rtcn.eval.floor_cache import FloorCache, FloorKey
 from rtcn.eval.metrics_schema import (
+    CAUSAL,
     MEAN_POSITION,
     SUPERVISED,
     UNSMOOTHED,
@@ -79,6 +80,7 @@ from rtcn.policies.tcn.inference import TCNRunner, load_tcn, pixel_errors
 from rtcn.robots import ROBOTS, check_robots, check_targets
 from rtcn.runs.checkpoint import Checkpoint, episodes_seen_in_training, load_checkpoint
 from rtcn.sim.lead import resolve_lead
+from rtcn.sim.live_filter import filter_path
 from rtcn.sim.replay import ReplayResult, SimPool, replay_trajectory
 from rtcn.workers import worker_count
 
@@ -255,19 +257,20 @@ class _EvalContext(_EvalPlan):
     def plan(self) -> _EvalPlan:
         return _EvalPlan(**{f.name: getattr(self, f.name) for f in fields(_EvalPlan)})
 
-    def replay(self, robot: str, path: np.ndarray, render: bool) -> ReplayResult:
+    def replay(self, robot: str, path: np.ndarray, render: bool, lead: float | None = None) -> ReplayResult:
         """Robot B follows `path` as `rtcn replay` does, at its lead, with the policy's held gripper command.
         An unrendered replay of one point held (the mean-position baseline) runs once per target and point,
         at the longest length asked for: a reset arm's first T frames under one held command do not depend
-        on the episode or on how many frames follow, so the numbers are those of a replay per pair."""
+        on the episode or on how many frames follow, so the numbers are those of a replay per pair. `lead`:
+        another lead than the target's (0 for a path that is already led, the causal filter's)."""
         if render or not np.all(path == path[0]):
-            return self._replay(robot, path, render)
+            return self._replay(robot, path, render, self.leads[robot] if lead is None else lead)
         key = (robot, tuple(np.asarray(path[0], dtype=np.float64)))
         if key not in self.held or len(self.held[key]) < len(path):
-            self.held[key] = self._replay(robot, path, render=False).achieved
+            self.held[key] = self._replay(robot, path, render=False, lead=self.leads[robot]).achieved
         return ReplayResult(robot=robot, achieved=self.held[key][: len(path)], lead=self.leads[robot], images={})
 
-    def _replay(self, robot: str, path: np.ndarray, render: bool) -> ReplayResult:
+    def _replay(self, robot: str, path: np.ndarray, render: bool, lead: float) -> ReplayResult:
         gripper = np.full(len(path), self.gripper_cmd)
         cameras = self.cameras if render else []
         return replay_trajectory(
@@ -277,7 +280,7 @@ class _EvalContext(_EvalPlan):
             cameras,
             self.render_size,  # unrendered, the pool's simulator with its cameras off
             fps=self.index.fps,
-            lead=self.leads[robot],
+            lead=lead,
             pool=self.sims,
         )
 
@@ -297,6 +300,11 @@ class _Episode:
     true: np.ndarray
     predictions: dict[str, np.ndarray]  # baseline name -> its path
 
+    @property
+    def raw(self) -> np.ndarray:
+        """The policy's per-frame path: the `unsmoothed` baseline's, or the predicted one when nothing smooths."""
+        return self.predictions.get(UNSMOOTHED, self.result.predicted)
+
 
 def _evaluate_episode(ctx: _EvalContext, ep: Episode, tally: _Tally) -> tuple[EpisodeRecord, _Episode]:
     """Predict the episode's path with the policy and the baselines; score the predictions and cross-view."""
@@ -309,6 +317,8 @@ def _evaluate_episode(ctx: _EvalContext, ep: Episode, tally: _Tally) -> tuple[Ep
     predictions = {MEAN_POSITION: np.broadcast_to(ctx.mean_position, true.shape)}
     if cfg.smoothing_hz:
         predictions[UNSMOOTHED] = raw
+    # The filtered position (lead 0); each pair replays the filter's commands at its target's lead.
+    predictions[CAUSAL] = filter_path(raw, 0.0, cfg.noise_ratio)
     if ctx.baseline_runner is not None:
         # Smoothed like the policy's path, so the two compare on equal terms.
         predictions[SUPERVISED] = smooth_path(
@@ -361,7 +371,11 @@ def _evaluate_pair(ctx: _EvalContext, episode: _Episode, target: str, tally: _Ta
     floor_uncompensated_cm = errors.add("floor_uncompensated", ep.robot, target, floor_uncompensated, true)
     baselines = {}
     for name, path in episode.predictions.items():
-        achieved = ctx.replay(target, path, render=False).achieved
+        if name == CAUSAL:  # robot B commanded as the live env commands it: already led, so at lead 0
+            led = filter_path(episode.raw, ctx.leads[target], ctx.cfg.noise_ratio)
+            achieved = ctx.replay(target, led, render=False, lead=0.0).achieved
+        else:
+            achieved = ctx.replay(target, path, render=False).achieved
         baselines[name] = BaselineImitation(errors.add(f"{name}/imitation", ep.robot, target, achieved, true))
     record = PairRecord(
         episode=ep.index,

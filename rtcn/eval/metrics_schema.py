@@ -31,6 +31,9 @@ MEAN = "mean"  # the key of the camera-averaged alignment among the per-camera o
 MEAN_POSITION = "mean_position"  # the policy's training mean end-effector position, whatever is evaluated
 UNSMOOTHED = "unsmoothed"  # the policy's frame-by-frame path, before smoothing (when smoothing is on)
 SUPERVISED = "supervised"  # the --baseline-policy checkpoint's path
+# The frame-by-frame path through the live env's causal filter (rtcn.sim.live_filter): its prediction is the
+# filtered position, its imitation robot B commanded the filter's look-ahead, as lerobot-eval commands it.
+CAUSAL = "causal"
 SMOOTHED_BASELINES = (SUPERVISED,)  # low-passed like the policy's path when the eval smooths
 
 

@@ -4,7 +4,7 @@ commanded where the path will be `lead` frames later.
 Most of the gap between robot B's achieved path and the path it is told to follow is this lag, not
 reach or accuracy (docs/RESULTS.md, "Controller lag"). Offline, the whole path is known before B moves,
 so B follows it sampled at t + lead (`lead_path`); live (the `rtcn_imitation` env), only the frames so
-far are known, so the command is extrapolated from the last ones (`extrapolate`).
+far are known, so a causal filter's velocity leads the command (rtcn.sim.live_filter).
 """
 
 import numpy as np
@@ -28,10 +28,6 @@ CONTROLLER_LEAD_FRAMES: dict[str, float] = {
     "VX300S": 0.63,
 }
 LEAD_FPS = 20  # the control rate the leads were measured at
-# How many of the last targets the live extrapolation fits its line to (`extrapolate`, in the rtcn_imitation
-# env): a per-frame policy's predictions jitter, and a line through few of them amplifies that jitter by the
-# lead. benchmarks/live_lead.py compares windows (docs/RESULTS.md, "Live vs offline lag compensation").
-LIVE_FIT_FRAMES = 5
 
 
 def controller_lead(robot: str, fps: int) -> float:
@@ -76,16 +72,3 @@ def lead_path(path: np.ndarray, lead: float) -> np.ndarray:
     frames = np.arange(len(path), dtype=np.float64)
     at = np.minimum(frames + lead, frames[-1])
     return np.stack([np.interp(at, frames, path[:, k]) for k in range(path.shape[1])], axis=1)
-
-
-def extrapolate(recent: np.ndarray, lead: float) -> np.ndarray:
-    """Causal counterpart of `lead_path`: where the least-squares line through `recent` (k, D; the oldest
-    first, one per frame) is `lead` frames after the last. The line is a small filter: it averages out a
-    per-frame predictor's jitter, which extrapolating from the last two points would amplify by the lead.
-    Lead 0 is compensation off: the last point as it is, unfiltered (so is a single point)."""
-    recent = np.asarray(recent, dtype=np.float64)
-    if check_lead(lead) == 0 or len(recent) < 2:
-        return recent[-1].copy()
-    frames = np.arange(len(recent), dtype=np.float64) - (len(recent) - 1)  # the last one at 0
-    slope, intercept = np.polyfit(frames, recent, 1)
-    return intercept + lead * slope
