@@ -25,20 +25,25 @@ from results import markdown_table, write_section
 import rtcn.eval.cross_robot  # noqa: F401  (the eval's imports, made before the profile starts)
 from rtcn.pretrained import DEFAULT_POLICY
 
-# Stage -> the functions (module file suffix, function name) whose cumulative time is that stage's. Nested
-# stages are listed inside-out in the table (rendering is inside the replays, settle too).
+# Stage -> the functions (path suffix of their file, function name) whose cumulative time is that stage's; the
+# indented stages are parts of the one above them.
 STAGES = {
-    "policy: read the episode (encoder, heads)": [("policies/tcn/inference.py", "read_episode")],
-    "policy: embeddings (alignment)": [("policies/tcn/inference.py", "embed")],
-    "policy: the baselines' predictions": [("policies/tcn/inference.py", "predict_eef")],
-    "source episode: decode the video": [("data/episodes.py", "read")],
-    "replays on robot B (all, floors included)": [("sim/replay.py", "replay_trajectory")],
-    "  of which the floors": [("eval/floor_cache.py", "achieved")],
-    "  of which the settle moves": [("sim/replay.py", "settle")],
-    "  of which rendering robot B": [("sim/env.py", "render_image")],
-    "  of which simulator resets": [("sim/env.py", "reset")],
-    "figures, videos, report": [("eval/artifacts.py", "write_artifacts")],
-    "checkpoints and dataset: open, load": [("runs/checkpoint.py", "load_checkpoint"), ("data/index.py", "read_index")],
+    "policy: read the episode (encoder, heads)": [("rtcn/policies/tcn/inference.py", "read_episode")],
+    "policy: embeddings (alignment)": [("rtcn/policies/tcn/inference.py", "embed")],
+    "source episode: decode the video": [("rtcn/data/episodes.py", "read")],
+    "replays on robot B (all, floors included)": [("rtcn/sim/replay.py", "replay_trajectory")],
+    "  of which the floors (true path, at the lead and at lead 0)": [("rtcn/eval/floor_cache.py", "achieved")],
+    "  of which the settle moves (home to the path's start)": [("rtcn/sim/replay.py", "settle")],
+    "  of which the OSC controller (robosuite, per physics step)": [
+        ("robosuite/robots/fixed_base_robot.py", "control")
+    ],
+    "  of which rendering robot B": [("robosuite/environments/robot_env.py", "camera_rgb")],
+    "simulators: build (robosuite)": [("robosuite/environments/base.py", "__init__")],
+    "videos and GIFs": [("rtcn/video.py", "write_videos"), ("rtcn/video.py", "write_gif")],
+    "checkpoint and dataset: open, load": [
+        ("rtcn/runs/checkpoint.py", "load_checkpoint"),
+        ("rtcn/data/index.py", "read_index"),
+    ],
 }
 
 
@@ -52,8 +57,8 @@ def timed_rtcn(*args: str) -> float:
 
 
 def stage_seconds(stats: pstats.Stats) -> dict[str, float]:
-    """Each stage's cumulative seconds in the profile (a function listed for a stage counted once per call
-    tree: its cumulative time already holds its recursive calls)."""
+    """Each stage's cumulative seconds in the profile (a function's cumulative time holds its recursive calls
+    once)."""
     table = stats.stats  # (file, line, name) -> (calls, primitive calls, tottime, cumtime, callers)
     out = {}
     for stage, functions in STAGES.items():
@@ -61,7 +66,7 @@ def stage_seconds(stats: pstats.Stats) -> dict[str, float]:
             cum
             for (file, _, name), (_, _, _, cum, _) in table.items()
             for suffix, wanted in functions
-            if name == wanted and file.replace(os.sep, "/").endswith(f"rtcn/{suffix}")
+            if name == wanted and file.replace(os.sep, "/").endswith(suffix)
         )
     return out
 
@@ -95,7 +100,8 @@ def main() -> None:
         f"onto {args.targets[0]}, rendered, with its video) **{replay_s:.1f} s**: a pair costs "
         f"**{per_pair / replay_s:.2f}x** a replay process (goal at most 0.2x).\n\n"
         f"Stages of the same eval under cProfile ({profiled_s:.1f} s in all, start-up imports excluded: they "
-        "were made before it; cumulative seconds, so the indented rows are parts of the row above them):\n\n"
+        "were made before it; cumulative seconds, so the indented rows are parts of the row above them; the rest "
+        "is the figures, the report and Python's own overhead):\n\n"
         + markdown_table(["stage", "s (profiled)", "share"], rows)
     )
     write_section("Eval cost per pair", body)

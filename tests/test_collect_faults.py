@@ -249,16 +249,17 @@ def assert_unfinished(root: Path) -> None:
     assert not validate_dataset(root).ok
 
 
+# Each signal and each worker count at least once. A SIGKILL of the one-process run leaves what a SIGKILL of the
+# two-worker one does (finished parts, each renamed into place whole: the rename test below), so it is not run.
 @pytest.mark.parametrize(
     "sig, workers, seed, stage",
     [
         (signal.SIGINT, 1, 0, "episodes"),
-        (signal.SIGKILL, 1, 1, "episodes"),
         (signal.SIGKILL, 2, 2, "episodes"),
         (signal.SIGTERM, 2, 3, "episodes"),
         (signal.SIGKILL, 2, 4, "aggregate"),
     ],
-    ids=["sigint-1worker", "sigkill-1worker", "sigkill-2workers", "sigterm-2workers", "sigkill-in-aggregate"],
+    ids=["sigint-1worker", "sigkill-2workers", "sigterm-2workers", "sigkill-in-aggregate"],
 )
 def test_kill_then_resume_equals_an_uninterrupted_run(tmp_path, reference, sig, workers, seed, stage):
     """Kill points spread over the run: while episodes are recorded (after a random number of them, at a

@@ -1,5 +1,6 @@
 """`rtcn demo` end to end (collect, replay, lerobot-train, the shipped policy's cross-robot eval, report), sized
-down by its own flags: one arm, 2 episodes x 10 frames at 64 px, 2 training steps."""
+down by its own flags: one arm, 2 episodes x 10 frames at 64 px, 2 training steps, one process (the suite keeps
+both cores busy already)."""
 
 import json
 
@@ -16,7 +17,7 @@ from rtcn.runs.train_log import read_train_log
 def test_demo_runs_end_to_end_and_reports_what_it_ran(tmp_path, capsys):
     out = tmp_path / "demo"
     (out / "stale").mkdir(parents=True)  # the output folder is replaced
-    argv = ["demo", "--out", str(out), "--robots", "Panda", "--episodes", "2", "--frames", "10"]
+    argv = ["demo", "--out", str(out), "--robots", "Panda", "--episodes", "2", "--frames", "10", "--workers", "1"]
     assert main([*argv, "--image-size", "64", "--train-steps", "2", "--batch-size", "4"]) == 0
     assert f"report: {out / 'report.md'}" in capsys.readouterr().out
     assert not (out / "stale").exists()

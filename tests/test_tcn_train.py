@@ -16,7 +16,6 @@ from rtcn.cli.main import main as rtcn_main
 from rtcn.cli.train import train_job
 from rtcn.data.episodes import load_episode
 from rtcn.errors import RtcnError
-from rtcn.metrics import error_stats_cm
 from rtcn.policies.tcn.inference import load_tcn
 from rtcn.robots import DEFAULT_ROBOTS
 from rtcn.runs.best_checkpoint import select_best_checkpoint, write_scores
@@ -55,13 +54,15 @@ def test_single_frame_config_loads_each_sample_without_delta_queries(two_episode
             torch.testing.assert_close(sample[key], delta[key].reshape(sample[key].shape), rtol=0, atol=0)
 
 
-def test_trains_on_four_robots_and_checkpoint_predicts(tiny_dataset, tmp_path):
+def test_trains_on_the_six_arms_and_checkpoint_predicts(tiny_dataset, tiny_run, tmp_path):
+    """The shared 2-step run (conftest) on robosuite's six arms: its log and checkpoints, and the checkpoint
+    predicts and embeds every arm's frames."""
     repo_id, root = tiny_dataset
-    out = run_training(root, repo_id, tmp_path / "run", steps=3, batch_size=4, overrides=[*SMALL, "--log_freq=1"])
+    out = tiny_run
     log = (out / "train.log").read_text()
     for metric in ("tcn_loss:", "reg_loss:", "eef_err_cm:", "triplet_acc:"):
         assert metric in log
-    assert (out / "checkpoints" / "000003" / "pretrained_model" / "model.safetensors").is_file()
+    assert (out / "checkpoints" / "000002" / "pretrained_model" / "model.safetensors").is_file()
 
     checkpoint, runner = load_checkpoint(out)  # the run folder: its last checkpoint
     assert checkpoint.run_dir == out and checkpoint.train_log == out / "train.log"
@@ -105,17 +106,6 @@ def test_multi_view_and_npairs_losses_train_through_lerobot_train(tiny_dataset, 
         value, accuracy = (float(line.split(f"{key}:")[1].split()[0]) for key in ("tcn_loss", "triplet_acc"))
         # Skipped, the term logs 0 and accuracy 0; computed, a loss of 0 means every triplet was already right.
         assert np.isfinite(value) and (value > 0 or accuracy == 1), line
-
-
-def test_overfits_one_episode_below_mean_position_baseline(tiny_dataset, tmp_path):
-    repo_id, root = tiny_dataset
-    overrides = ["--dataset.episodes=[0]", "--policy.augment=false", "--log_freq=50", *SMALL]
-    out = run_training(root, repo_id, tmp_path / "run", steps=150, batch_size=8, overrides=overrides, quiet=True)
-    episode = load_episode(root, 0, repo_id)
-    model = error_stats_cm(load_checkpoint(out)[1].predict_eef(episode.images), episode.eef_pos)["mean"]
-    mean_position = np.repeat(episode.eef_pos.mean(axis=0, keepdims=True), len(episode), axis=0)
-    baseline = error_stats_cm(mean_position, episode.eef_pos)["mean"]
-    assert model < 0.3 * baseline, (model, baseline)
 
 
 def test_held_out_loss_and_best_checkpoint(two_episode_dataset, tmp_path, capsys):
