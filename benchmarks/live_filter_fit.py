@@ -16,21 +16,13 @@ last K predictions can do: least squares on these very episodes (a bound, fitted
 table goes into docs/RESULTS.md.
 """
 
-import argparse
-import os
-from pathlib import Path
-
 import numpy as np
 from results import markdown_table, write_section
 from tqdm import tqdm
+from watch import Watch, watch_parser
 
-from rtcn.data.episodes import EpisodeReader
-from rtcn.data.index import read_index
-from rtcn.data.locate import read_collection
 from rtcn.eval.cross_robot import CrossRobotEvalConfig
 from rtcn.eval.smoothing import smooth_path
-from rtcn.policies.tcn.inference import load_tcn
-from rtcn.pretrained import DEFAULT_POLICY
 from rtcn.robots import DEFAULT_ROBOTS
 from rtcn.sim.lead import lead_path, resolve_lead
 from rtcn.sim.live_filter import LIVE_NOISE_RATIO, filter_path
@@ -60,18 +52,11 @@ def best_linear_causal(predicted: list[np.ndarray], targets: list[np.ndarray], t
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--root", type=Path, required=True)
-    parser.add_argument("--policy", default=os.path.relpath(DEFAULT_POLICY))
-    parser.add_argument("--episodes", type=int, nargs="+", default=None, help="default: all")
-    parser.add_argument("--targets", nargs="+", default=list(DEFAULT_ROBOTS))
+    parser = watch_parser(__doc__, list(DEFAULT_ROBOTS))
     parser.add_argument("--ratios", type=float, nargs="+", default=[0.03, 0.1, 0.3, 1.0, 3.0, 10.0])
     args = parser.parse_args()
-    index = read_index(args.root, None)
-    runner = load_tcn(args.policy)
-    reader = EpisodeReader(index)
-    gripper = float(runner.policy.config.held_gripper)
-    episodes = args.episodes or list(range(len(index.robots)))
+    watch = Watch.open(args)
+    index, runner, reader, gripper, episodes = watch.index, watch.runner, watch.reader, watch.gripper, watch.episodes
     predicted, trues = [], []
     for episode in tqdm(episodes, desc="predict", unit="episode"):
         ep = reader.read(episode)
@@ -130,12 +115,7 @@ def main() -> None:
     zero_phase = next(iter(rows_by_name.values()))[1]
     header = ["command for robot B", "command to the path tau later (cm)", "imitation (cm)", "imitation / zero-phase"]
     rows = [[name, f"{c:.3f}", f"{i:.3f}", f"{i / zero_phase:.2f}x"] for name, (c, i) in rows_by_name.items()]
-    made = read_collection(index.root) or {}
-    dataset = "; ".join(
-        f"{k} {' '.join(made[k]) if isinstance(made[k], list) else made[k]}"
-        for k in ("robots", "episodes", "frames", "image_size", "seed", "embodiment")
-        if k in made
-    )
+    dataset = watch.dataset_phrase()
     body = (
         f"Policy `{args.policy}`'s per-frame predictions of {len(episodes)} episode(s) of a dataset from "
         f"`rtcn collect` ({dataset}), each imitated by {', '.join(args.targets)} (unrendered replays, each "

@@ -13,24 +13,18 @@ of `--noise-ratios`; the env's default is marked) and at lead 0 (the filtered ta
 live default is `rtcn eval`'s `causal` row. The table goes into docs/RESULTS.md.
 """
 
-import argparse
-import os
 from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 from results import markdown_table, write_section
+from watch import Watch, watch_parser
 
 import rtcn.envs  # noqa: F401  (registers the gym id)
-from rtcn.data.episodes import EpisodeReader
-from rtcn.data.index import read_index
-from rtcn.data.locate import read_collection
 from rtcn.envs.configuration import GYM_NAMESPACE, GYM_TASK
 from rtcn.eval.cross_robot import CrossRobotEvalConfig
 from rtcn.eval.smoothing import smooth_path
 from rtcn.metrics import error_stats_cm
-from rtcn.policies.tcn.inference import load_tcn
-from rtcn.pretrained import DEFAULT_POLICY
 from rtcn.sim.lead import resolve_lead
 from rtcn.sim.live_filter import LIVE_NOISE_RATIO
 from rtcn.sim.replay import replay_trajectory
@@ -70,18 +64,11 @@ def live_achieved(
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--root", type=Path, required=True)
-    parser.add_argument("--policy", default=os.path.relpath(DEFAULT_POLICY))
-    parser.add_argument("--episodes", type=int, nargs="+", default=None, help="source episodes (default: all)")
-    parser.add_argument("--targets", nargs="+", default=["Sawyer", "Jaco"])
+    parser = watch_parser(__doc__, ["Sawyer", "Jaco"])
     parser.add_argument("--noise-ratios", type=float, nargs="+", default=[LIVE_NOISE_RATIO], help="live filters")
     args = parser.parse_args()
-    index = read_index(args.root, None)
-    runner = load_tcn(args.policy)
-    reader = EpisodeReader(index)
-    gripper = float(runner.policy.config.held_gripper)
-    episodes = args.episodes or list(range(len(index.robots)))
+    watch = Watch.open(args)
+    index, runner, reader, gripper, episodes = watch.index, watch.runner, watch.reader, watch.gripper, watch.episodes
     offline_label = f"offline, as `rtcn eval`: the whole predicted path smoothed at {SMOOTHING_HZ:g} Hz, led tau"
     unsmoothed_label = "offline, unsmoothed (`rtcn eval`'s `unsmoothed` baseline): the per-frame path, led tau"
     # Live runs: label -> (led by the target's lead?, the filter's noise ratio).
@@ -131,12 +118,7 @@ def main() -> None:
         [name, f"{s['mean']:.2f}", f"{s['p95']:.2f}", f"{s['mean'] / stats[offline_label]['mean']:.2f}x"]
         for name, s in stats.items()
     ]
-    made = read_collection(index.root) or {}
-    dataset = "; ".join(
-        f"{k} {' '.join(made[k]) if isinstance(made[k], list) else made[k]}"
-        for k in ("robots", "frames", "image_size", "seed")
-        if k in made
-    )
+    dataset = watch.dataset_phrase()
     body = (
         f"Policy `{args.policy}` watching {len(episodes)} source episode(s) of a dataset from `rtcn collect` "
         f"({dataset}), sources {', '.join(sorted(set(index.robots[e] for e in episodes)))}, targets "

@@ -79,10 +79,10 @@ def _assert_carries_the_recorded_cameras(preprocessor, obs: dict, episode, t: in
         np.testing.assert_array_equal(batch[key][0].numpy(), episode.camera_labels[key][t].astype(np.float32))
 
 
-def test_live_lead_extrapolates_the_targets_and_lowers_the_error(tiny_dataset):
-    """By default the env commands each target extrapolated by the arm's measured lead from the last targets;
-    following the source's recorded path that way, the target arm tracks it closer than at lead 0, where each
-    action is executed as it is."""
+def test_live_lead_leads_the_filtered_targets_and_lowers_the_error(tiny_dataset):
+    """By default the env commands each target through the live filter, led by the arm's measured lead along
+    the filter's velocity; following the source's recorded path that way, the target arm tracks it closer than
+    at lead 0, where it is commanded the filtered target itself."""
     repo_id, root = tiny_dataset
     means = {}
     for lead in (None, 0.0):

@@ -15,18 +15,26 @@ EPISODES = 5  # the last one is held out (eval_split 0.2)
 
 
 def test_default_setup_beats_the_mean_position_on_a_held_out_episode(tmp_path):
-    # One arm, no randomization, a narrow encoder: the easy case, so a short run suffices.
+    # One arm, no randomization, one camera, a narrow encoder: the easy case, so a short run suffices (a step
+    # decodes each sample's frames from video: one camera halves it; 200 steps with one end further below the
+    # baseline than 300 steps with two did).
     repo_id, root = collect_tiny(
-        tmp_path / "data", "local/rtcn_learns", robots=["Panda"], episodes=EPISODES, frames=40, randomize="none"
+        tmp_path / "data",
+        "local/rtcn_learns",
+        robots=["Panda"],
+        episodes=EPISODES,
+        frames=40,
+        randomize="none",
+        cameras=["front"],
     )
     run = run_training(
         root,
         repo_id,
         tmp_path / "run",
-        steps=300,
+        steps=200,
         batch_size=16,
         loss="supervised",
-        overrides=["--policy.conv_channels=16", "--dataset.eval_split=0.2", "--num_workers=0", "--save_freq=300"],
+        overrides=["--policy.conv_channels=16", "--dataset.eval_split=0.2", "--num_workers=0", "--save_freq=200"],
         quiet=True,
     )
     _, runner = load_checkpoint(run)
