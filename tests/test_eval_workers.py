@@ -3,8 +3,8 @@ for bit, and the floors the workers replay reach the (shared) floor cache."""
 
 import json
 import os
-from pathlib import Path
 
+import numpy as np
 import pytest
 
 from rtcn.cli.main import main as rtcn_main
@@ -14,51 +14,45 @@ from rtcn.pretrained import DEFAULT_POLICY
 from rtcn.workers import AUTO_WORKERS, worker_count
 
 # Three source episodes over two workers: one worker takes two, so they arrive out of episode order.
-EPISODES = ["0", "1", "2"]  # the tiny dataset's Panda, Sawyer and IIWA episodes
+EPISODES = [0, 1, 2]  # the tiny dataset's Panda, Sawyer and IIWA episodes
 TARGETS = ["Sawyer"]  # one target: the split is over source episodes, and every pair is rendered (one per arm)
-
-
-def _eval(root: Path, out: Path, workers: int) -> dict:
-    """metrics.json of `rtcn eval` of the shipped policy (its own checkpoint as the supervised baseline too, so
-    every baseline runs in the workers) on EPISODES x TARGETS."""
-    argv = ["eval", "--policy", str(DEFAULT_POLICY), "--baseline-policy", str(DEFAULT_POLICY), "--root", str(root)]
-    argv += ["--out", str(out), "--episodes", *EPISODES, "--targets", *TARGETS, "--workers", str(workers)]
-    assert rtcn_main(argv) == 0
-    return json.loads((out / METRICS_FILE).read_text())
 
 
 def test_two_workers_write_the_numbers_of_one_and_hand_their_floors_to_the_cache(tiny_dataset, tmp_path):
     """`--workers 2` writes the numbers of `--workers 1`, bit for bit; and each worker starts from the cache's
-    floors and returns those it replayed: a second run on the same cache replays none, as `rtcn compare`'s runs
-    after the first do in one process."""
+    floors and returns those it replayed: given a cache holding some of the floors (as `rtcn compare`'s runs
+    after the first do), the workers replay only the others, and the cache ends holding all of them."""
     _, root = tiny_dataset
-    one = _eval(root, tmp_path / "w1", 1)
+    # The shipped policy, with its own checkpoint as the supervised baseline too, so every baseline runs in the
+    # workers.
     cfg = CrossRobotEvalConfig(
         policy=str(DEFAULT_POLICY),
         baseline_policy=str(DEFAULT_POLICY),
         root=root,
-        out=tmp_path / "w2",
-        episodes=[int(e) for e in EPISODES],
+        out=tmp_path / "w1",
+        episodes=EPISODES,
         targets=TARGETS,
-        workers=2,
+        workers=1,
     )
-    floors = FloorCache()
-    first = run_eval(cfg, floors)  # what `rtcn eval` runs, with a cache this test keeps
+    pairs = len(EPISODES) * len(TARGETS)
+    every = FloorCache()
+    run_eval(cfg, every)  # what `rtcn eval --workers 1` runs: every floor, some of them for the workers' run
+    assert every.replays == len(every) == 2 * pairs  # each pair a floor at the arm's lead and at lead 0
+    one = json.loads((cfg.out / METRICS_FILE).read_text())
+    some = dict(list(every.known().items())[:pairs])
+    floors = FloorCache.holding(some)
+    cfg.out, cfg.workers = tmp_path / "w2", 2
+    run_eval(cfg, floors)  # what `rtcn eval --workers 2` runs, with a cache this test keeps
     two = json.loads((cfg.out / METRICS_FILE).read_text())
     assert (one["config"]["workers"], two["config"]["workers"]) == (1, 2)
     del one["config"], two["config"]  # the flags as given: the worker count, and the out folder
-    assert len(two["pairs"]) == len(EPISODES) * len(TARGETS)
-    assert [p["episode"] for p in two["pairs"]] == [int(e) for e in EPISODES for _ in TARGETS]
+    assert len(two["pairs"]) == pairs
+    assert [p["episode"] for p in two["pairs"]] == [e for e in EPISODES for _ in TARGETS]
     # Exact equality of every number (floats compared bit for bit), not approximate.
     assert json.dumps(two, sort_keys=True) == json.dumps(one, sort_keys=True)
-
-    pairs = len(EPISODES) * len(TARGETS)
-    assert floors.replays == len(floors) == 2 * pairs  # each pair a floor at the arm's lead and at lead 0
-    # Again in two workers (one episode each), on floors the first run replayed: none is replayed.
-    cfg.out, cfg.baseline_policy, cfg.episodes, cfg.targets = tmp_path / "again", None, [0, 1], ["Sawyer"]
-    again = run_eval(cfg, floors)
-    assert floors.replays == 2 * pairs
-    assert again.aggregate.by_pair["Panda->Sawyer"].floor_cm == first.aggregate.by_pair["Panda->Sawyer"].floor_cm
+    assert floors.replays == 2 * pairs - len(some) and len(floors) == 2 * pairs
+    for name, achieved in every.known().items():
+        assert np.array_equal(floors.known()[name], achieved), name
 
 
 def test_unset_workers_is_one_per_core_up_to_the_cap_and_never_more_than_the_episodes():
