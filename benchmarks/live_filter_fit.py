@@ -41,14 +41,12 @@ def best_linear_causal(predicted: list[np.ndarray], targets: list[np.ndarray], t
         padded = np.concatenate([np.repeat(path[:1], taps - 1, axis=0), path])
         return np.stack([padded[t : t + taps][::-1] for t in range(len(path))])
 
-    # Relative to the newest prediction, so the weights (on the older ones) sum to one with it.
-    rows = [(w[:, 1:] - w[:, :1]).transpose(0, 2, 1).reshape(-1, taps - 1) for w in map(windows, predicted)]
+    # Relative to the newest prediction, so the weights (on the older ones) sum to one with it: (T, taps - 1, D).
+    older = [w[:, 1:] - w[:, :1] for w in map(windows, predicted)]
+    rows = [o.transpose(0, 2, 1).reshape(-1, taps - 1) for o in older]
     goals = [(t - p).reshape(-1) for p, t in zip(predicted, targets, strict=True)]
     weights, *_ = np.linalg.lstsq(np.concatenate(rows), np.concatenate(goals), rcond=None)
-    return [
-        p + ((w[:, 1:] - w[:, :1]) * weights[None, :, None]).sum(axis=1)
-        for p, w in zip(predicted, map(windows, predicted), strict=True)
-    ]
+    return [p + (o * weights[None, :, None]).sum(axis=1) for p, o in zip(predicted, older, strict=True)]
 
 
 def main() -> None:
