@@ -1,6 +1,6 @@
 """Fit each arm's controller lag (the lead that compensates it) on random paths, and the tracking error it leaves.
 
-    python benchmarks/controller_lag.py [--paths 5] [--frames 400] [--fps 20] [--robots ARM ...]
+    python benchmarks/controller_lag.py [--paths 5] [--frames 400] [--fps 20] [--robots ARM ...] [--arm-spec FILE ...]
 
 For every arm in rtcn.robots.ROBOTS (or those of --robots, written as a section of their own), unrendered: replay `--paths` random min-jerk paths through the workspace
 box (rtcn's collector motion, seeds 0..P-1) uncompensated, and fit the effective delay tau, the fractional
@@ -11,13 +11,15 @@ rtcn/sim/lead.py's CONTROLLER_LEAD_FRAMES by hand (the script prints the dict); 
 """
 
 import argparse
+from pathlib import Path
 
 import numpy as np
 from results import arms_title, markdown_table, write_section
 from scipy.optimize import minimize_scalar
 
+from rtcn.arm_spec import load_arm_spec
 from rtcn.metrics import error_stats_cm
-from rtcn.robots import FIXED_ROBOTS, WORKSPACE, check_robots
+from rtcn.robots import FIXED_ROBOTS, WORKSPACE, check_robots, register_arm
 from rtcn.sim.lead import lead_path
 from rtcn.sim.replay import replay_trajectory
 from rtcn.sim.trajectory import random_path
@@ -65,7 +67,12 @@ def main() -> None:
     parser.add_argument("--frames", type=int, default=400)
     parser.add_argument("--fps", type=int, default=20)
     parser.add_argument("--robots", nargs="+", default=list(FIXED_ROBOTS), help="arms to measure (default: all)")
+    parser.add_argument(
+        "--arm-spec", type=Path, nargs="+", default=[], help="arms of these specs too (printed, not written to RESULTS)"
+    )
     args = parser.parse_args()
+    for spec in args.arm_spec:
+        register_arm(load_arm_spec(spec))
     robots = check_robots(args.robots)
     fitting = paths(args.paths, args.frames, args.fps, seed=0)
     tests = paths(args.paths, args.frames, args.fps, seed=EVAL_SEED)
@@ -97,14 +104,16 @@ def main() -> None:
         f"other paths (seeds {EVAL_SEED}-{EVAL_SEED + args.paths - 1}), frames pooled. The leads are "
         "`rtcn.sim.lead.CONTROLLER_LEAD_FRAMES`.\n\n" + markdown_table(header, rows)
     )
+    print(body)
+    print(f"CONTROLLER_LEAD_FRAMES = {leads!r}")
+    if args.arm_spec:  # a user's own arm: its lead goes into its spec (lead_frames), not into rtcn's docs
+        return
     arms = "" if robots == list(FIXED_ROBOTS) else f" --robots {' '.join(robots)}"
     write_section(
         arms_title("Controller lag", robots),
         body,
         command=f"python benchmarks/controller_lag.py --paths {args.paths} --frames {args.frames} --fps {args.fps}{arms}",
     )
-    print(body)
-    print(f"CONTROLLER_LEAD_FRAMES = {leads!r}")
 
 
 if __name__ == "__main__":

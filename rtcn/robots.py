@@ -1,21 +1,27 @@
 """The single-arm manipulators rtcn works with (robosuite's six, then robosuite-models' Arx5 and VX300S), where each
 stands at the table, and the world-frame workspace box they all reach."""
 
+import json
+import os
 from dataclasses import dataclass
 
 import numpy as np
 
+from rtcn.arm_spec import ARM_SPECS_ENV, ArmSpec
 from rtcn.errors import RtcnError, check_choice
 
 # Appended, never reordered: a robot's position is its `observation.robot_index` in every dataset written.
-# "Generated": a new arm every episode, from random kinematic parameters (rtcn.sim.generated_arm).
-ROBOTS: tuple[str, ...] = ("Panda", "Sawyer", "IIWA", "Jaco", "Kinova3", "UR5e", "Arx5", "VX300S", "Generated")
+# "Generated": a new arm every episode, from random kinematic parameters (rtcn.sim.generated_arm). After these
+# come the arms registered from specs (`register_arm`), in the order registered: a list, so that every module's
+# import of it sees them.
+BUILTIN_ROBOTS: tuple[str, ...] = ("Panda", "Sawyer", "IIWA", "Jaco", "Kinova3", "UR5e", "Arx5", "VX300S", "Generated")
+ROBOTS: list[str] = list(BUILTIN_ROBOTS)
 GENERATED = "Generated"
-# The arms with one model of their own: those that can replay a path (robot B), and those measured arm by arm.
-FIXED_ROBOTS: tuple[str, ...] = tuple(robot for robot in ROBOTS if robot != GENERATED)
+# The arms rtcn ships with one model of their own: those measured arm by arm (an arm from a spec replays too).
+FIXED_ROBOTS: tuple[str, ...] = tuple(robot for robot in BUILTIN_ROBOTS if robot != GENERATED)
 # robosuite's own six arms: what collect, eval, compare and the demo use unless told otherwise (the shipped
 # policy and the recipes were made on them). The others come from the robosuite-models package.
-DEFAULT_ROBOTS: tuple[str, ...] = ROBOTS[:6]
+DEFAULT_ROBOTS: tuple[str, ...] = BUILTIN_ROBOTS[:6]
 
 # Arm joints of each robot. `observation.state` keeps one shape for every arm (7 joint slots + gripper): an arm
 # with fewer joints (UR5e, Arx5, VX300S: 6) fills the slots it has and leaves the rest at 0. The dataset's
@@ -71,6 +77,36 @@ GRIP_SITE_POS: dict[str, tuple[float, float, float]] = {"UMIGripper": (0.0, 0.0,
 # damping 20 and 18.5 N m s at shoulder and elbow) suit robosuite-models' joint position servos; under rtcn's OSC
 # they left it centimetres behind its path, at worst more than ten; with these it tracks as the six do.
 JOINT_DYNAMICS: dict[str, dict[str, float]] = {"VX300S": {"damping": 0.1, "armature": 0.01}}
+# The arms registered from specs (rtcn.arm_spec), by name: rtcn.sim.spec_arm builds them.
+SPEC_ARMS: dict[str, ArmSpec] = {}
+
+
+def register_arm(spec: ArmSpec) -> str:
+    """Make the arm of `spec` one of ROBOTS, with its joints, gripper, placement and home in the tables above,
+    and export it to ARM_SPECS_ENV for the processes this one starts. Registering the same spec again is a
+    no-op; another spec under a taken name is one RtcnError."""
+    if spec.name in SPEC_ARMS:
+        if SPEC_ARMS[spec.name] != spec:
+            raise RtcnError(f"arm {spec.name!r} is registered already with another spec: {SPEC_ARMS[spec.name]}")
+        return spec.name
+    if spec.name in ROBOTS:
+        raise RtcnError(f"arm spec {spec.name!r} names an arm rtcn has; choose another name than {', '.join(ROBOTS)}")
+    check_choice(f"gripper of arm spec {spec.name!r}", spec.gripper, ALL_GRIPPERS)
+    SPEC_ARMS[spec.name] = spec
+    ROBOTS.append(spec.name)
+    ARM_JOINTS[spec.name] = spec.joints
+    OWN_GRIPPERS[spec.name] = spec.gripper
+    if any(spec.base_offset):
+        BASE_OFFSETS[spec.name] = spec.base_offset
+    if spec.home_qpos is not None:
+        HOME_QPOS[spec.name] = spec.home_qpos
+    os.environ[ARM_SPECS_ENV] = json.dumps([s.to_record() for s in SPEC_ARMS.values()])
+    return spec.name
+
+
+def register_recorded_arms(records: list) -> list[str]:
+    """Register the arm specs a collection recorded (meta/rtcn_collection.json's `arm_specs`)."""
+    return [register_arm(ArmSpec.from_record(r, "the collection's recorded arm spec")) for r in records]
 
 
 def robot_index(name: str) -> int:
@@ -121,3 +157,7 @@ class Workspace:
 # Measured with benchmarks/workspace_reach.py (docs/RESULTS.md): all six arms reach every corner of this
 # box with the gripper held down to within the static tracking error.
 WORKSPACE = Workspace(low=(-0.20, -0.18, 0.90), high=(0.05, 0.20, 1.20))
+
+
+# The arms the process that started this one registered (ARM_SPECS_ENV): an eval's or a collection's workers.
+register_recorded_arms(json.loads(os.environ.get(ARM_SPECS_ENV, "[]")))

@@ -26,7 +26,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         p,
         CollectConfig,
         {
-            "robots": f"arms to record, of {', '.join(ROBOTS)} (Arx5 and VX300S: robosuite-models' arms)",
+            "robots": f"arms to record, of {', '.join(ROBOTS)} (Arx5 and VX300S: robosuite-models' arms), or "
+            "the name of an --arm-spec",
             "episodes": "episodes per robot",
             "frames": "frames (control steps) per episode",
             "root": "new, empty folder for the dataset",
@@ -67,6 +68,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         randomize_parts={"metavar": "PART"},
     )
     p.add_argument(
+        "--arm-spec",
+        type=Path,
+        nargs="+",
+        default=[],
+        metavar="FILE",
+        help="an arm rtcn does not list, as a JSON spec (docs/collection.md, 'Bring your own arm'): name it in "
+        "--robots too; the spec is recorded with the dataset, so later commands need no --arm-spec",
+    )
+    p.add_argument(
         "--resume",
         action="store_true",
         help="continue the interrupted collection at --root (same arguments; --workers may differ)",
@@ -87,7 +97,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def handle_collect(args: argparse.Namespace) -> None:
-    config = config_from_args(CollectConfig, args)
+    from rtcn.arm_spec import load_arm_spec
+
+    config = config_from_args(CollectConfig, args, arm_specs=[load_arm_spec(f).to_record() for f in args.arm_spec])
     config.validate(args.resume)  # a bad flag is one line before the simulator and LeRobot load
     from rtcn.collect.run import collect_dataset
 

@@ -28,8 +28,11 @@ def replay_episode(
     measured controller lag for `pos`, 0 for `action`; 0: off); write a video of all cameras and the errors as
     JSON."""
     check_choice("replay source", source, REPLAY_SOURCES)
-    check_targets([robot])
     from rtcn.data.episodes import load_episode
+    from rtcn.data.locate import locate_dataset
+
+    repo_id, root = locate_dataset(root, repo_id)  # registers the arms of its recorded specs, for --robot
+    check_targets([robot])
     from rtcn.sim.replay import replay_trajectory
     from rtcn.video import tile_views, write_mp4
 
@@ -76,7 +79,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     add_dataset_flags(p)
     p.add_argument("--episode", type=int, required=True, help="episode index in the dataset")
-    p.add_argument("--robot", required=True, help=f"arm that replays: {', '.join(FIXED_ROBOTS)}")
+    p.add_argument(
+        "--robot",
+        required=True,
+        help=f"arm that replays: {', '.join(FIXED_ROBOTS)}, or an arm of the dataset's --arm-spec",
+    )
     p.add_argument("--out", type=Path, default=Path("outputs/replay"), help="folder for the video and JSON")
     p.add_argument(
         "--source",

@@ -12,7 +12,7 @@ from rtcn.collect.plan import plan_jobs
 from rtcn.collect.pool import record_jobs
 from rtcn.collect.recorder import MAX_DRAWS
 from rtcn.collect.resume import check_finished, check_plan, finished_parts, lock
-from rtcn.configs.collect import PARTS_DIR, PLAN_FILE, CollectConfig
+from rtcn.configs.collect import MIN_IMAGE_SIZE, PARTS_DIR, PLAN_FILE, CollectConfig
 from rtcn.data.locate import is_dataset
 from rtcn.data.merge import aggregate_into, redraw_summary, tracking_summary
 from rtcn.output_dir import sync_dir
@@ -35,6 +35,7 @@ def collect_dataset(
     created under `config.root` (benchmarks/collect_speed.py times this as the floor of a collection).
     """
     config.validate(resume)
+    check_spec_arms(config)
     # Unset workers: one per core (the eval's rule); the count that runs is the one meta/rtcn_collection.json records.
     config = replace(config, workers=worker_count(config.workers, len(plan_jobs(config))))
     root = Path(config.root)
@@ -64,6 +65,15 @@ def collect_dataset(
         sync_dir(parts)
     shutil.rmtree(parts)
     return root
+
+
+def check_spec_arms(config: CollectConfig) -> None:
+    """Build each arm of the collection's specs once, unrendered, before any worker starts: a spec robosuite
+    cannot build, or whose joints disagree with its model, is one RtcnError here rather than a failed episode."""
+    from rtcn.sim.env import ArmSim
+
+    for spec in config.arm_specs:
+        ArmSim(spec["name"], [], MIN_IMAGE_SIZE, render=False).close()
 
 
 def _collection_meta(config: CollectConfig, episode_tracking: list[dict[str, Any]]) -> dict[str, Any]:

@@ -8,7 +8,7 @@ from typing import Any
 
 from rtcn.data.layout import UNFINISHED_PATH, is_dataset
 from rtcn.errors import RtcnError, check_choice, check_positive
-from rtcn.robots import DEFAULT_ROBOTS, ROBOTS
+from rtcn.robots import DEFAULT_ROBOTS, ROBOTS, register_recorded_arms
 from rtcn.sim.cameras import CAMERAS, MAX_RIG_CAMERAS, RIG_CAMERAS
 from rtcn.sim.settings import (
     DEFAULT_KP,
@@ -69,13 +69,21 @@ class CollectConfig:
     motion: MotionConfig = field(default_factory=MotionConfig)
     shard: int = 0  # this collection is part `shard` of `num_shards` disjoint parts of the plan
     num_shards: int = 1
+    # Arms rtcn does not list, each a spec's record (rtcn.arm_spec.ArmSpec.to_record; `--arm-spec FILE`): recorded
+    # with the collection, so every later command knows them; their names go in `robots` like any arm's.
+    arm_specs: list[dict[str, Any]] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         if self.camera_rig == "random" and self.cameras == DEFAULT_CAMERAS:  # a random rig names its own cameras
             self.cameras = list(RIG_CAMERAS[: self.cameras_per_episode])
 
     def validate(self, resume: bool = False, check_root: bool = True) -> None:
-        """Raise one RtcnError naming the first bad setting; `check_root` False leaves the root unchecked."""
+        """Raise one RtcnError naming the first bad setting; `check_root` False leaves the root unchecked. The
+        arms of `arm_specs` are registered (rtcn.robots.register_arm) before `robots` is checked."""
+        spec_arms = register_recorded_arms(self.arm_specs)
+        for name in spec_arms:
+            if name not in self.robots:
+                raise RtcnError(f"arm spec {name!r} is given but not collected; add {name} to --robots")
         for robot in self.robots:
             check_choice("robot", robot, ROBOTS)
         if not self.robots:

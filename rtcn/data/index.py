@@ -14,6 +14,7 @@ from typing import Any
 from lerobot.datasets import LeRobotDatasetMetadata
 
 from rtcn.data.features import EEF_POS, IMAGE_KEY_PREFIX, STATE, camera_from_key, camera_label_keys, image_key
+from rtcn.data.layout import register_collection_arms
 from rtcn.data.locate import locate_dataset
 from rtcn.errors import RtcnError
 from rtcn.robots import robot_from_task
@@ -63,7 +64,9 @@ def check_episode(index: int, total: int) -> int:
 
 
 def episode_robots(meta: LeRobotDatasetMetadata) -> tuple[str, ...]:
-    """The robot of each episode, by episode index, from the first task of each."""
+    """The robot of each episode, by episode index, from the first task of each (an arm from a spec is
+    registered from the dataset's collection record first)."""
+    register_collection_arms(Path(meta.root))
     return tuple(robot_from_task(tasks[0]) for tasks in meta.episodes["tasks"])
 
 

@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from rtcn.errors import RtcnError
+from rtcn.robots import register_recorded_arms
 
 # LeRobot's lerobot.datasets.utils.INFO_PATH (tests/test_light_start.py checks they agree), not imported: that
 # module loads torch and all of LeRobot's dataset code, which `rtcn collect`'s argument checks do not need.
@@ -38,6 +39,16 @@ def read_collection(root: Path) -> dict[str, Any] | None:
     if not isinstance(record, dict):
         raise RtcnError(f"{path} is not a collection record (a JSON object); collect the dataset again")
     return record
+
+
+def register_collection_arms(root: Path) -> list[str]:
+    """Register the arms of the specs the collection at `root` recorded (`rtcn collect --arm-spec`), so that its
+    episodes' robots are known without the spec files; the names registered (none for a dataset without)."""
+    record = read_collection(root) or {}
+    specs = record.get("arm_specs", [])
+    if not isinstance(specs, list):
+        raise RtcnError(f"{Path(root) / COLLECTION_PATH}: 'arm_specs' must be a list of arm specs, got {specs!r}")
+    return register_recorded_arms(specs)
 
 
 def collection_embodiment(record: dict[str, Any]) -> str:

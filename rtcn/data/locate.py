@@ -14,7 +14,14 @@ from lerobot.datasets.utils import INFO_PATH
 from lerobot.utils.constants import HF_LEROBOT_HUB_CACHE
 
 from rtcn import quiet_libav
-from rtcn.data.layout import COLLECTION_PATH, UNFINISHED_PATH, is_dataset, is_unfinished_collection, read_collection
+from rtcn.data.layout import (
+    COLLECTION_PATH,
+    UNFINISHED_PATH,
+    is_dataset,
+    is_unfinished_collection,
+    read_collection,
+    register_collection_arms,
+)
 from rtcn.data.validate import check_readable
 from rtcn.errors import RtcnError
 from rtcn.hub_access import check_repo_id, hub_error, is_offline
@@ -78,7 +85,8 @@ def download_dataset(repo_id: str) -> Path:
 
 
 def locate_dataset(root: Path | None, repo_id: str | None = None, readable: bool = True) -> tuple[str, Path]:
-    """(repo id, local root) of the dataset named by a command's `--root` and/or `--repo-id`.
+    """(repo id, local root) of the dataset named by a command's `--root` and/or `--repo-id`, the arms of its
+    recorded arm specs registered (rtcn.arm_spec).
 
     A root wins: it is read in place, and the repo id (default: the one the collection recorded, else
     `local/<folder name>`) is only a label. A repo id alone downloads the dataset (or uses LeRobot's cache).
@@ -89,6 +97,7 @@ def locate_dataset(root: Path | None, repo_id: str | None = None, readable: bool
         root = require_dataset(root)
         if readable:
             check_readable(root)
+        register_collection_arms(root)
         recorded = (read_collection(root) or {}).get("repo_id")
         return repo_id or recorded or f"local/{root.name}", root
     if repo_id is None:
@@ -103,6 +112,7 @@ def locate_dataset(root: Path | None, repo_id: str | None = None, readable: bool
         raise failure from err
     if readable:
         check_readable(require_dataset(downloaded, flag=f"the download of {repo_id}"))
+    register_collection_arms(downloaded)
     return repo_id, downloaded
 
 

@@ -38,6 +38,7 @@ from rtcn.robots import (  # noqa: E402
     JOINT_DYNAMICS,
     OWN_GRIPPERS,
     ROBOTS,
+    SPEC_ARMS,
 )
 from rtcn.sim.arm_design import ArmDesign  # noqa: E402
 from rtcn.sim.cameras import CAMERAS, RIG_CAMERAS, CameraSpec, camera_pose, spec_pose  # noqa: E402
@@ -45,6 +46,7 @@ from rtcn.sim.embodiment import scale_links  # noqa: E402
 from rtcn.sim.generated_arm import building, solve_home  # noqa: E402
 from rtcn.sim.meshes import simplify_visual_meshes  # noqa: E402
 from rtcn.sim.settings import DEFAULT_KP, MESH_DETAILS, ROBOT_APPEARANCES  # noqa: E402
+from rtcn.sim.spec_arm import ensure_model  # noqa: E402
 
 # Images upright (OpenCV convention) instead of OpenGL's bottom-up rows.
 robosuite.macros.IMAGE_CONVENTION = "opencv"
@@ -161,6 +163,26 @@ def exclude_base_contacts(robot_model) -> None:
         robot_model.contact.append(robot_model.contact.makeelement("exclude", {"body1": static, "body2": moving}))
 
 
+@contextmanager
+def _spec_errors(robot: str) -> Iterator[None]:
+    """An arm from a spec that robosuite cannot build is one RtcnError naming its spec, not robosuite's
+    traceback (an MJCF file not in robosuite's robot-model form, a joint count robosuite disagrees with)."""
+    if robot not in SPEC_ARMS:
+        yield
+        return
+    try:
+        yield
+    except RtcnError:
+        raise
+    except Exception as err:  # robosuite raises AssertionError, KeyError, ValueError... for a malformed model
+        spec = SPEC_ARMS[robot]
+        source = f"robot {spec.robot}" if spec.robot else f"MJCF {spec.mjcf}"
+        raise RtcnError(
+            f"arm spec {robot!r} ({source}) does not build in robosuite: {type(err).__name__}: {err}; an MJCF "
+            "arm needs robosuite's robot-model form (a base body, a motor per arm joint, a right_hand body)"
+        ) from err
+
+
 @dataclass
 class Frame:
     """What one control step yields: the rendered views and the arm's achieved state."""
@@ -231,7 +253,9 @@ class ArmSim:
             config["body_parts"]["right"] if "right" in config["body_parts"] else config["body_parts"]["arms"]["right"]
         )
         arm.update(input_type="absolute", input_ref_frame="world", kp=kp, kp_limits=[0, max(1000, kp)])
-        with building(arm_design) if arm_design is not None else nullcontext():
+        if robot in SPEC_ARMS:
+            ensure_model(SPEC_ARMS[robot])
+        with building(arm_design) if arm_design is not None else nullcontext(), _spec_errors(robot):
             self.env = RtcnTable(
                 robots=robot,
                 gripper_types=self.gripper,
@@ -255,14 +279,17 @@ class ArmSim:
             self._arm.init_qpos = np.array(HOME_QPOS[robot])  # the arm's model's own home does not hold it down
         self._eef_site = self.env.sim.model.site_name2id(self._arm.gripper["right"].important_sites["grip_site"])
         self._arm_qpos_idx = np.asarray(self._arm._ref_joint_pos_indexes)
-        if arm_design is not None:  # its home: solved on the model as built, gripper included
+        if arm_design is not None or (robot in SPEC_ARMS and SPEC_ARMS[robot].home_qpos is None):
+            # its home: solved on the model as built, gripper included (a spec may give its own instead)
             sim = self.env.sim
             dofs = np.asarray(self._arm._ref_joint_vel_indexes)
             self._arm.init_qpos = solve_home(sim.model._model, sim.data._data, self._arm_qpos_idx, dofs, self._eef_site)
-        self._obs = self.env.reset()
+        with _spec_errors(robot):  # a spec's home of another length than its model's joints fails here
+            self._obs = self.env.reset()
         joints = arm_design.joints if arm_design is not None else ARM_JOINTS[robot]
         if len(self._arm_qpos_idx) != joints:
-            raise RtcnError(f"{robot} has {len(self._arm_qpos_idx)} arm joints; its model says {joints}")
+            said = "its spec says" if robot in SPEC_ARMS else "its model says"
+            raise RtcnError(f"{robot} has {len(self._arm_qpos_idx)} arm joints; {said} {joints}")
         grip_joints = self._arm.gripper["right"].joints
         model = self.env.sim.model
         ids = [model.joint_name2id(j) for j in grip_joints]

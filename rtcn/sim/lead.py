@@ -10,7 +10,7 @@ far are known, so a causal filter's velocity leads the command (rtcn.sim.live_fi
 import numpy as np
 
 from rtcn.errors import RtcnError, check_choice
-from rtcn.robots import ROBOTS
+from rtcn.robots import ROBOTS, SPEC_ARMS
 
 # Each arm's effective delay in frames at LEAD_FPS: its achieved end-effector path is, best fit, its commanded
 # path delayed by this much (absolute world-frame OSC_POSE at kp 1500). Measured by
@@ -32,12 +32,15 @@ LEAD_FPS = 20  # the control rate the leads were measured at
 
 def controller_lead(robot: str, fps: int) -> float:
     """The measured lead of `robot` in frames at `fps`; an RtcnError for an unknown robot, or an arm or a rate
-    not measured (an arm added to ROBOTS has no lead until the benchmark is rerun)."""
+    not measured (an arm added to ROBOTS has no lead until the benchmark is rerun; an arm spec's is its
+    `lead_frames`)."""
     check_choice("robot", robot, ROBOTS)
-    if robot not in CONTROLLER_LEAD_FRAMES:
+    measured = CONTROLLER_LEAD_FRAMES.get(robot, SPEC_ARMS[robot].lead_frames if robot in SPEC_ARMS else None)
+    if measured is None:
         raise RtcnError(
             f"no controller lead measured for robot {robot!r}; measured: {', '.join(CONTROLLER_LEAD_FRAMES)} "
-            "(run benchmarks/controller_lag.py, or pass --lead 0 to replay without compensation)"
+            "(run benchmarks/controller_lag.py, an arm spec's with --arm-spec, and give it as the spec's "
+            "lead_frames; or pass --lead 0 to replay without compensation)"
         )
     if fps != LEAD_FPS:
         # The lag depends on how long each command is held (1 / fps): a lead measured at one rate is not
@@ -46,7 +49,7 @@ def controller_lead(robot: str, fps: int) -> float:
             f"controller leads were measured at {LEAD_FPS} fps, not {fps} fps; pass --lead FRAMES explicitly "
             "(0: no compensation)"
         )
-    return CONTROLLER_LEAD_FRAMES[robot]
+    return measured
 
 
 def resolve_lead(robot: str, fps: int, lead: float | None) -> float:
