@@ -29,6 +29,9 @@ FOLDS=${FOLDS:-"UR5e Kinova3 Jaco Panda"}
 ROBOTS=${ROBOTS:-"Panda Sawyer IIWA Jaco Kinova3 UR5e"}  # collected into DATA
 TRAIN_ROBOTS=${TRAIN_ROBOTS:-$ROBOTS}  # a fold trains on these, less its left-out arm
 TRAIN_FLAGS=${TRAIN_FLAGS:-}    # extra lerobot-train flags for every fold, e.g. "--policy.reader=keypoint"
+# The arms that replay the left-out arm's predicted paths (unset: rtcn eval's default, the six); the prediction
+# columns do not depend on them, the imitation columns do. One arm cuts the unseen eval's replays by six.
+TARGETS=${TARGETS:-}
 EMBODIMENT=${EMBODIMENT:-own}   # own: the folds train on DATA; scaled, random, mix: on TRAIN_DATA, TRAIN_ROBOTS so built
 EVAL_SPLIT=0.1                  # rtcn train's split: the last ceil(EPISODES / 10) episodes of each arm are held out
 # The left-out arm's episodes watched: the last ceil(EPISODES x UNSEEN_SPLIT) (no fold trains on that arm at all;
@@ -68,7 +71,7 @@ for ARM in $FOLDS; do
   SEEN=$("$RTCN" episodes --root "$TRAIN_DATA" --robots $OTHERS $GENERATED --held-out "$EVAL_SPLIT")
   [ -f "$OUT/eval/no_$ARM/unseen/metrics.json" ] || stage "eval no_$ARM, $ARM watched" \
     "$RTCN" eval --policy "$RUN" --root "$DATA" --out "$OUT/eval/no_$ARM/unseen" --holdout-robot "$ARM" \
-    --workers "$WORKERS" --episodes ${UNSEEN//,/ }
+    --workers "$WORKERS" --episodes ${UNSEEN//,/ } ${TARGETS:+--targets $TARGETS}
   [ -f "$OUT/eval/no_$ARM/seen/metrics.json" ] || stage "eval no_$ARM, seen arms watched" \
     "$RTCN" eval --policy "$RUN" --root "$TRAIN_DATA" --out "$OUT/eval/no_$ARM/seen" --targets "$ARM" \
     --workers "$WORKERS" --episodes ${SEEN//,/ }
@@ -86,6 +89,7 @@ cat "$TIMES"
 if [ -n "$RESULTS_TITLE" ]; then
   SETTINGS="EPISODES=$EPISODES FRAMES=$FRAMES IMAGE_SIZE=$IMAGE_SIZE WORKERS=$WORKERS STEPS=$STEPS FOLDS=\"$FOLDS\" OUT=$OUT"
   [ -z "$TRAIN_FLAGS" ] || SETTINGS="$SETTINGS TRAIN_FLAGS=\"$TRAIN_FLAGS\""
+  [ -z "$TARGETS" ] || SETTINGS="$SETTINGS TARGETS=\"$TARGETS\""
   [ "$ROBOTS" = "Panda Sawyer IIWA Jaco Kinova3 UR5e" ] || SETTINGS="$SETTINGS ROBOTS=\"$ROBOTS\""
   [ "$TRAIN_ROBOTS" = "$ROBOTS" ] || SETTINGS="$SETTINGS TRAIN_ROBOTS=\"$TRAIN_ROBOTS\""
   [ "$DATA" = "$OUT/dataset" ] || SETTINGS="$SETTINGS DATA=$DATA"

@@ -21,11 +21,14 @@ os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
 if os.environ.get("PYTEST_XDIST_WORKER"):
     os.environ["OMP_NUM_THREADS"] = os.environ["MKL_NUM_THREADS"] = "1"
 
+import fcntl  # noqa: E402
 import json  # noqa: E402
 import shutil  # noqa: E402
 import subprocess  # noqa: E402
 import sys  # noqa: E402
+from collections.abc import Callable  # noqa: E402
 from dataclasses import dataclass, field  # noqa: E402
+from functools import partial  # noqa: E402
 from pathlib import Path  # noqa: E402
 from typing import Any  # noqa: E402
 
@@ -45,6 +48,22 @@ TINY_REPO_ID = "local/rtcn_tiny"
 TINY_FRAMES = 20
 
 
+def built_once(tmp_path_factory: pytest.TempPathFactory, name: str, build: Callable[[Path], Any]) -> Path:
+    """`build(path)` run once per pytest run, for every pytest-xdist worker: the first worker to ask builds
+    under the run's shared temporary folder while holding a lock, the others wait on it and read what it built
+    (before, each worker collected and trained the session's data itself). A build that failed is redone."""
+    base = tmp_path_factory.getbasetemp()
+    base = base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base  # the folder the workers share
+    path, done = base / name, base / f"{name}.done"
+    with open(base / f"{name}.lock", "a") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)  # released when the file closes, or its worker dies
+        if not done.exists():
+            shutil.rmtree(path, ignore_errors=True)
+            build(path)
+            done.touch()
+    return path
+
+
 def collect_tiny(root: Path, repo_id: str = TINY_REPO_ID, **overrides) -> tuple[str, Path]:
     """A few real frames per arm at 64 px, two cameras, in one process (the suite already keeps both cores busy:
     the unset `workers`, one per core, would only add worker start-ups); overrides go to CollectConfig."""
@@ -58,7 +77,7 @@ def collect_tiny(root: Path, repo_id: str = TINY_REPO_ID, **overrides) -> tuple[
 def tiny_dataset(tmp_path_factory) -> tuple[str, Path]:
     """robosuite's six arms (rtcn.robots.DEFAULT_ROBOTS, the collector's default) x 1 episode x 20 frames, 64 px,
     cameras front + side, randomized every frame."""
-    return collect_tiny(tmp_path_factory.mktemp("tiny") / "dataset")
+    return TINY_REPO_ID, built_once(tmp_path_factory, "tiny_dataset", collect_tiny)
 
 
 @pytest.fixture(scope="session")
@@ -66,15 +85,17 @@ def new_arms_dataset(tmp_path_factory) -> tuple[str, Path]:
     """The arms after robosuite's six (robosuite-models' Arx5 and VX300S) x 1 episode x 10 frames, 48 px, cameras
     front + side."""
     robots = list(FIXED_ROBOTS[len(DEFAULT_ROBOTS) :])
-    root = tmp_path_factory.mktemp("new_arms") / "dataset"
-    return collect_tiny(root, "local/rtcn_new_arms", robots=robots, frames=10, image_size=48)
+    repo_id = "local/rtcn_new_arms"
+    build = partial(collect_tiny, repo_id=repo_id, robots=robots, frames=10, image_size=48)
+    return repo_id, built_once(tmp_path_factory, "new_arms_dataset", build)
 
 
 @pytest.fixture(scope="session")
 def two_episode_dataset(tmp_path_factory) -> tuple[str, Path]:
     """Panda x 2 episodes x 20 frames: enough for lerobot-train's per-task eval split to hold one out, and for
     an env to tell its source episodes apart."""
-    return collect_tiny(tmp_path_factory.mktemp("two") / "dataset", "local/rtcn_two", robots=["Panda"], episodes=2)
+    build = partial(collect_tiny, repo_id="local/rtcn_two", robots=["Panda"], episodes=2)
+    return "local/rtcn_two", built_once(tmp_path_factory, "two_episode_dataset", build)
 
 
 @pytest.fixture(scope="session")
@@ -84,9 +105,9 @@ def tiny_run(tiny_dataset, tmp_path_factory) -> Path:
     from rtcn.runs.train import run_training
 
     repo_id, root = tiny_dataset
-    out = tmp_path_factory.mktemp("tiny_run") / "run"
     overrides = ["--log_freq=1", "--save_freq=1", "--num_workers=0"]
-    return run_training(root, repo_id, out, steps=2, batch_size=4, overrides=overrides, quiet=True)
+    build = partial(run_training, root, repo_id, steps=2, batch_size=4, overrides=overrides, quiet=True)
+    return built_once(tmp_path_factory, "tiny_run", build)
 
 
 def run_lerobot_eval(

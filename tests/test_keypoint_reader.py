@@ -99,16 +99,41 @@ def test_keypoint_reader_trains_in_lerobot_train_and_reads_pixels(tiny_dataset, 
     assert all(np.isfinite(v) and v > 0 for v in score.pixel_median_px.values())
 
 
-def test_keypoint_reader_keeps_the_time_contrastive_term(tiny_dataset, tmp_path):
-    """Single-view triplets load several frames per sample (the (B, K) path): both terms are computed."""
+def test_keypoint_reader_keeps_the_time_contrastive_term_and_trains_its_view_confidence(tiny_dataset, tmp_path):
+    """Single-view triplets load several frames per sample (the (B, K) path): both terms are computed; with
+    `view_confidence` the confidence head trains (its weights leave their start) and the checkpoint reads."""
     repo_id, root = tiny_dataset
     overrides = [*KEYPOINT, "--policy.tcn_weight=0.4", "--policy.tcn_loss=triplet", "--log_freq=1"]
+    overrides += ["--policy.view_confidence=true"]
     out = run_training(root, repo_id, tmp_path / "run", steps=2, batch_size=4, overrides=overrides, quiet=True)
     lines = [line for line in (out / "train.log").read_text().splitlines() if "tcn_loss:" in line]
     assert len(lines) == 2
     for line in lines:
         tcn, pixel = (float(line.split(f"{key}:")[1].split()[0]) for key in ("tcn_loss", "pixel_err_front"))
         assert np.isfinite(tcn) and np.isfinite(pixel) and pixel > 0, line
+    _, runner = load_checkpoint(out)
+    head = runner.policy.heatmap.log_error
+    assert head is not None and head.weight.abs().sum() > 0  # initialised at zero
+    episode = load_episode(root, 1, repo_id)
+    assert np.isfinite(runner.predict_eef(episode.images, camera_labels=episode.camera_labels)).all()
+
+
+def test_view_confidence_weighs_the_views_by_their_expected_error():
+    """The view expected to be further off pulls the triangulated point less; equal expectations weigh as
+    without confidence; the likelihood is lowest where the expected error is the observed one."""
+    from rtcn.policies.tcn.keypoints import ViewReading, confidence_loss, view_weights
+
+    in_view = torch.tensor([[2.0, 2.0]])
+    present = torch.ones(1, 2)
+    plain = view_weights(ViewReading(torch.zeros(1, 2, 2), in_view, None), present)
+    same = view_weights(ViewReading(torch.zeros(1, 2, 2), in_view, torch.tensor([[-3.0, -3.0]])), present)
+    torch.testing.assert_close(same, plain)
+    skewed = view_weights(ViewReading(torch.zeros(1, 2, 2), in_view, torch.tensor([[-4.0, -2.0]])), present)
+    assert skewed[0, 0] > 50 * skewed[0, 1] and torch.isclose(skewed.sum(), plain.sum())
+    absent = view_weights(ViewReading(torch.zeros(1, 2, 2), in_view, torch.tensor([[-4.0, -2.0]])), present * 0)
+    assert torch.equal(absent, torch.zeros(1, 2))
+    errors = torch.linspace(-6, 0, 601)
+    assert abs(errors[confidence_loss(errors, torch.full_like(errors, 0.05)).argmin()].exp() - 0.05) < 1e-3
 
 
 def test_keypoint_reader_on_a_dataset_without_camera_labels_is_one_line_naming_them(tiny_dataset):
@@ -128,8 +153,8 @@ def test_keypoint_reader_on_a_dataset_without_camera_labels_is_one_line_naming_t
         assert camera_label_key(cam, INTRINSICS) in message and camera_label_key(cam, EEF_PIXEL) in message
 
 
-@pytest.mark.parametrize("backbone", ["conv_softargmax", "encdec"])
-def test_the_reader_reads_one_two_or_three_cameras(tmp_path, backbone):
+@pytest.mark.parametrize(("backbone", "confidence"), [("conv_softargmax", False), ("encdec", False), ("encdec", True)])
+def test_the_reader_reads_one_two_or_three_cameras(tmp_path, backbone, confidence):
     """Each camera's pixel comes from its own image alone, so any subset of the cameras reads the same pixels for
     the cameras it has; one camera gives the point on its ray, two or three a triangulated one."""
     from test_tcn_policy import make_policy
@@ -142,7 +167,7 @@ def test_the_reader_reads_one_two_or_three_cameras(tmp_path, backbone):
     plan = ["--robots", "UR5e", "--episodes", "1", "--frames", "4", "--image-size", "32", "--cameras", *cams]
     assert main(["collect", "--root", str(root), "--repo-id", "local/three", *plan, "--workers", "1"]) == 0
     episode = load_episode(root, 0, "local/three")
-    policy = make_policy(cameras=cams, reader="keypoint", backbone=backbone).eval()
+    policy = make_policy(cameras=cams, reader="keypoint", backbone=backbone, view_confidence=confidence).eval()
     batch = {image_key(cam): torch.as_tensor(episode.images[cam]).permute(0, 3, 1, 2) / 255.0 for cam in cams}
     batch |= {key: torch.as_tensor(value) for key, value in episode.camera_labels.items()}
     with torch.no_grad():

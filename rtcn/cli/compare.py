@@ -19,6 +19,7 @@ from pathlib import Path
 from rtcn.cli.eval import WORKERS_HELP
 from rtcn.cli.flags import OUT_HELP, add_command, add_dataset_flags, add_lead_flag
 from rtcn.configs.eval import CrossRobotEvalConfig
+from rtcn.data.layout import register_collection_arms
 from rtcn.errors import RtcnError
 from rtcn.robots import DEFAULT_ROBOTS, check_robots
 
@@ -68,6 +69,8 @@ def handle_compare(args: argparse.Namespace) -> None:
     plans += [(name, ckpt, robot) for robot, name, ckpt in (_fields(s, "ROBOT=NAME=CKPT", "--loo") for s in args.loo)]
     if not plans:
         raise RtcnError("nothing to compare: pass --policy NAME=CKPT and/or --loo ROBOT=NAME=CKPT")
+    if args.root is not None:  # the arms of its recorded specs are robots too (a light read of its record)
+        register_collection_arms(args.root)
     check_robots([*args.targets, *(robot for _, _, robot in plans if robot is not None)])  # before any slow run
     from rtcn.data.index import read_index
     from rtcn.eval.compare import comparison_table

@@ -100,6 +100,10 @@ class TCNConfig(PreTrainedConfig):
     # mean is returned. Shifts are not applied to its images (they would move the labelled pixel).
     reader: str = "regression"
     keypoint_weight: float = 1.0
+    # The keypoint reader's per-view confidence: a head that predicts each view's expected pixel error (trained
+    # by its likelihood, rtcn.policies.tcn.keypoints.confidence_loss), so a view that cannot see the gripper well
+    # weighs less in the triangulation; off: every in-view camera weighs the same.
+    view_confidence: bool = False
 
     # Regression head.
     fusion: str = "concat"  # "concat": one head over every camera's embedding; "mean": per-camera, averaged
@@ -151,6 +155,8 @@ class TCNConfig(PreTrainedConfig):
             )
         if self.keypoint_weight < 0:
             raise RtcnError(f"policy.keypoint_weight must be >= 0, got {self.keypoint_weight}")
+        if self.view_confidence and self.reader != "keypoint":
+            raise RtcnError(f"policy.view_confidence weighs the keypoint reader's views; got reader={self.reader!r}")
         if self.image_size != 0 and self.image_size < 16:
             raise RtcnError(f"policy.image_size must be 0 (as recorded) or >= 16 pixels, got {self.image_size}")
         if not 0 <= self.view_dropout < 1:

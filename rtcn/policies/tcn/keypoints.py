@@ -1,6 +1,9 @@
 """The keypoint reader's parts: a heatmap per camera image at the gripper, and triangulation through the
 recorded cameras (rtcn.geometry's conventions, in torch so the position's error trains the heatmaps)."""
 
+import math
+from typing import NamedTuple
+
 import torch
 import torch.nn.functional as F  # noqa: N812
 from torch import Tensor, nn
@@ -8,29 +11,75 @@ from torch import Tensor, nn
 # Pull of the triangulation toward the prior point (the training mean), relative to a camera's equations (of
 # order 1): negligible with two cameras in view, and with one it picks the point on its ray nearest the prior.
 PRIOR_WEIGHT = 1e-4
+# The confidence head's starting expected pixel error (L1 over u and v, a fraction of the image): 4 px of 64.
+INITIAL_LOG_ERROR = math.log(1 / 16)
+
+
+class ViewReading(NamedTuple):
+    """What the heatmap head reads from one camera image: the gripper's position as fractions of the image's
+    width and height (N, 2), an in-view logit (N,), and, with a confidence head, the log of its expected pixel
+    error (N,; fractions of the image, L1 over u and v) that weights the view in the triangulation (else None)."""
+
+    fractions: Tensor
+    in_view: Tensor
+    log_error: Tensor | None
+
+    def unflatten(self, shape: tuple[int, ...]) -> "ViewReading":
+        """The reading with its first axis (N) split into `shape` (e.g. batch x views)."""
+        return ViewReading(*(None if t is None else t.unflatten(0, shape) for t in self))
 
 
 class HeatmapHead(nn.Module):
-    """(N, C, h, w) conv maps -> the gripper's expected position as fractions of the image's width and height
-    (N, 2), by a soft-argmax over one heatmap (integral regression), and an in-view logit (N,)."""
+    """(N, C, h, w) conv maps -> the gripper's expected position by a soft-argmax over one heatmap (integral
+    regression), an in-view logit and, with `confidence`, the log of the expected pixel error, from the pooled
+    maps and the heatmap's spread (Learnable Triangulation's per-view confidence, Iskakov et al. 2019)."""
 
-    def __init__(self, channels: int) -> None:
+    def __init__(self, channels: int, confidence: bool = False) -> None:
         super().__init__()
         self.score = nn.Sequential(
             nn.ReLU(), nn.Conv2d(channels, channels, 3, padding=1), nn.ReLU(), nn.Conv2d(channels, 1, 1)
         )
         self.log_temperature = nn.Parameter(torch.zeros(1))
         self.in_view = nn.Linear(channels, 1)
+        self.log_error = nn.Linear(channels + 1, 1) if confidence else None
+        if self.log_error is not None:  # every view starts at the same expected error
+            nn.init.zeros_(self.log_error.weight)
+            nn.init.constant_(self.log_error.bias, INITIAL_LOG_ERROR)
 
-    def forward(self, maps: Tensor) -> tuple[Tensor, Tensor]:
+    def forward(self, maps: Tensor) -> ViewReading:
         n, _, h, w = maps.shape
         logits = self.score(maps).flatten(1) / self.log_temperature.exp()  # (N, h*w)
         attention = torch.softmax(logits, dim=-1).view(n, h, w)
         # Cell centres as fractions of the image: cell j of w spans [j / w, (j + 1) / w).
         xs = (torch.arange(w, device=maps.device, dtype=maps.dtype) + 0.5) / w
         ys = (torch.arange(h, device=maps.device, dtype=maps.dtype) + 0.5) / h
-        fractions = torch.stack([(attention.sum(1) * xs).sum(-1), (attention.sum(2) * ys).sum(-1)], dim=-1)
-        return fractions, self.in_view(F.adaptive_max_pool2d(F.relu(maps), 1).flatten(1))[:, 0]
+        px, py = attention.sum(1), attention.sum(2)  # (N, w), (N, h) marginals
+        fractions = torch.stack([(px * xs).sum(-1), (py * ys).sum(-1)], dim=-1)
+        pooled = F.adaptive_max_pool2d(F.relu(maps), 1).flatten(1)
+        if self.log_error is None:
+            return ViewReading(fractions, self.in_view(pooled)[:, 0], None)
+        spread = (px * xs**2).sum(-1) - fractions[:, 0] ** 2 + (py * ys**2).sum(-1) - fractions[:, 1] ** 2
+        spread = spread.clamp(min=1e-8).sqrt()  # the heatmap's own standard deviation, fractions of the image
+        log_error = self.log_error(torch.cat([pooled, spread[:, None]], dim=-1))[:, 0]
+        return ViewReading(fractions, self.in_view(pooled)[:, 0], log_error)
+
+
+def view_weights(reading: ViewReading, present: Tensor) -> Tensor:
+    """(..., V) triangulation weights: each present view's in-view probability, times, with a confidence head,
+    its share of the views' inverse squared expected errors (scaled by V, so weights stay of order 1 against
+    PRIOR_WEIGHT); `reading`'s fields shaped (..., V)."""
+    weights = torch.sigmoid(reading.in_view) * present
+    if reading.log_error is None:
+        return weights
+    precision = torch.softmax((-2 * reading.log_error).masked_fill(~present.bool(), float("-inf")), dim=-1)
+    return weights * precision.nan_to_num(0.0) * present.shape[-1]
+
+
+def confidence_loss(log_error: Tensor, pixel_error: Tensor) -> Tensor:
+    """Per-view negative log-likelihood of the observed pixel error under a Laplace of scale exp(`log_error`):
+    minimal where the scale is the expected error. The error is detached: the heatmap is trained by its own
+    pixel loss, the confidence head only learns how far off it is."""
+    return pixel_error.detach() * torch.exp(-log_error) + log_error
 
 
 def triangulate(pixels: Tensor, intrinsics: Tensor, extrinsics: Tensor, weights: Tensor, prior: Tensor) -> Tensor:

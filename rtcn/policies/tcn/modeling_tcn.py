@@ -31,7 +31,7 @@ from rtcn.errors import RtcnError
 from .augment import augment_images
 from .configuration_tcn import TCNConfig
 from .encoders import make_encoder
-from .keypoints import HeatmapHead, triangulate
+from .keypoints import HeatmapHead, confidence_loss, triangulate, view_weights
 from .losses import npairs_loss, triplet_loss
 
 
@@ -60,7 +60,7 @@ class TCNPolicy(PreTrainedPolicy):
         # concat: every camera's embedding (zeros where absent) plus the presence mask.
         head_in = n_cams * (config.embedding_dim + 1) if config.fusion == "concat" else config.embedding_dim
         if config.reader == "keypoint":
-            self.heatmap = HeatmapHead(self.encoder.map_channels)
+            self.heatmap = HeatmapHead(self.encoder.map_channels, confidence=config.view_confidence)
         else:
             self.head = nn.Sequential(
                 nn.Linear(head_in, config.head_hidden_dim),
@@ -157,10 +157,10 @@ class TCNPolicy(PreTrainedPolicy):
         intrinsics and extrinsics -> ((B, 3) world-frame position in metres, camera -> (B, 2) pixels)."""
         cameras = self._present_cameras(batch)
         images = torch.stack([batch[key] for key in cameras], dim=1)  # (B, V, 3, H, W)
-        fractions, in_view = self.heatmap(self.encoder.maps(self._resize(images.flatten(0, 1))))
-        size = torch.tensor([images.shape[-1], images.shape[-2]], dtype=fractions.dtype, device=fractions.device)
-        pixels = fractions.unflatten(0, images.shape[:2]) * size  # (B, V, 2)
-        weights = torch.sigmoid(in_view.unflatten(0, images.shape[:2]))
+        reading = self.heatmap(self.encoder.maps(self._resize(images.flatten(0, 1)))).unflatten(images.shape[:2])
+        size = torch.tensor([images.shape[-1], images.shape[-2]], dtype=images.dtype, device=images.device)
+        pixels = reading.fractions * size  # (B, V, 2)
+        weights = view_weights(reading, torch.ones_like(reading.in_view))
         lead = images.shape[:1]
         intrinsics, extrinsics = (self._labels(batch, cameras, label, lead) for label in (INTRINSICS, EXTRINSICS))
         xyz = triangulate(pixels, intrinsics, extrinsics, weights, self.target_mean[:3])
@@ -278,8 +278,8 @@ class TCNPolicy(PreTrainedPolicy):
         """Training keypoint reader: ((B, K, 1, T) triangulated positions, normalised like the targets; the
         pixel and in-view loss over the regressed frames; per-camera pixel errors of the anchors)."""
         b, k, v = present.shape
-        fractions, in_view_logit = self.heatmap(maps)
-        fractions, in_view_logit = fractions.unflatten(0, (b, k, v)), in_view_logit.unflatten(0, (b, k, v))
+        reading = self.heatmap(maps).unflatten((b, k, v))
+        fractions = reading.fractions
         keys = self.config.camera_keys
 
         def label(name: str) -> Tensor:  # (B, K, V, n)
@@ -295,9 +295,12 @@ class TCNPolicy(PreTrainedPolicy):
         offset = fractions - recorded / scale  # (B, K, V, 2), fractions of the image
         pixel_error = offset.abs().sum(-1)
         pixel_loss = (pixel_error * weight).sum() / weight.sum().clamp(min=1)
-        bce = F.binary_cross_entropy_with_logits(in_view_logit, in_view, reduction="none")
+        bce = F.binary_cross_entropy_with_logits(reading.in_view, in_view, reduction="none")
         view_loss = (bce * view_weight).sum() / view_weight.sum().clamp(min=1)
-        weights = torch.sigmoid(in_view_logit) * present
+        if reading.log_error is not None:  # the confidence head learns each view's expected pixel error
+            nll = confidence_loss(reading.log_error, pixel_error)
+            view_loss = view_loss + (nll * weight).sum() / weight.sum().clamp(min=1)
+        weights = view_weights(reading, present)
         xyz = triangulate(fractions * scale, label(INTRINSICS), label(EXTRINSICS), weights, self.target_mean[:3])
         normalised = ((xyz - self.target_mean[:3]) / self.target_std[:3])[:, :, None]
         with torch.no_grad():
