@@ -36,7 +36,8 @@ class ArmSpec:
     joints: int  # arm joints (the model's count is checked against it when the arm is built)
     gripper: str  # one of rtcn.robots.ALL_GRIPPERS
     robot: str | None = None  # a robosuite robot's registered name; then `name` must be the same
-    mjcf: str | None = None  # the arm's MJCF file: absolute once loaded (in a file: relative to it, or robosuite:...)
+    # The arm's MJCF file (`mjcf_path`): absolute once loaded, or robosuite:PATH, kept so (portable with the data)
+    mjcf: str | None = None
     base_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)  # shift from robosuite's table placement (m)
     # Home joint positions; None: solved for the gripper pointing down at the workspace's centre, as a
     # generated arm's (rtcn.sim.generated_arm.solve_home)
@@ -75,12 +76,9 @@ class ArmSpec:
         if robot is not None and robot != name:
             raise RtcnError(f"{where}: an arm of robosuite's keeps its name: robot {robot!r} but name {name!r}")
         if mjcf is not None and base_dir is not None:
-            path = (
-                _robosuite_asset(mjcf[len(ROBOSUITE_ASSET) :]) if mjcf.startswith(ROBOSUITE_ASSET) else base_dir / mjcf
-            )
-            if not path.is_file():
-                raise RtcnError(f"{where}: mjcf {str(path)!r} is not a file")
-            mjcf = str(path.resolve())
+            mjcf = mjcf if mjcf.startswith(ROBOSUITE_ASSET) else str((base_dir / mjcf).resolve())
+            if not mjcf_path(mjcf).is_file():
+                raise RtcnError(f"{where}: mjcf {str(mjcf_path(mjcf))!r} is not a file")
         base_offset = _numbers(record.get("base_offset", [0.0, 0.0, 0.0]), 3, "base_offset", where)
         home = record.get("home_qpos")
         home = None if home is None else _numbers(home, joints, "home_qpos", where)
@@ -90,10 +88,13 @@ class ArmSpec:
         return cls(name, joints, gripper, robot, mjcf, base_offset, home, None if lead is None else float(lead))
 
 
-def _robosuite_asset(relative: str) -> Path:
-    """robosuite/models/assets/`relative`, found without importing robosuite (which loads MuJoCo)."""
-    spec = importlib.util.find_spec("robosuite")
-    return Path(next(iter(spec.submodule_search_locations))) / "models" / "assets" / relative
+def mjcf_path(mjcf: str) -> Path:
+    """The file a spec's `mjcf` names: a path, or with ROBOSUITE_ASSET one in robosuite's models/assets/ of this
+    installation (found without importing robosuite, which loads MuJoCo)."""
+    if not mjcf.startswith(ROBOSUITE_ASSET):
+        return Path(mjcf)
+    package = importlib.util.find_spec("robosuite")
+    return Path(next(iter(package.submodule_search_locations))) / "models" / "assets" / mjcf[len(ROBOSUITE_ASSET) :]
 
 
 def _numbers(value: Any, count: int, key: str, where: str) -> tuple[float, ...]:

@@ -46,8 +46,12 @@ def test_an_arm_from_a_spec_collects_trains_and_evals_with_two_workers(fresh_reg
     assert main(argv) == 0
     record = json.loads((root / "meta" / "rtcn_collection.json").read_text())
     (spec,) = record["arm_specs"]
-    assert spec["name"] == "MyArm" and spec["joints"] == 7 and Path(spec["mjcf"]).is_file()
+    assert spec["name"] == "MyArm" and spec["joints"] == 7 and spec["mjcf"] == "robosuite:robots/iiwa/robot.xml"
     assert record["arm_joints"]["MyArm"] == 7 and record["tracking_error_cm"]["MyArm"]["p95"] < 2.0
+
+    card = tmp_path / "card.md"
+    assert main(["card", "--root", str(root), "--out", str(card)]) == 0
+    assert "| Arms from specs | MyArm: 7 joints, Robotiq140Gripper, from the MJCF file robot.xml" in card.read_text()
 
     forget_spec_arms()  # adapt as a new process would run it: the dataset names the arm, no --arm-spec
     reader = EpisodeReader.open(root)

@@ -128,6 +128,7 @@ def describe(summary: DatasetSummary, config: CardConfig) -> str:
         redrawn=collection.get("redrawn", {}),
         embodiment=collection_embodiment(collection),
         camera_rig=collection.get("camera_rig", "named"),
+        arm_specs=collection.get("arm_specs", []),  # recorded since arm specs exist
         motion=collection.get("motion"),
         seed=collection["seed"],
         size_mb=summary.size_mb,

@@ -5,13 +5,11 @@ arm. A spec naming an MJCF file becomes a robosuite ManipulatorModel subclass of
 registers robot models by class name), mounted on robosuite's RethinkMount like the six arms.
 """
 
-from pathlib import Path
-
 import numpy as np
 from robosuite.models.robots.manipulators.manipulator_model import ManipulatorModel
 from robosuite.robots import ROBOT_CLASS_MAPPING, FixedBaseRobot
 
-from rtcn.arm_spec import ArmSpec
+from rtcn.arm_spec import ArmSpec, mjcf_path
 from rtcn.errors import RtcnError
 
 # The spec each MJCF model class of this process was made from: another spec under the name replaces it.
@@ -33,16 +31,17 @@ def ensure_model(spec: ArmSpec) -> None:
         return
     if _BUILT.get(spec.name) == spec:
         return  # its model class exists in this process already
-    if not Path(spec.mjcf).is_file():
+    path = mjcf_path(spec.mjcf)
+    if not path.is_file():
         raise RtcnError(
-            f"arm {spec.name!r} is built from {spec.mjcf}, which is not a file here; put the arm's MJCF file back "
+            f"arm {spec.name!r} is built from {path}, which is not a file here; put the arm's MJCF file back "
             "there, or use the arm only as robot A (training and watching it need no MJCF)"
         )
     # No home of its own: robosuite starts it at zero and rtcn.sim.env solves the home from there.
     home = np.zeros(spec.joints) if spec.home_qpos is None else np.array(spec.home_qpos)
 
     def __init__(self, idn=0):  # noqa: N807 (robosuite builds the model by calling its class with an id)
-        ManipulatorModel.__init__(self, spec.mjcf, idn=idn)
+        ManipulatorModel.__init__(self, str(path), idn=idn)
 
     attributes = {
         "__init__": __init__,
