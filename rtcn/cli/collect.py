@@ -6,6 +6,7 @@ libraries load in its handler, so `--help` and a bad flag answer at once."""
 import argparse
 from pathlib import Path
 
+from rtcn.arm_spec import load_arm_spec
 from rtcn.cli.flags import add_command, add_config_flags, config_from_args
 from rtcn.configs.collect import CollectConfig
 from rtcn.robots import ROBOTS
@@ -97,8 +98,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def handle_collect(args: argparse.Namespace) -> None:
-    from rtcn.arm_spec import load_arm_spec
-
     config = config_from_args(CollectConfig, args, arm_specs=[load_arm_spec(f).to_record() for f in args.arm_spec])
     config.validate(args.resume)  # a bad flag is one line before the simulator and LeRobot load
     from rtcn.collect.run import collect_dataset

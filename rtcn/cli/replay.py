@@ -29,14 +29,11 @@ def replay_episode(
     JSON."""
     check_choice("replay source", source, REPLAY_SOURCES)
     from rtcn.data.episodes import load_episode
-    from rtcn.data.locate import locate_dataset
-
-    repo_id, root = locate_dataset(root, repo_id)  # registers the arms of its recorded specs, for --robot
-    check_targets([robot])
     from rtcn.sim.replay import replay_trajectory
     from rtcn.video import tile_views, write_mp4
 
     ep = load_episode(root, episode, repo_id=repo_id)
+    check_targets([robot])  # after the dataset is located: an arm of its recorded specs is a robot too
     targets = ep.eef_pos if source == "pos" else ep.action[:, :3]
     if source == "action" and lead is None:
         # The commands already lead the recorded path by the source arm's own lag: replayed as they are, on

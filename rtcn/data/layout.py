@@ -41,10 +41,11 @@ def read_collection(root: Path) -> dict[str, Any] | None:
     return record
 
 
-def register_collection_arms(root: Path) -> list[str]:
+def register_collection_arms(root: Path, record: dict[str, Any] | None = None) -> list[str]:
     """Register the arms of the specs the collection at `root` recorded (`rtcn collect --arm-spec`), so that its
-    episodes' robots are known without the spec files; the names registered (none for a dataset without)."""
-    record = read_collection(root) or {}
+    episodes' robots are known without the spec files; the names registered (none for a dataset without).
+    `record`: its meta/rtcn_collection.json when the caller has read it already."""
+    record = (read_collection(root) if record is None else record) or {}
     specs = record.get("arm_specs", [])
     if not isinstance(specs, list):
         raise RtcnError(f"{Path(root) / COLLECTION_PATH}: 'arm_specs' must be a list of arm specs, got {specs!r}")

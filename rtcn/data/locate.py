@@ -97,9 +97,9 @@ def locate_dataset(root: Path | None, repo_id: str | None = None, readable: bool
         root = require_dataset(root)
         if readable:
             check_readable(root)
-        register_collection_arms(root)
-        recorded = (read_collection(root) or {}).get("repo_id")
-        return repo_id or recorded or f"local/{root.name}", root
+        record = read_collection(root) or {}
+        register_collection_arms(root, record)
+        return repo_id or record.get("repo_id") or f"local/{root.name}", root
     if repo_id is None:
         raise RtcnError("no dataset given: pass --root DIR (a local dataset) or --repo-id USER/NAME (on the Hub)")
     check_repo_id(repo_id)

@@ -56,12 +56,12 @@ class HeatmapHead(nn.Module):
         px, py = attention.sum(1), attention.sum(2)  # (N, w), (N, h) marginals
         fractions = torch.stack([(px * xs).sum(-1), (py * ys).sum(-1)], dim=-1)
         pooled = F.adaptive_max_pool2d(F.relu(maps), 1).flatten(1)
+        in_view = self.in_view(pooled)[:, 0]
         if self.log_error is None:
-            return ViewReading(fractions, self.in_view(pooled)[:, 0], None)
+            return ViewReading(fractions, in_view, None)
         spread = (px * xs**2).sum(-1) - fractions[:, 0] ** 2 + (py * ys**2).sum(-1) - fractions[:, 1] ** 2
         spread = spread.clamp(min=1e-8).sqrt()  # the heatmap's own standard deviation, fractions of the image
-        log_error = self.log_error(torch.cat([pooled, spread[:, None]], dim=-1))[:, 0]
-        return ViewReading(fractions, self.in_view(pooled)[:, 0], log_error)
+        return ViewReading(fractions, in_view, self.log_error(torch.cat([pooled, spread[:, None]], dim=-1))[:, 0])
 
 
 def view_weights(reading: ViewReading, present: Tensor) -> Tensor:
