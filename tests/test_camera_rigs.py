@@ -28,7 +28,7 @@ def test_a_random_rig_renders_the_gripper_at_its_recorded_pixel():
         sim.reset()
         sim.place_cameras(rig)
         frame = sim.step(centre + [0.05, -0.05, 0.05], -1.0)
-        labels = camera_labels(frame.eef_pos, sim.camera_geometry(), SIZE)
+        labels = camera_labels(frame.eef_pos, sim.camera_geometry(), SIZE, frame.joint_pos)
         seen = 0
         for cam, spec in rig.items():
             _, extrinsics = sim.camera_geometry()[cam]

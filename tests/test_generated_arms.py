@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_camera_labels import SIZE, gripper_pixels
+from test_camera_labels import SIZE, assert_joints_on_the_arm, gripper_pixels
 
 from rtcn.cli.main import main
 from rtcn.collect.plan import EpisodeJob
@@ -53,7 +53,8 @@ def test_a_generated_arm_follows_a_path_and_its_labels_land_on_its_gripper(joint
             frame = sim.step(targets[t], grip[t])
             achieved.append(frame.eef_pos)
         assert path_fault(np.asarray(achieved), targets, FPS) is None
-        labels = camera_labels(frame.eef_pos, sim.camera_geometry(), SIZE)
+        labels = camera_labels(frame.eef_pos, sim.camera_geometry(), SIZE, frame.joint_pos)
+        assert_joints_on_the_arm(sim, labels, joints)
         for cam in sim.cameras:
             u, v = labels[camera_label_key(cam, EEF_PIXEL)]
             rows, cols = np.nonzero(gripper_pixels(sim, cam))

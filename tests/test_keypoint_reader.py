@@ -14,6 +14,8 @@ from rtcn.data.features import (
     EEF_PIXEL,
     EXTRINSICS,
     INTRINSICS,
+    JOINT_LABEL_NAMES,
+    N_ARM_JOINTS,
     camera_label_key,
 )
 from rtcn.errors import RtcnError
@@ -99,21 +101,27 @@ def test_keypoint_reader_trains_in_lerobot_train_and_reads_pixels(tiny_dataset, 
     assert all(np.isfinite(v) and v > 0 for v in score.pixel_median_px.values())
 
 
-def test_keypoint_reader_keeps_the_time_contrastive_term_and_trains_its_view_confidence(tiny_dataset, tmp_path):
+def test_keypoint_reader_keeps_the_time_contrastive_term_and_trains_its_view_confidence_and_joints(
+    tiny_dataset, tmp_path
+):
     """Single-view triplets load several frames per sample (the (B, K) path): both terms are computed; with
-    `view_confidence` the confidence head trains (its weights leave their start) and the checkpoint reads."""
+    `view_confidence` the confidence head trains (its weights leave their start), with `joint_keypoints` the
+    joint heatmaps' pixel error on the recorded joint labels is logged, and the checkpoint reads."""
     repo_id, root = tiny_dataset
     overrides = [*KEYPOINT, "--policy.tcn_weight=0.4", "--policy.tcn_loss=triplet", "--log_freq=1"]
-    overrides += ["--policy.view_confidence=true"]
+    overrides += ["--policy.view_confidence=true", "--policy.joint_keypoints=true"]
     out = run_training(root, repo_id, tmp_path / "run", steps=2, batch_size=4, overrides=overrides, quiet=True)
     lines = [line for line in (out / "train.log").read_text().splitlines() if "tcn_loss:" in line]
     assert len(lines) == 2
     for line in lines:
-        tcn, pixel = (float(line.split(f"{key}:")[1].split()[0]) for key in ("tcn_loss", "pixel_err_front"))
-        assert np.isfinite(tcn) and np.isfinite(pixel) and pixel > 0, line
+        tcn, pixel, joint = (
+            float(line.split(f"{key}:")[1].split()[0]) for key in ("tcn_loss", "pixel_err_front", "joint_pixel_err")
+        )
+        assert np.isfinite(tcn) and np.isfinite(pixel) and pixel > 0 and np.isfinite(joint) and joint > 0, line
     _, runner = load_checkpoint(out)
     head = runner.policy.heatmap.log_error
     assert head is not None and head.weight.abs().sum() > 0  # initialised at zero
+    assert runner.policy.heatmap.score[-1].out_channels == 1 + N_ARM_JOINTS  # the gripper's heatmap, then the joints'
     episode = load_episode(root, 1, repo_id)
     assert np.isfinite(runner.predict_eef(episode.images, camera_labels=episode.camera_labels)).all()
 
@@ -151,12 +159,25 @@ def test_keypoint_reader_on_a_dataset_without_camera_labels_is_one_line_naming_t
     assert "\n" not in message and "policy.reader=regression" in message
     for cam in ("front", "side"):
         assert camera_label_key(cam, INTRINSICS) in message and camera_label_key(cam, EEF_PIXEL) in message
+    # Joint heatmaps need the joint labels (a dataset written before them has the others); weight 0 does without.
+    before_joints = [key for key in features if not key.endswith(tuple(JOINT_LABEL_NAMES))]
+    joints = TCNConfig(reader="keypoint", device="cpu", joint_keypoints=True)
+    joints.input_features = config.input_features
+    joints.check_camera_labels(features)
+    with pytest.raises(RtcnError, match=r"lacks observation\.cameras\.front\.joint_pixels.*joint_keypoint_weight=0"):
+        joints.check_camera_labels(before_joints)
+    TCNConfig(reader="keypoint", device="cpu", joint_keypoints=True, joint_keypoint_weight=0).check_camera_labels(
+        before_joints
+    )
+    with pytest.raises(RtcnError, match="policy.joint_keypoints is the keypoint reader's; got reader='regression'"):
+        TCNConfig(joint_keypoints=True)
 
 
-@pytest.mark.parametrize(("backbone", "confidence"), [("conv_softargmax", False), ("encdec", False), ("encdec", True)])
-def test_the_reader_reads_one_two_or_three_cameras(tmp_path, backbone, confidence):
+@pytest.mark.parametrize(("backbone", "heads"), [("conv_softargmax", False), ("encdec", False), ("encdec", True)])
+def test_the_reader_reads_one_two_or_three_cameras(tmp_path, backbone, heads):
     """Each camera's pixel comes from its own image alone, so any subset of the cameras reads the same pixels for
-    the cameras it has; one camera gives the point on its ray, two or three a triangulated one."""
+    the cameras it has; one camera gives the point on its ray, two or three a triangulated one. `heads`: with the
+    per-view confidence and the joint heatmaps."""
     from test_tcn_policy import make_policy
 
     from rtcn.cli.main import main
@@ -167,7 +188,9 @@ def test_the_reader_reads_one_two_or_three_cameras(tmp_path, backbone, confidenc
     plan = ["--robots", "UR5e", "--episodes", "1", "--frames", "4", "--image-size", "32", "--cameras", *cams]
     assert main(["collect", "--root", str(root), "--repo-id", "local/three", *plan, "--workers", "1"]) == 0
     episode = load_episode(root, 0, "local/three")
-    policy = make_policy(cameras=cams, reader="keypoint", backbone=backbone, view_confidence=confidence).eval()
+    policy = make_policy(
+        cameras=cams, reader="keypoint", backbone=backbone, view_confidence=heads, joint_keypoints=heads
+    ).eval()
     batch = {image_key(cam): torch.as_tensor(episode.images[cam]).permute(0, 3, 1, 2) / 255.0 for cam in cams}
     batch |= {key: torch.as_tensor(value) for key, value in episode.camera_labels.items()}
     with torch.no_grad():

@@ -24,7 +24,7 @@ from test_lerobot_edit_dataset import edit
 from rtcn.cli.main import main
 from rtcn.collect.recorder import FAULT_ENV, LOCKED_JOINT_ENV, MAX_DRAWS, camera_labels
 from rtcn.configs.hub import CardConfig
-from rtcn.data.features import ACTION, EEF_POS, EXTRINSICS, INTRINSICS, camera_label_key
+from rtcn.data.features import ACTION, EEF_POS, EXTRINSICS, INTRINSICS, JOINT_LABEL_NAMES, camera_label_key
 from rtcn.data.layout import COLLECTION_PATH
 from rtcn.data.validate import validate_dataset
 from rtcn.hub.dataset_card import write_dataset_card
@@ -146,8 +146,9 @@ def _relabel(df: pd.DataFrame, row: int, eef: np.ndarray) -> None:
     intrinsics = np.array(df.at[row, camera_label_key("front", INTRINSICS)], dtype=np.float64)
     extrinsics = np.array(df.at[row, camera_label_key("front", EXTRINSICS)], dtype=np.float64)
     df.at[row, EEF_POS] = eef.astype(np.float32)
-    for key, value in camera_labels(eef, {"front": (intrinsics, extrinsics)}, SIZE).items():
-        df.at[row, key] = value
+    for key, value in camera_labels(eef, {"front": (intrinsics, extrinsics)}, SIZE, np.zeros((0, 3))).items():
+        if key in df.columns and not key.endswith(tuple(JOINT_LABEL_NAMES)):  # the joints stay where they were
+            df.at[row, key] = value
 
 
 def _doctor(root: Path) -> None:

@@ -18,7 +18,15 @@ import pytest
 from conftest import collect_tiny
 
 from rtcn.cli.main import main
-from rtcn.data.features import CAMERA_KEY_PREFIX, EEF_IN_VIEW, EEF_PIXEL, EXTRINSICS, camera_label_key
+from rtcn.data.features import (
+    CAMERA_KEY_PREFIX,
+    EEF_IN_VIEW,
+    EEF_PIXEL,
+    EXTRINSICS,
+    JOINT_IN_VIEW,
+    JOINT_LABEL_NAMES,
+    camera_label_key,
+)
 from rtcn.data.layout import COLLECTION_PATH, UNFINISHED_PATH
 from rtcn.data.validate import validate_dataset
 from rtcn.robots import ROBOTS
@@ -200,6 +208,11 @@ DAMAGE: dict[str, tuple[Callable[[Path], None], str]] = {
         _parquet(DATA, _camera_label(1, EEF_IN_VIEW, 0, -1.0)),
         "observation.cameras.front.eef_in_view disagrees with observation.cameras.front.eef_pixel",
     ),
+    "joint flag without its pixel": (
+        _parquet(DATA, _camera_label(2, JOINT_IN_VIEW, 1, -1.0)),
+        f"episode 0 ({DATA}): observation.cameras.front.joint_in_view disagrees with "
+        "observation.cameras.front.joint_pixels and the image size at 1 frame(s), first at frame 2",
+    ),
     "one camera label missing": (
         _info(lambda i: i["features"].pop("observation.cameras.front.intrinsics")),
         "feature 'observation.cameras.front.intrinsics' is missing from meta/info.json",
@@ -221,16 +234,21 @@ def test_validate_trips_on(tmp_path, reference, name):
     assert any(expected in problem for problem in report.problems), report.problems
 
 
-def test_a_dataset_written_before_the_camera_labels_still_validates(tmp_path, reference):
+@pytest.mark.parametrize("before", ["camera labels", "joint labels"])
+def test_a_dataset_written_before_the_camera_or_joint_labels_still_validates(tmp_path, reference, before):
     root = tmp_path / "ds"
     shutil.copytree(reference, root)
-    _info(lambda i: [i["features"].pop(k) for k in list(i["features"]) if k.startswith(CAMERA_KEY_PREFIX)])(root)
-    _parquet(
-        DATA, lambda df: df.drop(columns=[c for c in df.columns if c.startswith(CAMERA_KEY_PREFIX)], inplace=True)
-    )(root)
+    dropped = CAMERA_KEY_PREFIX if before == "camera labels" else tuple(JOINT_LABEL_NAMES)
+
+    def gone(key: str) -> bool:
+        return key.startswith(dropped) if before == "camera labels" else key.endswith(dropped)
+
+    _info(lambda i: [i["features"].pop(k) for k in list(i["features"]) if gone(k)])(root)
+    _parquet(DATA, lambda df: df.drop(columns=[c for c in df.columns if gone(c)], inplace=True))(root)
     report = validate_dataset(root)
     assert report.ok, report.problems
-    assert not any(key.startswith(CAMERA_KEY_PREFIX) for key in report.documented)
+    assert not any(gone(key) for key in report.documented)
+    assert (camera_label_key("front", EEF_PIXEL) in report.documented) == (before == "joint labels")
 
 
 def test_short_video_still_decodes(tmp_path, reference):

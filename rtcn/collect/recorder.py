@@ -21,6 +21,9 @@ from rtcn.data.features import (
     EEF_QUAT,
     EXTRINSICS,
     INTRINSICS,
+    JOINT_IN_VIEW,
+    JOINT_PIXELS,
+    N_ARM_JOINTS,
     ROBOT_INDEX,
     STATE,
     camera_label_key,
@@ -105,7 +108,7 @@ def record_episode(
                     ACTION: np.concatenate([targets[t], [gripper[t]]]).astype(np.float32),
                     "task": task,
                 }
-                row |= camera_labels(frame.eef_pos, sim.camera_geometry(), config.image_size)
+                row |= camera_labels(frame.eef_pos, sim.camera_geometry(), config.image_size, frame.joint_pos)
                 rows.append(row)
     finally:
         if randomizer is not None:
@@ -116,10 +119,14 @@ def record_episode(
 
 
 def camera_labels(
-    eef_pos: np.ndarray, geometry: dict[str, tuple[np.ndarray, np.ndarray]], image_size: int
+    eef_pos: np.ndarray,
+    geometry: dict[str, tuple[np.ndarray, np.ndarray]],
+    image_size: int,
+    joint_pos: np.ndarray,
 ) -> dict[str, np.ndarray]:
-    """One frame's camera label features (rtcn.data.features.CAMERA_LABEL_NAMES): for each camera, where the
-    end-effector projects, whether that is in the image, and the camera itself."""
+    """One frame's camera label features (rtcn.data.features.CAMERA_LABEL_NAMES and JOINT_LABEL_NAMES): for
+    each camera, where the end-effector and each of the arm's joints (`joint_pos`, (J, 3), base first) project,
+    whether that is in the image, and the camera itself."""
     row = {}
     for cam, (intrinsics, extrinsics) in geometry.items():
         pixel, depth = project(np.asarray(eef_pos, dtype=np.float64), intrinsics, extrinsics)
@@ -128,6 +135,13 @@ def camera_labels(
         row[camera_label_key(cam, EEF_IN_VIEW)] = np.array([visible], dtype=np.float32)
         row[camera_label_key(cam, INTRINSICS)] = intrinsics.astype(np.float32)
         row[camera_label_key(cam, EXTRINSICS)] = extrinsics.reshape(-1).astype(np.float32)
+        pixels, shown = np.zeros((N_ARM_JOINTS, 2), np.float32), np.zeros(N_ARM_JOINTS, np.float32)
+        joint_pixels, depth = project(joint_pos, intrinsics, extrinsics)
+        visible = in_view(joint_pixels, depth, image_size, image_size)
+        n = len(joint_pos)
+        pixels[:n], shown[:n] = np.where(visible[:, None], joint_pixels, 0.0), visible
+        row[camera_label_key(cam, JOINT_PIXELS)] = pixels.reshape(-1)
+        row[camera_label_key(cam, JOINT_IN_VIEW)] = shown
     return row
 
 

@@ -20,8 +20,16 @@ CAMERA_LABEL_NAMES: dict[str, list[str]] = {
     INTRINSICS: ["fx", "fy", "cx", "cy"],
     EXTRINSICS: [f"r{i}{j}" if j < 3 else f"t{i}" for i in range(3) for j in range(4)],
 }
-
 N_ARM_JOINTS = 7  # joint slots of observation.state: the most any arm has (rtcn.robots.ARM_JOINTS)
+# Per camera and frame, every arm joint along the chain (its axis anchor, base first), slot by slot as
+# observation.state's joints; slots past the arm's joints are (0, 0) and not in view. Datasets written before
+# them lack them; only the keypoint reader's joint heatmaps (policy.joint_keypoints) read them.
+JOINT_PIXELS = "joint_pixels"  # (u, v) of each joint slot, pixels of the recorded image
+JOINT_IN_VIEW = "joint_in_view"  # 1 where that joint is an arm joint and its pixel inside the image, else 0
+JOINT_LABEL_NAMES: dict[str, list[str]] = {
+    JOINT_PIXELS: [f"{axis}{i}" for i in range(N_ARM_JOINTS) for axis in ("u", "v")],
+    JOINT_IN_VIEW: [f"in_view{i}" for i in range(N_ARM_JOINTS)],
+}
 STATE_NAMES = [f"joint_{i}" for i in range(N_ARM_JOINTS)] + ["gripper"]
 ACTION_NAMES = ["x", "y", "z", "gripper"]
 
@@ -40,16 +48,27 @@ def camera_label_key(camera: str, label: str) -> str:
 
 
 def camera_label_keys(cameras: list[str]) -> list[str]:
-    """Every camera label feature of these cameras, camera by camera."""
+    """Every camera label feature of these cameras (CAMERA_LABEL_NAMES), camera by camera."""
     return [camera_label_key(cam, label) for cam in cameras for label in CAMERA_LABEL_NAMES]
 
 
+def joint_label_keys(cameras: list[str]) -> list[str]:
+    """Every joint label feature of these cameras (JOINT_LABEL_NAMES), camera by camera."""
+    return [camera_label_key(cam, label) for cam in cameras for label in JOINT_LABEL_NAMES]
+
+
+def label_size(label: str) -> int:
+    """Values per frame of one camera label (CAMERA_LABEL_NAMES or JOINT_LABEL_NAMES)."""
+    return len((CAMERA_LABEL_NAMES | JOINT_LABEL_NAMES)[label])
+
+
 def make_camera_label_features(cameras: list[str]) -> dict[str, dict[str, Any]]:
-    """The per-camera label features: where the end-effector is in each image and the camera that saw it."""
+    """The per-camera label features: where the end-effector and the arm's joints are in each image and the
+    camera that saw them."""
     return {
         camera_label_key(cam, label): {"dtype": "float32", "shape": (len(names),), "names": names}
         for cam in cameras
-        for label, names in CAMERA_LABEL_NAMES.items()
+        for label, names in (CAMERA_LABEL_NAMES | JOINT_LABEL_NAMES).items()
     }
 
 

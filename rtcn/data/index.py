@@ -13,7 +13,15 @@ from typing import Any
 
 from lerobot.datasets import LeRobotDatasetMetadata
 
-from rtcn.data.features import EEF_POS, IMAGE_KEY_PREFIX, STATE, camera_from_key, camera_label_keys, image_key
+from rtcn.data.features import (
+    EEF_POS,
+    IMAGE_KEY_PREFIX,
+    STATE,
+    camera_from_key,
+    camera_label_keys,
+    image_key,
+    joint_label_keys,
+)
 from rtcn.data.layout import register_collection_arms
 from rtcn.data.locate import locate_dataset
 from rtcn.errors import RtcnError
@@ -39,6 +47,8 @@ class DatasetIndex:
     # Whether every camera's labels (rtcn.data.features.CAMERA_LABEL_NAMES) are recorded: datasets collected
     # before rtcn recorded them lack them, and the keypoint reader cannot read those.
     has_camera_labels: bool = False
+    # Whether every camera's joint labels (JOINT_LABEL_NAMES) are recorded, which policy.joint_keypoints trains on.
+    has_joint_labels: bool = False
 
     def episodes_of(self, robots: list[str] | tuple[str, ...]) -> list[int]:
         return [i for i, robot in enumerate(self.robots) if robot in robots]
@@ -95,6 +105,7 @@ def index_of(meta: LeRobotDatasetMetadata, root: Path) -> DatasetIndex:
         robots=episode_robots(meta),
         lengths=tuple(int(n) for n in meta.episodes["length"]),
         has_camera_labels=all(key in meta.features for key in camera_label_keys(list(cameras))),
+        has_joint_labels=all(key in meta.features for key in joint_label_keys(list(cameras))),
     )
 
 

@@ -29,10 +29,13 @@ from rtcn.data.features import (
     EXTRINSICS,
     IMAGE_KEY_PREFIX,
     INTRINSICS,
+    JOINT_IN_VIEW,
+    JOINT_PIXELS,
     ROBOT_INDEX,
     STATE,
     camera_from_key,
     camera_label_key,
+    joint_label_keys,
     make_camera_label_features,
     make_features,
 )
@@ -141,6 +144,8 @@ def _check_features(root: Path, info: dict[str, Any], report: Report) -> tuple[l
     labels = make_camera_label_features(cameras)
     if not any(key.startswith(CAMERA_KEY_PREFIX) for key in features):  # written before the camera labels
         expected = {key: spec for key, spec in expected.items() if key not in labels}
+    elif not any(key in features for key in joint_label_keys(cameras)):  # written before the joint labels
+        expected = {key: spec for key, spec in expected.items() if key not in joint_label_keys(cameras)}
     for key, spec in expected.items():
         got = features.get(key)
         if got is None:
@@ -368,6 +373,25 @@ def _check_camera_labels(rows: pd.DataFrame, where: str, cameras: list[str], siz
             )
         if np.any(in_view(pixel, depth, size, size) != (visible[:, 0] > 0.5)):
             report.problems.append(f"{where}: {keys[EEF_IN_VIEW]} disagrees with {keys[EEF_PIXEL]} and the image size")
+        _check_joint_labels(rows, where, cam, size, report)
+
+
+def _check_joint_labels(rows: pd.DataFrame, where: str, cam: str, size: int, report: Report) -> None:
+    """A camera's joint labels: each slot in view (1) has its pixel inside the image, each other slot (0) the pixel
+    (0, 0), and nothing else (a dataset written before the joint labels has none to check)."""
+    pixel_key, view_key = camera_label_key(cam, JOINT_PIXELS), camera_label_key(cam, JOINT_IN_VIEW)
+    if not {pixel_key, view_key} <= report.documented:
+        return
+    pixels = np.stack(rows[pixel_key].to_numpy()).reshape(len(rows), -1, 2).astype(np.float64)
+    shown = np.stack(rows[view_key].to_numpy()).reshape(len(rows), -1).astype(np.float64)
+    inside = (pixels >= 0).all(-1) & (pixels < size).all(-1)
+    bad = ~np.isin(shown, (0.0, 1.0)) | ((shown == 1) & ~inside) | ((shown == 0) & (pixels != 0).any(-1))
+    frames = np.flatnonzero(bad.any(axis=1))
+    if len(frames):
+        report.problems.append(
+            f"{where}: {view_key} disagrees with {pixel_key} and the image size at {len(frames)} frame(s), first at "
+            f"frame {frames[0]} (in view: 1 and inside the image; otherwise 0 and the pixel (0, 0))"
+        )
 
 
 def _decode_times(path: Path, report: Report, rel: str, size: int | None) -> np.ndarray | None:

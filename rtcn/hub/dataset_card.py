@@ -21,6 +21,8 @@ from rtcn.data.features import (
     EXTRINSICS,
     IMAGE_KEY_PREFIX,
     INTRINSICS,
+    JOINT_IN_VIEW,
+    JOINT_PIXELS,
     ROBOT_INDEX,
     STATE,
     camera_from_key,
@@ -56,6 +58,9 @@ CAMERA_LABEL_MEANINGS: dict[str, str] = {
     EEF_IN_VIEW: "1 where that pixel is inside camera `{}`'s image, else 0",
     INTRINSICS: "camera `{}`'s intrinsics (fx, fy, cx, cy), pixels",
     EXTRINSICS: "camera `{}`'s world-to-camera [R | t], row-major 3 x 4, OpenCV axes (x right, y down, z forward)",
+    JOINT_PIXELS: "each arm joint's projected pixel (u0, v0, ..., u6, v6) in camera `{}`'s image, base first; (0, 0) "
+    "past the arm's joints or outside the image",
+    JOINT_IN_VIEW: "1 per joint slot where that joint's pixel is inside camera `{}`'s image, else 0",
 }
 
 

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from rtcn.configs.adapt import AdaptConfig
-from rtcn.data.features import camera_from_key, camera_label_keys
+from rtcn.data.features import camera_from_key, camera_label_keys, joint_label_keys
 from rtcn.data.index import DatasetIndex, read_index
 from rtcn.errors import RtcnError, check_positive
 from rtcn.runs.checkpoint import CHECKPOINTS_DIR, LAST, PRETRAINED_DIR, Checkpoint, resolve_checkpoint
@@ -83,13 +83,18 @@ def plan_adapt(config: AdaptConfig) -> AdaptPlan:
             f"the policy reads cameras {' '.join(cameras)}; {index.root} lacks {' '.join(absent)} (it has "
             f"{' '.join(index.cameras)})"
         )
-    policy_config.check_camera_labels(camera_label_keys(list(index.cameras)) if index.has_camera_labels else [])
     label_frames = None if config.frames is None else labelled_frames(index, config.episodes, config.frames)
     clicks = None
     if config.pixel_labels is not None:
         if policy_config.reader != "keypoint":
             raise RtcnError(f"--pixel-labels train the keypoint reader; {checkpoint.path} reads by regression")
         clicks = read_pixel_labels(config.pixel_labels, index, list(config.episodes), cameras)
+        policy_config.pixel_labels = clicks  # they train in place of the recorded labels, the joints' included
+    cams = list(index.cameras)
+    labels = (camera_label_keys(cams) if index.has_camera_labels else []) + (
+        joint_label_keys(cams) if index.has_joint_labels else []
+    )
+    policy_config.check_camera_labels(labels)
     if config.lr is not None and not config.lr > 0:
         raise RtcnError(f"--lr must be positive, got {config.lr}")
     lr = config.lr if config.lr is not None else policy_config.optimizer_lr / FINE_TUNE_LR_DIVISOR

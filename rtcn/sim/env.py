@@ -191,6 +191,7 @@ class Frame:
     state: np.ndarray  # (8,) 7 arm joint slots (0 past the arm's joints) + gripper opening in [0, 1]
     eef_pos: np.ndarray  # (3,) world frame, metres
     eef_quat: np.ndarray  # (4,) world frame, (x, y, z, w)
+    joint_pos: np.ndarray  # (J, 3) world frame, metres: each of the arm's J joints' axis anchor, base first
 
 
 def robot_geom_mask(model: mujoco.MjModel) -> np.ndarray:
@@ -279,6 +280,7 @@ class ArmSim:
             self._arm.init_qpos = np.array(HOME_QPOS[robot])  # the arm's model's own home does not hold it down
         self._eef_site = self.env.sim.model.site_name2id(self._arm.gripper["right"].important_sites["grip_site"])
         self._arm_qpos_idx = np.asarray(self._arm._ref_joint_pos_indexes)
+        self._arm_joint_ids = [self.env.sim.model.joint_name2id(joint) for joint in self._arm.robot_joints]
         if arm_design is not None or (robot in SPEC_ARMS and SPEC_ARMS[robot].home_qpos is None):
             # its home: solved on the model as built, gripper included (a spec may give its own instead)
             sim = self.env.sim
@@ -397,6 +399,7 @@ class ArmSim:
             state=np.concatenate([joints, [np.clip(grip.mean(), 0.0, 1.0)]]).astype(np.float32),
             eef_pos=np.array(data.site_xpos[self._eef_site], dtype=np.float32),
             eef_quat=quat.astype(np.float32),
+            joint_pos=np.array(data.xanchor[self._arm_joint_ids], dtype=np.float32),
         )
 
     def place_cameras(self, rig: dict[str, CameraSpec]) -> None:

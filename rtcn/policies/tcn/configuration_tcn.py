@@ -9,7 +9,14 @@ from lerobot.optim import AdamWConfig
 from lerobot.optim.schedulers import CosineAnnealingWithWarmupSchedulerConfig
 
 from rtcn.configs.train import TCN_LOSSES
-from rtcn.data.features import CAMERA_LABEL_NAMES, EEF_POS, IMAGE_KEY_PREFIX, STATE, camera_label_key
+from rtcn.data.features import (
+    CAMERA_LABEL_NAMES,
+    EEF_POS,
+    IMAGE_KEY_PREFIX,
+    JOINT_LABEL_NAMES,
+    STATE,
+    camera_label_key,
+)
 from rtcn.errors import RtcnError, check_choice, check_positive
 
 # encdec: an encoder-decoder trunk (rtcn.policies.tcn.encoders.EncoderDecoderEncoder) for the keypoint reader.
@@ -104,6 +111,11 @@ class TCNConfig(PreTrainedConfig):
     # by its likelihood, rtcn.policies.tcn.keypoints.confidence_loss), so a view that cannot see the gripper well
     # weighs less in the triangulation; off: every in-view camera weighs the same.
     view_confidence: bool = False
+    # Heatmaps of every arm joint's pixel as well (the recorded joint_pixels, docs/policy.md), trained by their
+    # pixel loss times joint_keypoint_weight: the trunk learns to see the whole arm, not only the gripper. Only the
+    # gripper is triangulated and imitated; the joint heatmaps are a training signal (0: their head, no loss).
+    joint_keypoints: bool = False
+    joint_keypoint_weight: float = 1.0
 
     # Regression head.
     fusion: str = "concat"  # "concat": one head over every camera's embedding; "mean": per-camera, averaged
@@ -155,8 +167,11 @@ class TCNConfig(PreTrainedConfig):
             )
         if self.keypoint_weight < 0:
             raise RtcnError(f"policy.keypoint_weight must be >= 0, got {self.keypoint_weight}")
-        if self.view_confidence and self.reader != "keypoint":
-            raise RtcnError(f"policy.view_confidence weighs the keypoint reader's views; got reader={self.reader!r}")
+        for name in ("view_confidence", "joint_keypoints"):
+            if getattr(self, name) and self.reader != "keypoint":
+                raise RtcnError(f"policy.{name} is the keypoint reader's; got reader={self.reader!r}")
+        if self.joint_keypoint_weight < 0:
+            raise RtcnError(f"policy.joint_keypoint_weight must be >= 0, got {self.joint_keypoint_weight}")
         if self.image_size != 0 and self.image_size < 16:
             raise RtcnError(f"policy.image_size must be 0 (as recorded) or >= 16 pixels, got {self.image_size}")
         if not 0 <= self.view_dropout < 1:
@@ -229,12 +244,18 @@ class TCNConfig(PreTrainedConfig):
         return list(self.image_features)
 
     @property
+    def trains_joint_keypoints(self) -> bool:
+        """Whether the recorded joint pixels train: joint heatmaps, a weight, and no clicked labels in their place."""
+        return self.joint_keypoints and self.joint_keypoint_weight > 0 and self.pixel_labels is None
+
+    @property
     def camera_label_keys(self) -> list[str]:
         """The camera label features the keypoint reader reads, camera by camera (none for regression)."""
         if self.reader != "keypoint":
             return []
         cams = [key.removeprefix(IMAGE_KEY_PREFIX) for key in self.camera_keys]
-        return [camera_label_key(cam, label) for cam in cams for label in CAMERA_LABEL_NAMES]
+        labels = [*CAMERA_LABEL_NAMES, *(JOINT_LABEL_NAMES if self.trains_joint_keypoints else [])]
+        return [camera_label_key(cam, label) for cam in cams for label in labels]
 
     @property
     def target_keys(self) -> list[str]:
@@ -256,7 +277,8 @@ class TCNConfig(PreTrainedConfig):
         if missing:
             raise RtcnError(
                 f"policy.reader=keypoint needs the camera labels; the dataset lacks {', '.join(missing)} "
-                "(datasets collected before rtcn recorded them: collect anew, or use policy.reader=regression)"
+                "(datasets collected before rtcn recorded them: collect anew, or use policy.reader=regression"
+                f"{'; policy.joint_keypoint_weight=0 trains without the joint labels' if self.joint_keypoints else ''})"
             )
 
     def validate_features(self) -> None:

@@ -17,12 +17,14 @@ INITIAL_LOG_ERROR = math.log(1 / 16)
 
 class ViewReading(NamedTuple):
     """What the heatmap head reads from one camera image: the gripper's position as fractions of the image's
-    width and height (N, 2), an in-view logit (N,), and, with a confidence head, the log of its expected pixel
-    error (N,; fractions of the image, L1 over u and v) that weights the view in the triangulation (else None)."""
+    width and height (N, 2), an in-view logit (N,), with a confidence head the log of its expected pixel error
+    (N,; fractions of the image, L1 over u and v) that weights the view in the triangulation (else None), and with
+    joint heatmaps each arm joint slot's position (N, J, 2; fractions, else None)."""
 
     fractions: Tensor
     in_view: Tensor
     log_error: Tensor | None
+    joints: Tensor | None = None
 
     def unflatten(self, shape: tuple[int, ...]) -> "ViewReading":
         """The reading with its first axis (N) split into `shape` (e.g. batch x views)."""
@@ -32,12 +34,13 @@ class ViewReading(NamedTuple):
 class HeatmapHead(nn.Module):
     """(N, C, h, w) conv maps -> the gripper's expected position by a soft-argmax over one heatmap (integral
     regression), an in-view logit and, with `confidence`, the log of the expected pixel error, from the pooled
-    maps and the heatmap's spread (Learnable Triangulation's per-view confidence, Iskakov et al. 2019)."""
+    maps and the heatmap's spread (Learnable Triangulation's per-view confidence, Iskakov et al. 2019). With
+    `joints`, as many more heatmaps, one per arm joint slot (DREAM's keypoints along the arm's chain)."""
 
-    def __init__(self, channels: int, confidence: bool = False) -> None:
+    def __init__(self, channels: int, confidence: bool = False, joints: int = 0) -> None:
         super().__init__()
         self.score = nn.Sequential(
-            nn.ReLU(), nn.Conv2d(channels, channels, 3, padding=1), nn.ReLU(), nn.Conv2d(channels, 1, 1)
+            nn.ReLU(), nn.Conv2d(channels, channels, 3, padding=1), nn.ReLU(), nn.Conv2d(channels, 1 + joints, 1)
         )
         self.log_temperature = nn.Parameter(torch.zeros(1))
         self.in_view = nn.Linear(channels, 1)
@@ -48,20 +51,23 @@ class HeatmapHead(nn.Module):
 
     def forward(self, maps: Tensor) -> ViewReading:
         n, _, h, w = maps.shape
-        logits = self.score(maps).flatten(1) / self.log_temperature.exp()  # (N, h*w)
-        attention = torch.softmax(logits, dim=-1).view(n, h, w)
+        logits = self.score(maps).flatten(2) / self.log_temperature.exp()  # (N, P, h*w): gripper, then joints
+        attention = torch.softmax(logits, dim=-1).view(n, -1, h, w)
         # Cell centres as fractions of the image: cell j of w spans [j / w, (j + 1) / w).
         xs = (torch.arange(w, device=maps.device, dtype=maps.dtype) + 0.5) / w
         ys = (torch.arange(h, device=maps.device, dtype=maps.dtype) + 0.5) / h
-        px, py = attention.sum(1), attention.sum(2)  # (N, w), (N, h) marginals
-        fractions = torch.stack([(px * xs).sum(-1), (py * ys).sum(-1)], dim=-1)
+        px, py = attention.sum(2), attention.sum(3)  # (N, P, w), (N, P, h) marginals
+        points = torch.stack([(px * xs).sum(-1), (py * ys).sum(-1)], dim=-1)  # (N, P, 2)
+        fractions, joints = points[:, 0], (points[:, 1:] if points.shape[1] > 1 else None)
         pooled = F.adaptive_max_pool2d(F.relu(maps), 1).flatten(1)
         in_view = self.in_view(pooled)[:, 0]
         if self.log_error is None:
-            return ViewReading(fractions, in_view, None)
+            return ViewReading(fractions, in_view, None, joints)
+        px, py = px[:, 0], py[:, 0]
         spread = (px * xs**2).sum(-1) - fractions[:, 0] ** 2 + (py * ys**2).sum(-1) - fractions[:, 1] ** 2
         spread = spread.clamp(min=1e-8).sqrt()  # the heatmap's own standard deviation, fractions of the image
-        return ViewReading(fractions, in_view, self.log_error(torch.cat([pooled, spread[:, None]], dim=-1))[:, 0])
+        log_error = self.log_error(torch.cat([pooled, spread[:, None]], dim=-1))[:, 0]
+        return ViewReading(fractions, in_view, log_error, joints)
 
 
 def view_weights(reading: ViewReading, present: Tensor) -> Tensor:

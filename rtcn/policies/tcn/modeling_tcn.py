@@ -7,7 +7,7 @@ moment from the embeddings of the cameras present. At inference a batch holds on
 subset of the policy's cameras; the prediction is returned in metres.
 """
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
@@ -17,14 +17,17 @@ from lerobot.policies.pretrained import PreTrainedPolicy
 from torch import Tensor, nn
 
 from rtcn.data.features import (
-    CAMERA_LABEL_NAMES,
     EEF_IN_VIEW,
     EEF_PIXEL,
     EEF_POS,
     EXTRINSICS,
     IMAGE_KEY_PREFIX,
     INTRINSICS,
+    JOINT_IN_VIEW,
+    JOINT_PIXELS,
+    N_ARM_JOINTS,
     camera_label_key,
+    label_size,
 )
 from rtcn.errors import RtcnError
 
@@ -60,7 +63,8 @@ class TCNPolicy(PreTrainedPolicy):
         # concat: every camera's embedding (zeros where absent) plus the presence mask.
         head_in = n_cams * (config.embedding_dim + 1) if config.fusion == "concat" else config.embedding_dim
         if config.reader == "keypoint":
-            self.heatmap = HeatmapHead(self.encoder.map_channels, confidence=config.view_confidence)
+            joints = N_ARM_JOINTS if config.joint_keypoints else 0
+            self.heatmap = HeatmapHead(self.encoder.map_channels, confidence=config.view_confidence, joints=joints)
         else:
             self.head = nn.Sequential(
                 nn.Linear(head_in, config.head_hidden_dim),
@@ -149,7 +153,7 @@ class TCNPolicy(PreTrainedPolicy):
             raise RtcnError(
                 f"the keypoint reader triangulates through the recorded cameras; the batch lacks {', '.join(missing)}"
             )
-        n = len(CAMERA_LABEL_NAMES[label])
+        n = label_size(label)
         return torch.stack([batch[key].reshape(*lead, n) for key in keys], dim=-2).to(torch.float32)
 
     def read_keypoints(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict[str, Tensor]]:
@@ -312,7 +316,26 @@ class TCNPolicy(PreTrainedPolicy):
                 ).item()
                 for i, key in enumerate(keys)
             }
-        return normalised, pixel_loss + view_loss, stats
+        loss = pixel_loss + view_loss
+        if self.config.trains_joint_keypoints:
+            joint_loss, stats["joint_pixel_err"] = self._joint_loss(reading.joints, label, regressed, scale)
+            loss = loss + self.config.joint_keypoint_weight * joint_loss
+        return normalised, loss, stats
+
+    @staticmethod
+    def _joint_loss(
+        joints: Tensor, label: Callable[[str], Tensor], regressed: Tensor, scale: Tensor
+    ) -> tuple[Tensor, float]:
+        """The joint heatmaps' pixel loss (L1, fractions of the image) over the recorded joints in view of the
+        regressed frames, and their mean pixel error of the anchors (px)."""
+        recorded = label(JOINT_PIXELS).unflatten(-1, (N_ARM_JOINTS, 2)) / scale  # (B, K, V, J, 2)
+        shown = label(JOINT_IN_VIEW) * regressed[..., None, None]  # (B, K, V, J)
+        offset = joints - recorded
+        loss = (offset.abs().sum(-1) * shown).sum() / shown.sum().clamp(min=1)
+        with torch.no_grad():
+            anchors = shown[:, 0]
+            error = ((offset[:, 0] * scale).norm(dim=-1) * anchors).sum() / anchors.sum().clamp(min=1)
+        return loss, error.item()
 
     def _tcn_loss(self, z: Tensor, real: Tensor) -> tuple[Tensor, Tensor]:
         """z (B, K, V, D) ordered [anchor, positives, negatives] along K; real (B, K) marks unclamped ones."""
