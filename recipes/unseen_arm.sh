@@ -14,6 +14,7 @@
 #   EMBODIMENT=scaled TRAIN_ROBOTS="Panda Sawyer IIWA Jaco Kinova3" FOLDS=UR5e DATA=... OUT=... bash recipes/unseen_arm.sh
 #   # procedural arms: the folds train on TRAIN_DATA, TRAIN_ROBOTS collected with every episode's links rescaled;
 #   # a third eval watches the training arms as robosuite builds them (those of them in DATA)
+#   CAMERAS="front side diagonal" DATA=... OUT=... bash recipes/unseen_arm.sh  # a third camera (default front side)
 #   EPISODES=3 FRAMES=12 STEPS=2 FOLDS="UR5e Panda" RESULTS_TITLE= OUT=/tmp/unseen bash recipes/unseen_arm.sh  # smoke
 #
 set -euo pipefail
@@ -90,6 +91,7 @@ if [ -n "$RESULTS_TITLE" ]; then
   SETTINGS="EPISODES=$EPISODES FRAMES=$FRAMES IMAGE_SIZE=$IMAGE_SIZE WORKERS=$WORKERS STEPS=$STEPS FOLDS=\"$FOLDS\" OUT=$OUT"
   [ -z "$TRAIN_FLAGS" ] || SETTINGS="$SETTINGS TRAIN_FLAGS=\"$TRAIN_FLAGS\""
   [ -z "$TARGETS" ] || SETTINGS="$SETTINGS TARGETS=\"$TARGETS\""
+  [ -z "${CAMERAS:-}" ] || SETTINGS="$SETTINGS CAMERAS=\"$CAMERAS\""
   [ "$ROBOTS" = "Panda Sawyer IIWA Jaco Kinova3 UR5e" ] || SETTINGS="$SETTINGS ROBOTS=\"$ROBOTS\""
   [ "$TRAIN_ROBOTS" = "$ROBOTS" ] || SETTINGS="$SETTINGS TRAIN_ROBOTS=\"$TRAIN_ROBOTS\""
   [ "$DATA" = "$OUT/dataset" ] || SETTINGS="$SETTINGS DATA=$DATA"

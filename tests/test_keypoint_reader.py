@@ -22,7 +22,7 @@ from rtcn.errors import RtcnError
 from rtcn.geometry import project
 from rtcn.geometry import triangulate as triangulate_np
 from rtcn.policies.tcn.configuration_tcn import TCNConfig
-from rtcn.policies.tcn.keypoints import triangulate
+from rtcn.policies.tcn.keypoints import reproject, robust_triangulate, triangulate
 from rtcn.runs.best_checkpoint import score_checkpoints
 from rtcn.runs.checkpoint import load_checkpoint
 from rtcn.runs.train import run_training
@@ -56,6 +56,40 @@ def test_torch_triangulation_is_the_geometry_one_and_one_camera_gives_the_point_
     centre = -ext[0, 0].reshape(3, 4)[:, :3].T @ ext[0, 0].reshape(3, 4)[:, 3]
     ray = (on_ray[0] - centre.numpy()) / np.linalg.norm(on_ray[0] - centre.numpy())
     assert abs(np.dot(prior.numpy() - on_ray[0], ray)) < 1e-3  # ... where it passes nearest the prior
+
+
+def _look_at(pos: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """(12,) world-to-camera extrinsics of a camera at `pos` looking at `target` (OpenCV axes, z up in world)."""
+    z = (target - pos) / np.linalg.norm(target - pos)
+    x = np.cross(z, [0.0, 0.0, 1.0])
+    x /= np.linalg.norm(x)
+    rotation = np.stack([x, np.cross(z, x), z])
+    return np.concatenate([rotation, -rotation @ pos[:, None]], axis=1).reshape(12)
+
+
+def test_robust_triangulation_stops_a_disagreeing_view_pulling_the_point():
+    """Three cameras: exact pixels give the point either way; one view 20 px off pulls the plain solve, and
+    the reprojection-residual reweighting takes most of that pull away; two views are solved as before.
+    `reproject` is geometry.project."""
+    point = torch.tensor([[0.1, -0.05, 1.0]], dtype=torch.float64)
+    target = point[0].numpy()
+    ext = torch.as_tensor(
+        np.stack([_look_at(target + d, target) for d in ([1.0, 0, 0.3], [0, 1.0, 0.3], [0.7, 0.7, 0.6])])[None]
+    )
+    intr = torch.tensor([[[100.0, 100.0, 64.0, 64.0]] * 3], dtype=torch.float64)
+    pixels = reproject(point, intr, ext)
+    expected, _ = project(target, intr[0].numpy(), ext[0].numpy())
+    np.testing.assert_allclose(pixels[0].numpy(), expected, atol=1e-9)
+    weights, prior = torch.ones(1, 3, dtype=torch.float64), torch.zeros(3, dtype=torch.float64)
+    for solve in (triangulate, lambda *a: robust_triangulate(*a, scale_px=4.0)):
+        torch.testing.assert_close(solve(pixels, intr, ext, weights, prior), point, atol=1e-3, rtol=0)
+    off = pixels.clone()
+    off[0, 0, 0] += 20.0
+    plain = (triangulate(off, intr, ext, weights, prior) - point).norm()
+    robust = (robust_triangulate(off, intr, ext, weights, prior, scale_px=4.0) - point).norm()
+    assert robust < 0.25 * plain, (robust, plain)
+    two = (off[:, :2], intr[:, :2], ext[:, :2], weights[:, :2], prior)  # two views: the plain solve
+    torch.testing.assert_close(robust_triangulate(*two, scale_px=4.0), triangulate(*two))
 
 
 def test_keypoint_reader_trains_in_lerobot_train_and_reads_pixels(tiny_dataset, tmp_path, monkeypatch):

@@ -116,6 +116,10 @@ class TCNConfig(PreTrainedConfig):
     # gripper is triangulated and imitated; the joint heatmaps are a training signal (0: their head, no loss).
     joint_keypoints: bool = False
     joint_keypoint_weight: float = 1.0
+    # Where > 0, the reader's triangulation at inference reweights each view by its reprojection residual (a
+    # Cauchy weight of this scale, pixels of the recorded frame; keypoints.robust_triangulate): with three or
+    # more cameras, a view that disagrees with the others stops pulling the point. 0: the weighted solve alone.
+    robust_triangulation_px: float = 0.0
 
     # Regression head.
     fusion: str = "concat"  # "concat": one head over every camera's embedding; "mean": per-camera, averaged
@@ -167,11 +171,13 @@ class TCNConfig(PreTrainedConfig):
             )
         if self.keypoint_weight < 0:
             raise RtcnError(f"policy.keypoint_weight must be >= 0, got {self.keypoint_weight}")
-        for name in ("view_confidence", "joint_keypoints"):
+        for name in ("view_confidence", "joint_keypoints", "robust_triangulation_px"):
             if getattr(self, name) and self.reader != "keypoint":
                 raise RtcnError(f"policy.{name} is the keypoint reader's; got reader={self.reader!r}")
         if self.joint_keypoint_weight < 0:
             raise RtcnError(f"policy.joint_keypoint_weight must be >= 0, got {self.joint_keypoint_weight}")
+        if self.robust_triangulation_px < 0:
+            raise RtcnError(f"policy.robust_triangulation_px must be >= 0, got {self.robust_triangulation_px}")
         if self.image_size != 0 and self.image_size < 16:
             raise RtcnError(f"policy.image_size must be 0 (as recorded) or >= 16 pixels, got {self.image_size}")
         if not 0 <= self.view_dropout < 1:

@@ -11,6 +11,8 @@ from torch import Tensor, nn
 # Pull of the triangulation toward the prior point (the training mean), relative to a camera's equations (of
 # order 1): negligible with two cameras in view, and with one it picks the point on its ray nearest the prior.
 PRIOR_WEIGHT = 1e-4
+# Reweighting rounds of the robust triangulation (robust_triangulate): a residual's weight settles in a few.
+ROBUST_STEPS = 5
 # The confidence head's starting expected pixel error (L1 over u and v, a fraction of the image): 4 px of 64.
 INITIAL_LOG_ERROR = math.log(1 / 16)
 
@@ -105,3 +107,50 @@ def triangulate(pixels: Tensor, intrinsics: Tensor, extrinsics: Tensor, weights:
     normal = (a * w).transpose(-1, -2) @ a + PRIOR_WEIGHT * eye
     rhs = (a * w).transpose(-1, -2) @ b + PRIOR_WEIGHT * prior[:, None]
     return torch.linalg.solve(normal, rhs)[..., 0]
+
+
+def reproject(points: Tensor, intrinsics: Tensor, extrinsics: Tensor) -> Tensor:
+    """(..., 3) world points into V cameras ((..., V, 4) intrinsics, (..., V, 12) extrinsics) -> (..., V, 2)
+    pixels (rtcn.geometry.project's pinhole, in torch)."""
+    ext = extrinsics.unflatten(-1, (3, 4))
+    cam = (ext[..., :3] @ points[..., None, :, None])[..., 0] + ext[..., 3]  # (..., V, 3)
+    z = cam[..., 2].clamp(min=1e-6)
+    return torch.stack(
+        [
+            intrinsics[..., 0] * cam[..., 0] / z + intrinsics[..., 2],
+            intrinsics[..., 1] * cam[..., 1] / z + intrinsics[..., 3],
+        ],
+        dim=-1,
+    )
+
+
+def robust_triangulate(
+    pixels: Tensor, intrinsics: Tensor, extrinsics: Tensor, weights: Tensor, prior: Tensor, scale_px: float
+) -> Tensor:
+    """`triangulate` robust to one view that disagrees with the rest (the arm's own links read as the gripper):
+    from the most self-consistent leave-one-view-out point (the one whose remaining views, two or more weighing
+    at least half, reproject it closest), ROBUST_STEPS rounds of iteratively reweighted least squares, each
+    view's weight times a Cauchy weight 1 / (1 + (r / scale_px)^2) of its reprojection residual r (pixels).
+    Fewer than three views: `triangulate` alone (two views that disagree cannot tell which one is off)."""
+
+    def residuals(xyz: Tensor) -> Tensor:  # (..., V) reprojection errors, pixels
+        return (reproject(xyz, intrinsics, extrinsics) - pixels).norm(dim=-1)
+
+    xyz = triangulate(pixels, intrinsics, extrinsics, weights, prior)
+    views = pixels.shape[-2]
+    if views < 3:
+        return xyz
+    starts, spreads = [], []
+    for view in range(views):
+        keep = weights.clone()
+        keep[..., view] = 0
+        start = triangulate(pixels, intrinsics, extrinsics, keep, prior)
+        spread = (residuals(start) * keep).sum(-1) / keep.sum(-1).clamp(min=1e-6)
+        starts.append(start)
+        spreads.append(spread.masked_fill((keep >= 0.5).sum(-1) < 2, float("inf")))
+    spread, best = torch.stack(spreads, -1).min(-1)
+    chosen = torch.stack(starts, -2).gather(-2, best[..., None, None].expand(*best.shape, 1, 3))[..., 0, :]
+    xyz = torch.where(torch.isfinite(spread)[..., None], chosen, xyz)
+    for _ in range(ROBUST_STEPS):
+        xyz = triangulate(pixels, intrinsics, extrinsics, weights / (1 + (residuals(xyz) / scale_px) ** 2), prior)
+    return xyz

@@ -34,7 +34,7 @@ from rtcn.errors import RtcnError
 from .augment import augment_images
 from .configuration_tcn import TCNConfig
 from .encoders import make_encoder
-from .keypoints import HeatmapHead, confidence_loss, triangulate, view_weights
+from .keypoints import HeatmapHead, confidence_loss, robust_triangulate, triangulate, view_weights
 from .losses import npairs_loss, triplet_loss
 
 
@@ -167,7 +167,12 @@ class TCNPolicy(PreTrainedPolicy):
         weights = view_weights(reading, torch.ones_like(reading.in_view))
         lead = images.shape[:1]
         intrinsics, extrinsics = (self._labels(batch, cameras, label, lead) for label in (INTRINSICS, EXTRINSICS))
-        xyz = triangulate(pixels, intrinsics, extrinsics, weights, self.target_mean[:3])
+        prior, scale_px = self.target_mean[:3], self.config.robust_triangulation_px
+        xyz = (
+            robust_triangulate(pixels, intrinsics, extrinsics, weights, prior, scale_px)
+            if scale_px > 0
+            else triangulate(pixels, intrinsics, extrinsics, weights, prior)
+        )
         return xyz, {key.removeprefix(IMAGE_KEY_PREFIX): pixels[:, i] for i, key in enumerate(cameras)}
 
     @torch.no_grad()
