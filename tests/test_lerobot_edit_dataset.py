@@ -21,7 +21,7 @@ from conftest import TINY_FRAMES
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
 from rtcn.cli.main import main
-from rtcn.data.features import camera_label_keys
+from rtcn.data.features import camera_label_keys, joint_label_keys
 from rtcn.data.index import read_index
 from rtcn.data.layout import COLLECTION_PATH
 from rtcn.data.validate import STATS, stat_agrees, validate_dataset
@@ -98,6 +98,7 @@ def test_lerobot_stats_agree_with_validate(tiny_dataset, edited, tmp_path) -> No
             "observation.robot_index",
             "observation.state",
             *camera_label_keys(["front", "side"]),  # the camera labels survive every edit, stats and all
+            *joint_label_keys(["front", "side"]),
         }
         stats = LeRobotDataset(f"local/{name}", root=root).meta.stats
         for key, computed in report.stats.items():
