@@ -195,10 +195,10 @@ def save_fold_chart(fig, ax, folds: list[str], title: str, path: Path) -> None:
     ax.set_xticks(np.arange(len(folds)), [f"{arm} left out" for arm in folds])
     ax.set_ylabel("prediction error, median over frames (cm)")
     ax.set_title(title)
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.1))  # below the bars: never over one
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
 
 
