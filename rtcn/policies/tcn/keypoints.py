@@ -131,14 +131,15 @@ def robust_triangulate(
     from the most self-consistent leave-one-view-out point (the one whose remaining views, two or more weighing
     at least half, reproject it closest), ROBUST_STEPS rounds of iteratively reweighted least squares, each
     view's weight times a Cauchy weight 1 / (1 + (r / scale_px)^2) of its reprojection residual r (pixels).
-    Fewer than three views: `triangulate` alone (two views that disagree cannot tell which one is off)."""
+    Fewer than three views, or `scale_px` 0: `triangulate` alone (two views that disagree cannot tell which one
+    is off)."""
 
     def residuals(xyz: Tensor) -> Tensor:  # (..., V) reprojection errors, pixels
         return (reproject(xyz, intrinsics, extrinsics) - pixels).norm(dim=-1)
 
     xyz = triangulate(pixels, intrinsics, extrinsics, weights, prior)
     views = pixels.shape[-2]
-    if views < 3:
+    if views < 3 or scale_px <= 0:
         return xyz
     starts, spreads = [], []
     for view in range(views):

@@ -167,12 +167,8 @@ class TCNPolicy(PreTrainedPolicy):
         weights = view_weights(reading, torch.ones_like(reading.in_view))
         lead = images.shape[:1]
         intrinsics, extrinsics = (self._labels(batch, cameras, label, lead) for label in (INTRINSICS, EXTRINSICS))
-        prior, scale_px = self.target_mean[:3], self.config.robust_triangulation_px
-        xyz = (
-            robust_triangulate(pixels, intrinsics, extrinsics, weights, prior, scale_px)
-            if scale_px > 0
-            else triangulate(pixels, intrinsics, extrinsics, weights, prior)
-        )
+        scale_px = self.config.robust_triangulation_px
+        xyz = robust_triangulate(pixels, intrinsics, extrinsics, weights, self.target_mean[:3], scale_px)
         return xyz, {key.removeprefix(IMAGE_KEY_PREFIX): pixels[:, i] for i, key in enumerate(cameras)}
 
     @torch.no_grad()
