@@ -3,10 +3,11 @@
     python benchmarks/default_policy.py --work outputs/default_policy [--title T]
 
 Reads what `bash recipes/make_default_policy.sh WORK` left: WORK/eval/metrics.json (the held-out episodes of
-the training collection, every target) and WORK/eval_fresh/metrics.json (a collection with another seed), and
-WORK/train/best_checkpoint.json (the selected step). Writes one table, a row per source arm, into
-docs/RESULTS.md and checks issue 16's bar: a smoothed prediction median of at most 1.5 cm on fresh episodes of
-every arm.
+the training collection), WORK/eval_fresh/metrics.json (a collection with another seed), WORK/eval_unseen/
+metrics.json where the recipe wrote it (arms outside the training set) and WORK/train/best_checkpoint.json (the
+selected step). Writes one table into docs/RESULTS.md, a row per source arm, and checks issue 40's goals: on
+fresh episodes a smoothed prediction median of at most 0.5 cm over all arms and 1.0 cm on every arm, a raw
+median of at most 0.7 cm; on the unseen arms at most 2.0 cm and 1.5x the fresh episodes' median.
 """
 
 import argparse
@@ -19,7 +20,12 @@ from results import markdown_table, write_section
 from rtcn.data.layout import collection_embodiment, read_collection
 from rtcn.eval.metrics_schema import MEAN_POSITION, UNSMOOTHED, ErrorStats, ErrorTable, EvalMetrics
 
-GOAL_FRESH_MEDIAN_CM = 1.5  # issue 16: at most 1.5 cm smoothed median on fresh episodes of each arm
+# Issue 40's goals, smoothed prediction medians in cm unless named raw.
+GOAL_FRESH_MEDIAN_CM = 0.5  # fresh episodes, all arms
+GOAL_FRESH_ARM_MEDIAN_CM = 1.0  # fresh episodes, every arm
+GOAL_FRESH_RAW_MEDIAN_CM = 0.7  # fresh episodes, all arms, frame by frame
+GOAL_UNSEEN_MEDIAN_CM = 2.0  # the arms outside the training set, all of them
+GOAL_UNSEEN_RATIO = 1.5  # ... against the fresh episodes' median
 # lerobot-train's finished progress bar, e.g. "Training: 100%|####| 7200/7200 [1:11:42<00:00, 2.06step/s]".
 _TRAINED = re.compile(r"Training: 100%\|[^|]*\| (\d+)/\1 \[(?:(\d+):)?(\d+):(\d+)<")
 
@@ -59,25 +65,53 @@ def arms_shown(metrics: EvalMetrics) -> str:
     return f"every episode's arm with its links rescaled (`--embodiment {embodiment}`)"
 
 
-def arm_rows(held_out: EvalMetrics, fresh: EvalMetrics) -> tuple[list[list[str]], list[str]]:
-    """The table's rows (one per arm, then all arms) and the arms that miss the fresh-episode bar."""
-    rows, missed = [], []
+def arm_rows(held_out: EvalMetrics, fresh: EvalMetrics) -> list[list[str]]:
+    """The table's rows: one per arm, then all arms."""
+    rows = []
     counts = {"held_out": held_out.episodes_per_source(), "fresh": fresh.episodes_per_source()}
     for robot, table in held_out.aggregate.by_source.items():
         fresh_table = fresh.aggregate.by_source[robot]
-        if fresh_table.prediction_cm.median > GOAL_FRESH_MEDIAN_CM:
-            missed.append(robot)
         rows.append(
-            [
-                robot,
-                f"{counts['held_out'][robot]} / {counts['fresh'][robot]}",
-                *_cells(table),
-                *_cells(fresh_table),
-            ]
+            [robot, f"{counts['held_out'][robot]} / {counts['fresh'][robot]}", *_cells(table), *_cells(fresh_table)]
         )
     rows.append(["all arms", f"{len(held_out.episodes)} / {len(fresh.episodes)}"])
     rows[-1] += [*_cells(held_out.aggregate.overall), *_cells(fresh.aggregate.overall)]
-    return rows, missed
+    return rows
+
+
+def unseen_rows(unseen: EvalMetrics) -> list[list[str]]:
+    """Rows for arms the policy never trained on: fresh-episode columns only (there is no held-out split)."""
+    counts = unseen.episodes_per_source()
+    tables = [*unseen.aggregate.by_source.items(), ("all unseen arms", unseen.aggregate.overall)]
+    return [
+        [f"{robot} (never trained on)", f"- / {counts.get(robot, len(unseen.episodes))}", *["-"] * 4, *_cells(table)]
+        for robot, table in tables
+    ]
+
+
+def goal_lines(fresh: EvalMetrics, unseen: EvalMetrics | None) -> list[str]:
+    """Issue 40's goals, each as measured here, met or missed."""
+
+    def verdict(value: float, goal: float) -> str:
+        return f"{value:.2f} ({'met' if value <= goal else 'missed'}; goal at most {goal})"
+
+    overall = fresh.aggregate.overall
+    worst_arm, worst = max(
+        ((robot, table.prediction_cm.median) for robot, table in fresh.aggregate.by_source.items()), key=lambda x: x[1]
+    )
+    lines = [
+        f"- fresh episodes, smoothed median over all arms: {verdict(overall.prediction_cm.median, GOAL_FRESH_MEDIAN_CM)} cm",
+        f"- fresh episodes, the worst arm's smoothed median ({worst_arm}): {verdict(worst, GOAL_FRESH_ARM_MEDIAN_CM)} cm",
+        "- fresh episodes, raw median over all arms: "
+        f"{verdict(overall.baselines[UNSMOOTHED].prediction_cm.median, GOAL_FRESH_RAW_MEDIAN_CM)} cm",
+    ]
+    if unseen is not None:
+        median = unseen.aggregate.overall.prediction_cm.median
+        lines += [
+            f"- unseen arms, smoothed median: {verdict(median, GOAL_UNSEEN_MEDIAN_CM)} cm",
+            f"- unseen arms against fresh episodes: {verdict(median / overall.prediction_cm.median, GOAL_UNSEEN_RATIO)}x",
+        ]
+    return lines
 
 
 def main() -> None:
@@ -88,7 +122,9 @@ def main() -> None:
     held_out = EvalMetrics.load(args.work / "eval" / "metrics.json")
     fresh = EvalMetrics.load(args.work / "eval_fresh" / "metrics.json")
     best = json.loads((args.work / "train" / "best_checkpoint.json").read_text())
-    rows, missed = arm_rows(held_out, fresh)
+    unseen_path = args.work / "eval_unseen" / "metrics.json"
+    unseen = EvalMetrics.load(unseen_path) if unseen_path.is_file() else None
+    rows = arm_rows(held_out, fresh) + (unseen_rows(unseen) if unseen else [])
     header = ["source arm", "episodes (held-out / fresh)"]
     for name in ("held-out", "fresh"):
         header += [
@@ -97,19 +133,20 @@ def main() -> None:
             f"{name}: mean-position median",
             f"{name}: imitation / floor, means",
         ]
-    verdict = (
-        f"Every arm meets the bar of at most {GOAL_FRESH_MEDIAN_CM} cm smoothed median on fresh episodes."
-        if not missed
-        else f"Missing the {GOAL_FRESH_MEDIAN_CM} cm bar on fresh episodes: {', '.join(missed)}."
-    )
     body = (
         f"`{held_out.policy.path}` (step {held_out.policy.step}, picked by `rtcn best-checkpoint`: held-out mean "
         f"{best['best']['eef_err_cm']:.2f} cm), watching each arm's held-out episodes of its training collection "
         f"({arms_shown(held_out)}; targets {', '.join(held_out.aggregate.matrix.targets)}) and fresh episodes "
-        f"collected with another seed ({arms_shown(fresh)}; targets {', '.join(fresh.aggregate.matrix.targets)}). Errors in cm over every frame of the source arm; "
+        f"collected with another seed ({arms_shown(fresh)}; targets {', '.join(fresh.aggregate.matrix.targets)})"
+        + (
+            f", and fresh episodes of {', '.join(unseen.aggregate.by_source)}, arms it never trained on"
+            if unseen
+            else ""
+        )
+        + ". Errors in cm over every frame of the source arm; "
         f"smoothed = zero-phase low-pass at {held_out.config['smoothing_hz']} Hz (`rtcn eval`'s default), raw = "
         "frame by frame; the mean-position baseline is the policy's training mean.\n\n"
-        f"{markdown_table(header, rows)}\n\n{verdict}"
+        f"{markdown_table(header, rows)}\n\nIssue 40's goals:\n\n" + "\n".join(goal_lines(fresh, unseen))
     )
     trained = training_time(args.work / "train" / "train.log")  # where `rtcn train --out WORK/train` saves it
     if trained is not None:

@@ -12,6 +12,7 @@ from safetensors.torch import load_file
 
 from rtcn.cli.main import main
 from rtcn.data.episodes import EpisodeReader
+from rtcn.policies.tcn.inference import load_tcn
 from rtcn.pretrained import DEFAULT_POLICY
 from rtcn.runs.checkpoint import load_checkpoint, resolve_checkpoint
 
@@ -70,12 +71,17 @@ def test_bad_adapt_input_is_one_line(tiny_dataset, tmp_path, capsys, flags, mess
     assert not Path(tmp_path / "out").exists()
 
 
-def test_adapt_names_the_cameras_a_dataset_lacks(tmp_path, capsys):
+def test_a_keypoint_reader_adapts_on_a_subset_of_its_cameras(tiny_run, tmp_path, capsys):
+    """The shipped keypoint reader films more cameras than this front-only collection: it adapts on the one it
+    has (its heatmap head is shared by every camera); the regression reader, whose head has a slot per camera,
+    names the ones missing."""
     root = tmp_path / "front_only"
     plan = ["--robots", "Panda", "--episodes", "1", "--frames", "4", "--image-size", "32", "--cameras", "front"]
     assert main(["collect", "--root", str(root), "--repo-id", "local/front", *plan, "--workers", "1"]) == 0
-    argv = ["adapt", "--policy", str(DEFAULT_POLICY), "--root", str(root), "--episodes", "0"]
-    assert main([*argv, "--out", str(tmp_path / "out")]) == 2
+    argv = ["adapt", "--root", str(root), "--episodes", "0", "--steps", "1", "--batch-size", "2"]
+    assert main([*argv, "--policy", str(DEFAULT_POLICY), "--out", str(tmp_path / "keypoint")]) == 0
+    assert load_tcn(tmp_path / "keypoint" / "pretrained_model").cameras == load_tcn(DEFAULT_POLICY).cameras
+    assert main([*argv, "--policy", str(tiny_run), "--out", str(tmp_path / "regression")]) == 2
     err = capsys.readouterr().err
     assert "the policy reads cameras front side; " in err and "lacks side (it has front)" in err
 

@@ -145,12 +145,15 @@ def stand_ins(tiny_dataset, tmp_path_factory) -> dict[str, Path]:
             shards[f"SHARD{shard}_OF_3"], "me/shards", episodes=3, cameras=["front"], num_shards=3, shard=shard
         )
         collect_dataset(config, show_progress=False)
+    rig = base / "random_rig"  # cameras rig0, rig1: none of the shipped policy's named ones
+    collect_dataset(_small(rig, "me/rig", episodes=1, camera_rig="random", cameras_per_episode=2), show_progress=False)
     (base / "file").write_text("not a dataset\n")
     front_video = "videos/observation.images.front/chunk-000/file-000.mp4"
     return {
         "DATASET": dataset,
         "FILE": base / "file",
         "OTHER_DATASET": _other_dataset(base / "other"),
+        "RANDOM_RIG": rig,
         "UNFINISHED": unfinished,
         **shards,
         "TRUNCATED_PARQUET": _copy(

@@ -19,6 +19,7 @@ from rtcn.errors import RtcnError
 from rtcn.eval.metrics_schema import EvalMetrics
 from rtcn.hub import PolicyPushConfig, PushConfig, push_dataset, push_policy
 from rtcn.hub.policy_card import TCN_TAG
+from rtcn.hub.policy_export import PolicyExportConfig, export_policy
 from rtcn.policies.tcn import TCNPolicy
 from rtcn.policies.tcn.inference import load_tcn
 from rtcn.runs.checkpoint import resolve_checkpoint
@@ -147,6 +148,27 @@ def test_eval_loads_the_policy_by_repo_id(hub, run_dir: Path, tiny_dataset, tmp_
     assert [pair.target for pair in metrics.pairs] == ["Panda"]
 
 
+def test_card_reports_the_arms_it_never_trained_on(run_dir: Path, new_arms_dataset, eval_metrics, tmp_path) -> None:
+    """`--unseen-metrics`: a real eval of Arx5 (not among the run's six training arms) gets its own section; an
+    eval of a training arm is refused in one line, so the section cannot call a seen arm unseen."""
+    unseen = tmp_path / "unseen"
+    argv = ["eval", "--policy", str(run_dir), "--root", str(new_arms_dataset[1]), "--out", str(unseen)]
+    assert main([*argv, "--episodes", "0", "--targets", "Panda", "--workers", "1"]) == 0
+    out = tmp_path / "exported"
+    export = ["export-policy", "--checkpoint", str(run_dir), "--out", str(out), "--repo-id", REPO_ID]
+    assert main([*export, "--unseen-metrics", str(unseen / "metrics.json")]) == 0
+    card = (out / "README.md").read_text()
+    overall = EvalMetrics.load(unseen / "metrics.json").aggregate.overall
+    assert "### Arms it never trained on" in card and "watching 1 episode of Arx5" in card
+    assert f"prediction median (smoothed) {overall.prediction_cm.median:.2f} cm" in card
+    assert f"| Arx5 | 1 | {overall.prediction_cm.median:.2f} |" in card
+    with pytest.raises(RtcnError, match="watched Panda, .*which the policy trained on"):
+        export_policy(
+            PolicyExportConfig(checkpoint=str(run_dir), out=out, repo_id=REPO_ID, unseen_metrics=eval_metrics)
+        )
+    assert (out / "README.md").read_text() == card  # a refused export leaves the folder as it was
+
+
 def test_resolve_checkpoint_errors(hub, tmp_path: Path) -> None:
     with pytest.raises(RtcnError, match="neither a local folder nor a Hub repo id"):
         resolve_checkpoint(tmp_path / "missing")
@@ -165,6 +187,8 @@ def test_policy_push_errors(hub, run_dir: Path, monkeypatch, tmp_path: Path, cap
         push_policy(PolicyPushConfig(checkpoint=tmp_path, repo_id=REPO_ID))
     with pytest.raises(RtcnError, match="--metrics .* does not exist"):
         push_policy(PolicyPushConfig(checkpoint=run_dir, repo_id=REPO_ID, metrics=tmp_path / "none.json"))
+    with pytest.raises(RtcnError, match="--unseen-metrics .* does not exist"):
+        push_policy(PolicyPushConfig(checkpoint=run_dir, repo_id=REPO_ID, unseen_metrics=tmp_path / "none.json"))
     monkeypatch.setenv("HF_HUB_OFFLINE", "1")
     assert main(["push-policy", "--checkpoint", str(run_dir), "--repo-id", REPO_ID]) == 2
     assert "HF_HUB_OFFLINE is set" in capsys.readouterr().err

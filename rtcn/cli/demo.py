@@ -19,7 +19,7 @@ from rtcn.configs.eval import CrossRobotEvalConfig
 from rtcn.errors import RtcnError, check_positive
 from rtcn.eval.report import markdown_table
 from rtcn.output_dir import replacing
-from rtcn.pretrained import DEFAULT_POLICY
+from rtcn.pretrained import DEFAULT_POLICY, default_policy_cameras
 from rtcn.robots import DEFAULT_ROBOTS, ROBOTS, check_robots
 from rtcn.runs.train_log import Curves, read_train_log
 
@@ -34,6 +34,7 @@ class DemoConfig:
     episodes: int = 2  # per robot
     frames: int = 25
     image_size: int = 128  # as the shipped policy's training data (it resizes to its own 64 px)
+    cameras: list[str] = field(default_factory=default_policy_cameras)  # the shipped policy's
     # Robot B for the shipped policy's imitation: the arm with the most controller lag (every target costs
     # replays per source episode; the eval is the demo's longest stage).
     targets: list[str] = field(default_factory=lambda: ["Sawyer"])
@@ -91,6 +92,7 @@ def run_demo(config: DemoConfig) -> Path:
         episodes=config.episodes,
         frames=config.frames,
         image_size=config.image_size,
+        cameras=config.cameras,
         workers=config.workers,
         seed=config.seed,
     )
@@ -252,6 +254,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "episodes": "episodes per robot",
             "frames": "frames per episode",
             "image_size": "image side in pixels",
+            "cameras": "views to film, by default the ones the shipped policy reads",
             "targets": "arms that imitate the shipped policy's prediction",
             "workers": "collection and eval processes",
             "seed": "collection seed",

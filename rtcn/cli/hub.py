@@ -9,6 +9,7 @@ from rtcn.configs.hub import CardConfig, PolicyExportConfig, PolicyPushConfig, P
 PARTIAL_HELP = "accept a collection stopped early (fewer episodes than meta/rtcn_collection.json asked for)"
 LICENSE_HELP = "license identifier for the card (https://huggingface.co/docs/hub/repositories-licenses)"
 PRIVATE_HELP = "create the repository as private"
+UNSEEN_HELP = "metrics.json of `rtcn eval` watching arms the policy never trained on, for the card's unseen-arm rows"
 TAGS = {"tags": {"nargs": "*"}}
 
 
@@ -112,6 +113,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "or a Hub model repo id",
             "repo_id": "Hub model repository to create or update, USER/NAME",
             "metrics": "metrics.json of `rtcn eval`, for the card",
+            "unseen_metrics": UNSEEN_HELP,
             "dataset_repo_id": "Hub dataset the policy trained on, named and linked on the card; unset: the repo "
             "id in its train_config.json, linked only if lerobot-train read it from the Hub (no local root)",
             "private": PRIVATE_HELP,
@@ -138,6 +140,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "out": f"{OUT_HELP} for the exported policy (replaced)",
             "repo_id": "the name the card gives the policy, USER/NAME",
             "metrics": "metrics.json of `rtcn eval` of this checkpoint, for the card",
+            "unseen_metrics": UNSEEN_HELP,
             "recipe": "the command that made the checkpoint, shown on the card",
         },
         out={"metavar": "DIR"},

@@ -33,6 +33,7 @@ class PolicyPushConfig:
     tags: list[str] = field(default_factory=list)
     license: str = "apache-2.0"
     metrics: Path | None = None
+    unseen_metrics: Path | None = None  # an `rtcn eval` of arms it never trained on, the card's unseen-arm rows
     dataset_repo_id: str | None = None
 
 
@@ -42,4 +43,5 @@ class PolicyExportConfig:
     out: Path
     repo_id: str  # the name the card gives the policy (where it would be pushed)
     metrics: Path | None = None  # an `rtcn eval` metrics.json of this checkpoint, for the card
+    unseen_metrics: Path | None = None  # an `rtcn eval` of arms it never trained on, the card's unseen-arm rows
     recipe: str | None = None  # the command that made the checkpoint, shown on the card

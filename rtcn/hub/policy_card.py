@@ -18,7 +18,7 @@ from rtcn import __version__
 from rtcn.data.features import camera_from_key
 from rtcn.data.layout import collection_embodiment, collection_robots, read_collection
 from rtcn.errors import RtcnError
-from rtcn.eval.metrics_schema import SMOOTHED_BASELINES, UNSMOOTHED, ErrorStats, EvalMetrics
+from rtcn.eval.metrics_schema import MEAN_POSITION, SMOOTHED_BASELINES, UNSMOOTHED, ErrorStats, EvalMetrics
 from rtcn.eval.smoothing import ORDER as SMOOTHING_ORDER
 from rtcn.hub.cards import CITATIONS, render
 from rtcn.policies.tcn import TCNPolicy
@@ -37,6 +37,7 @@ class PolicyCardConfig:
     license: str = "apache-2.0"
     tags: list[str] = field(default_factory=list)
     metrics: Path | None = None  # metrics.json written by `rtcn eval` for this checkpoint
+    unseen_metrics: Path | None = None  # `rtcn eval` of arms outside its training set: the card's unseen-arm rows
     dataset_repo_id: str | None = None  # Hub dataset it trained on; default: train_config's dataset.repo_id
     recipe: str | None = None  # the command that made the checkpoint (collection to selection), if known
     # Where the card's policy lives when it is not pushed (`rtcn export-policy`): the snippet loads that
@@ -149,12 +150,16 @@ def source_rows(metrics: EvalMetrics) -> list[SourceRow]:
     return rows
 
 
+def load_metrics(path: Path, flag: str) -> EvalMetrics:
+    if not Path(path).is_file():
+        raise RtcnError(f"{flag} {path} does not exist; pass the metrics.json `rtcn eval` wrote")
+    return EvalMetrics.load(path)
+
+
 def evaluation_summary(metrics_path: Path | None) -> dict[str, Any] | None:
     if metrics_path is None:
         return None
-    if not Path(metrics_path).is_file():
-        raise RtcnError(f"--metrics {metrics_path} does not exist; pass the metrics.json `rtcn eval` wrote")
-    metrics = EvalMetrics.load(metrics_path)
+    metrics = load_metrics(metrics_path, "--metrics")
     evaluated, seen = metrics.evaluated_episodes, metrics.episodes_seen_in_training
     return {
         "dataset": metrics.dataset.repo_id,
@@ -165,6 +170,31 @@ def evaluation_summary(metrics_path: Path | None) -> dict[str, Any] | None:
         "cameras": metrics.policy.cameras,
         "rows": error_rows(metrics),
         "sources": source_rows(metrics),
+    }
+
+
+def unseen_arm_summary(metrics_path: Path | None, trained_arms: list[str] | None) -> dict[str, Any] | None:
+    """The card's rows for arms the policy never trained on. An eval that watched one of its training arms is
+    refused, so the section cannot call a seen arm unseen."""
+    if metrics_path is None:
+        return None
+    metrics = load_metrics(metrics_path, "--unseen-metrics")
+    sources = source_rows(metrics)
+    seen = [row.robot for row in sources if trained_arms and row.robot in trained_arms]
+    if seen:
+        raise RtcnError(
+            f"--unseen-metrics {metrics_path} watched {', '.join(seen)}, which the policy trained on "
+            f"({', '.join(trained_arms or [])}); pass an `rtcn eval` of arms outside its training set"
+        )
+    overall = metrics.aggregate.overall
+    baseline = overall.baselines.get(MEAN_POSITION)
+    return {
+        "dataset": metrics.dataset.repo_id,
+        "episodes": len(metrics.evaluated_episodes),
+        "smoothing_hz": metrics.config["smoothing_hz"],
+        "prediction": overall.prediction_cm,
+        "mean_position": baseline.prediction_cm if baseline else None,
+        "sources": sources,
     }
 
 
@@ -213,6 +243,7 @@ def build_policy_card(policy: TCNPolicy, checkpoint: Checkpoint, config: PolicyC
         losses=losses,
         losses_step=losses_step,
         evaluation=evaluation_summary(config.metrics),
+        unseen=unseen_arm_summary(config.unseen_metrics, training["arms"] if training else None),
         smoothing_order=SMOOTHING_ORDER,
         location=load_location(config),
         recipe=config.recipe,

@@ -30,7 +30,13 @@ def export_policy(config: PolicyExportConfig) -> Path:
     card = build_policy_card(
         runner.policy,
         resolved,
-        PolicyCardConfig(repo_id=config.repo_id, metrics=config.metrics, recipe=config.recipe, folder=out),
+        PolicyCardConfig(
+            repo_id=config.repo_id,
+            metrics=config.metrics,
+            unseen_metrics=config.unseen_metrics,
+            recipe=config.recipe,
+            folder=out,
+        ),
     )
     with replacing(out):
         for path in resolved.path.iterdir():

@@ -33,6 +33,7 @@ def push_policy(config: PolicyPushConfig) -> str:
             license=config.license,
             tags=config.tags,
             metrics=config.metrics,
+            unseen_metrics=config.unseen_metrics,
             dataset_repo_id=config.dataset_repo_id,
         ),
     )

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from rtcn.configs.adapt import AdaptConfig
-from rtcn.data.features import camera_from_key, camera_label_keys, joint_label_keys
+from rtcn.data.features import camera_from_key, camera_label_keys, image_key, joint_label_keys
 from rtcn.data.index import DatasetIndex, read_index
 from rtcn.errors import RtcnError, check_positive
 from rtcn.runs.checkpoint import CHECKPOINTS_DIR, LAST, PRETRAINED_DIR, Checkpoint, resolve_checkpoint
@@ -76,11 +76,13 @@ def plan_adapt(config: AdaptConfig) -> AdaptPlan:
     from lerobot.configs.policies import PreTrainedConfig
 
     policy_config = PreTrainedConfig.from_pretrained(checkpoint.path)
-    cameras = [camera_from_key(key) for key in policy_config.camera_keys]
-    absent = [cam for cam in cameras if cam not in index.cameras]
-    if absent:
+    policy_cameras = [camera_from_key(key) for key in policy_config.camera_keys]
+    # The keypoint reader trains on any subset of its cameras; the regression head needs every one.
+    cameras = [cam for cam in policy_cameras if cam in index.cameras]
+    absent = [cam for cam in policy_cameras if cam not in index.cameras]
+    if absent and (policy_config.reader != "keypoint" or not cameras):
         raise RtcnError(
-            f"the policy reads cameras {' '.join(cameras)}; {index.root} lacks {' '.join(absent)} (it has "
+            f"the policy reads cameras {' '.join(policy_cameras)}; {index.root} lacks {' '.join(absent)} (it has "
             f"{' '.join(index.cameras)})"
         )
     label_frames = None if config.frames is None else labelled_frames(index, config.episodes, config.frames)
@@ -94,7 +96,7 @@ def plan_adapt(config: AdaptConfig) -> AdaptPlan:
     labels = (camera_label_keys(cams) if index.has_camera_labels else []) + (
         joint_label_keys(cams) if index.has_joint_labels else []
     )
-    policy_config.check_camera_labels(labels)
+    policy_config.check_camera_labels([*(image_key(cam) for cam in cams), *labels])
     if config.lr is not None and not config.lr > 0:
         raise RtcnError(f"--lr must be positive, got {config.lr}")
     lr = config.lr if config.lr is not None else policy_config.optimizer_lr / FINE_TUNE_LR_DIVISOR

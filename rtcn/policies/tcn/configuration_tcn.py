@@ -257,11 +257,14 @@ class TCNConfig(PreTrainedConfig):
     @property
     def camera_label_keys(self) -> list[str]:
         """The camera label features the keypoint reader reads, camera by camera (none for regression)."""
+        return self.label_keys_of(self.camera_keys)
+
+    def label_keys_of(self, image_keys: list[str]) -> list[str]:
+        """The camera label features the keypoint reader reads for these of its cameras (none for regression)."""
         if self.reader != "keypoint":
             return []
-        cams = [key.removeprefix(IMAGE_KEY_PREFIX) for key in self.camera_keys]
         labels = [*CAMERA_LABEL_NAMES, *(JOINT_LABEL_NAMES if self.trains_joint_keypoints else [])]
-        return [camera_label_key(cam, label) for cam in cams for label in labels]
+        return [camera_label_key(key.removeprefix(IMAGE_KEY_PREFIX), label) for key in image_keys for label in labels]
 
     @property
     def target_keys(self) -> list[str]:
@@ -278,8 +281,11 @@ class TCNConfig(PreTrainedConfig):
 
     def check_camera_labels(self, dataset_features: Iterable[str]) -> None:
         """The keypoint reader's camera labels are in the dataset it is about to train on (they are not policy
-        input features: a saved config does not list them)."""
-        missing = [key for key in self.camera_label_keys if key not in set(dataset_features)]
+        input features: a saved config does not list them), for each of its cameras the dataset films: the
+        reader trains on any subset of them."""
+        features = set(dataset_features)
+        filmed = [key for key in self.camera_keys if key in features]
+        missing = [key for key in self.label_keys_of(filmed) if key not in features]
         if missing:
             raise RtcnError(
                 f"policy.reader=keypoint needs the camera labels; the dataset lacks {', '.join(missing)} "

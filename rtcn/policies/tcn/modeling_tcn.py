@@ -221,15 +221,18 @@ class TCNPolicy(PreTrainedPolicy):
 
     def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict[str, float]]:
         cfg = self.config
+        keypoint = cfg.reader == "keypoint"
+        # The keypoint reader trains on the cameras the dataset films (any subset of its own); the regression
+        # head's input has a slot per camera, so it needs them all.
+        keys = self._present_cameras(batch) if keypoint else cfg.camera_keys
         # LeRobot drops the frame axis of videos decoded at a single delta index.
-        images = [batch[key] if batch[key].dim() == 5 else batch[key][:, None] for key in cfg.camera_keys]
+        images = [batch[key] if batch[key].dim() == 5 else batch[key][:, None] for key in keys]
         images = torch.stack(images, dim=2)  # (B, K, V, 3, H, W)
         b, k, v = images.shape[:3]
         flat = self._resize(images.flatten(0, 2))
         if self.training and cfg.augment:
             shift = 0 if cfg.reader == "keypoint" else cfg.shift_pixels  # a shift would move the labelled pixel
             flat = augment_images(flat, shift, cfg.color_jitter, cfg.shuffle_channels)
-        keypoint = cfg.reader == "keypoint"
         maps = self.encoder.maps(flat) if keypoint else None
         features = (self.encoder.embed_maps(maps) if keypoint else self.encoder(flat)).unflatten(0, (b, k, v))
         pad = batch.get(f"{EEF_POS}_is_pad")  # absent when the anchor is the only frame (no delta indices)
@@ -246,7 +249,7 @@ class TCNPolicy(PreTrainedPolicy):
         keypoint_stats: dict[str, float] = {}
         if keypoint:
             size = (images.shape[-1], images.shape[-2])
-            outputs, keypoint_loss, keypoint_stats = self._keypoint_outputs(batch, maps, present, regressed, size)
+            outputs, keypoint_loss, keypoint_stats = self._keypoint_outputs(batch, keys, maps, present, regressed, size)
         else:
             outputs, keypoint_loss = self._head_outputs(features, present), torch.zeros((), device=features.device)
         squared = (outputs - targets[:, :, None]).pow(2).mean(-1)  # (B, K, V')
@@ -278,14 +281,19 @@ class TCNPolicy(PreTrainedPolicy):
         } | keypoint_stats
 
     def _keypoint_outputs(
-        self, batch: dict[str, Tensor], maps: Tensor, present: Tensor, regressed: Tensor, size: tuple[int, int]
+        self,
+        batch: dict[str, Tensor],
+        keys: list[str],
+        maps: Tensor,
+        present: Tensor,
+        regressed: Tensor,
+        size: tuple[int, int],
     ) -> tuple[Tensor, Tensor, dict[str, float]]:
-        """Training keypoint reader: ((B, K, 1, T) triangulated positions, normalised like the targets; the
-        pixel and in-view loss over the regressed frames; per-camera pixel errors of the anchors)."""
+        """Training keypoint reader on the cameras `keys`: ((B, K, 1, T) triangulated positions, normalised like
+        the targets; the pixel and in-view loss over the regressed frames; per-camera pixel errors of the anchors)."""
         b, k, v = present.shape
         reading = self.heatmap(maps).unflatten((b, k, v))
         fractions = reading.fractions
-        keys = self.config.camera_keys
 
         def label(name: str) -> Tensor:  # (B, K, V, n)
             return self._labels(batch, keys, name, (b, k))
