@@ -92,24 +92,24 @@ def unseen_rows(unseen: EvalMetrics) -> list[list[str]]:
 def goal_lines(fresh: EvalMetrics, unseen: EvalMetrics | None) -> list[str]:
     """Issue 40's goals, each as measured here, met or missed."""
 
-    def verdict(value: float, goal: float) -> str:
-        return f"{value:.2f} ({'met' if value <= goal else 'missed'}; goal at most {goal})"
+    def verdict(value: float, goal: float, unit: str = " cm") -> str:
+        return f"{value:.2f}{unit} ({'met' if value <= goal else 'missed'}; goal at most {goal}{unit})"
 
     overall = fresh.aggregate.overall
     worst_arm, worst = max(
         ((robot, table.prediction_cm.median) for robot, table in fresh.aggregate.by_source.items()), key=lambda x: x[1]
     )
     lines = [
-        f"- fresh episodes, smoothed median over all arms: {verdict(overall.prediction_cm.median, GOAL_FRESH_MEDIAN_CM)} cm",
-        f"- fresh episodes, the worst arm's smoothed median ({worst_arm}): {verdict(worst, GOAL_FRESH_ARM_MEDIAN_CM)} cm",
+        f"- fresh episodes, smoothed median over all arms: {verdict(overall.prediction_cm.median, GOAL_FRESH_MEDIAN_CM)}",
+        f"- fresh episodes, the worst arm's smoothed median ({worst_arm}): {verdict(worst, GOAL_FRESH_ARM_MEDIAN_CM)}",
         "- fresh episodes, raw median over all arms: "
-        f"{verdict(overall.baselines[UNSMOOTHED].prediction_cm.median, GOAL_FRESH_RAW_MEDIAN_CM)} cm",
+        f"{verdict(overall.baselines[UNSMOOTHED].prediction_cm.median, GOAL_FRESH_RAW_MEDIAN_CM)}",
     ]
     if unseen is not None:
         median = unseen.aggregate.overall.prediction_cm.median
         lines += [
-            f"- unseen arms, smoothed median: {verdict(median, GOAL_UNSEEN_MEDIAN_CM)} cm",
-            f"- unseen arms against fresh episodes: {verdict(median / overall.prediction_cm.median, GOAL_UNSEEN_RATIO)}x",
+            f"- unseen arms, smoothed median: {verdict(median, GOAL_UNSEEN_MEDIAN_CM)}",
+            f"- unseen arms against fresh episodes: {verdict(median / overall.prediction_cm.median, GOAL_UNSEEN_RATIO, 'x')}",
         ]
     return lines
 

@@ -11,6 +11,7 @@ from rtcn.cli.main import main
 from rtcn.collect.recorder import FAULT_ENV
 from rtcn.data.index import read_index
 from rtcn.eval.metrics_schema import EvalMetrics
+from rtcn.pretrained import default_policy_cameras
 from rtcn.runs.train_log import read_train_log
 
 
@@ -46,8 +47,9 @@ def test_demo_runs_end_to_end_and_reports_what_it_ran(tmp_path, capsys):
     assert f"training loss {train_loss[0]:.3f} -> {train_loss[-1]:.3f}" in report
     assert f"held-out loss {held_out[0]:.3f} -> {held_out[-1]:.3f}" in report
     assert "](train_losses.png)" in report and (out / "train_losses.png").is_file()
-    # One row per arm collected, 4 moments x both cameras across.
-    assert iio.imread(out / "contact_sheet.png").shape == (64, 4 * 2 * 64, 3)
+    # The demo films what the shipped policy reads; one row per arm collected, 4 moments x every camera across.
+    assert list(index.cameras) == default_policy_cameras()
+    assert iio.imread(out / "contact_sheet.png").shape == (64, 4 * len(index.cameras) * 64, 3)
 
 
 def test_failing_demo_leaves_an_existing_out_as_it_was(tmp_path, monkeypatch, capsys):

@@ -10,7 +10,7 @@ from huggingface_hub import ModelCard
 
 from rtcn.cli.main import main
 from rtcn.data.episodes import load_episode
-from rtcn.data.features import EXTRINSICS, INTRINSICS
+from rtcn.data.features import EXTRINSICS, INTRINSICS, camera_label_key
 from rtcn.data.layout import COLLECTION_PATH, read_collection
 from rtcn.errors import RtcnError
 from rtcn.hub.policy_card import (
@@ -111,7 +111,16 @@ def test_card_of_the_shipped_policy_says_what_it_is(tiny_dataset, tmp_path):
     scope = {f"{cam}_frames": frames for cam in runner.cameras}  # what the snippet names each camera's frames
     # A keypoint reader's snippet also names each camera's intrinsics and extrinsics: a recorded episode's.
     labels = load_episode(tiny_dataset[1], 0, tiny_dataset[0]).camera_labels if runner.reads_keypoints else {}
-    cameras = {key: values[:4] for key, values in labels.items() if key.endswith((INTRINSICS, EXTRINSICS))}
+    recorded = {key: values[:4] for key, values in labels.items() if key.endswith((INTRINSICS, EXTRINSICS))}
+    # The tiny dataset films front and side; a camera it lacks takes front's calibration (the check is that the
+    # snippet computes what predict_eef does from the same inputs, whatever the calibration).
+    cameras = {
+        camera_label_key(cam, label): recorded.get(
+            camera_label_key(cam, label), recorded[camera_label_key("front", label)]
+        )
+        for cam in (runner.cameras if runner.reads_keypoints else [])
+        for label in (INTRINSICS, EXTRINSICS)
+    }
     scope |= {f"{key.split('.')[2]}_{key.split('.')[3]}": values for key, values in cameras.items()}
     exec(_snippet(card.text), scope)  # the card's own code, as a reader runs it
     expected = runner.predict_eef({cam: frames for cam in runner.cameras}, camera_labels=cameras)
