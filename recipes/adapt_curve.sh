@@ -56,6 +56,6 @@ done
 if [ -n "$RESULTS_TITLE" ]; then
   # shellcheck disable=SC2086
   "$PY" benchmarks/adapt_curve.py --out "$OUT" --frames $FRAMES_LIST --arm "$ARM" --title "$RESULTS_TITLE" --figure "$FIGURE" \
-    --command "POLICY=$POLICY DATA=$DATA ARM=$ARM STEPS=$STEPS${LR:+ LR=$LR} OUT=$OUT FIGURE=$FIGURE bash recipes/adapt_curve.sh"
+    --command "POLICY=$POLICY DATA=$DATA ARM=$ARM STEPS=$STEPS${LR:+ LR=$LR} FRAMES_LIST='$FRAMES_LIST' OUT=$OUT FIGURE=$FIGURE bash recipes/adapt_curve.sh"
 fi
 cat "$TIMES"
