@@ -231,7 +231,7 @@ class TCNPolicy(PreTrainedPolicy):
         b, k, v = images.shape[:3]
         flat = self._resize(images.flatten(0, 2))
         if self.training and cfg.augment:
-            shift = 0 if cfg.reader == "keypoint" else cfg.shift_pixels  # a shift would move the labelled pixel
+            shift = 0 if keypoint else cfg.shift_pixels  # a shift would move the labelled pixel
             flat = augment_images(flat, shift, cfg.color_jitter, cfg.shuffle_channels)
         maps = self.encoder.maps(flat) if keypoint else None
         features = (self.encoder.embed_maps(maps) if keypoint else self.encoder(flat)).unflatten(0, (b, k, v))
