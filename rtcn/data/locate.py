@@ -14,6 +14,7 @@ from lerobot.datasets.utils import INFO_PATH
 from lerobot.utils.constants import HF_LEROBOT_HUB_CACHE
 
 from rtcn import quiet_libav
+from rtcn.data.episode_table import use_in_lerobot
 from rtcn.data.layout import (
     COLLECTION_PATH,
     UNFINISHED_PATH,
@@ -27,6 +28,7 @@ from rtcn.errors import RtcnError
 from rtcn.hub_access import check_repo_id, hub_error, is_offline
 
 quiet_libav()  # LeRobot's dataset code (imported above) prints libav's statistics per video otherwise
+use_in_lerobot()  # LeRobot's episode table read without the stats columns it drops (rtcn.data.episode_table)
 
 # The markers are rtcn.data.layout's; the collector and the readers import them from here, with locate_dataset.
 __all__ = [
