@@ -253,3 +253,26 @@ def test_conv_keypoints_sets_the_soft_argmax_maps_and_still_trains():
     loss, _ = policy.forward(training_batch(policy))
     loss.backward()
     assert torch.isfinite(loss) and policy.encoder.convs[-1].weight.grad.abs().sum() > 0
+
+
+def test_fine_tuning_reads_targets_normalized_with_the_new_datasets_stats(tmp_path):
+    """`lerobot-train --policy.path` (rtcn adapt) normalizes the targets with the new dataset's stats and hands
+    those to from_pretrained, while the loaded weights keep the target_mean/std they trained in: the loss and the
+    error it reports must be those of the true positions, whatever the new dataset's stats."""
+    policy = make_policy()
+    policy.save_pretrained(tmp_path)
+    new = {EEF_POS: {"mean": np.array([0.05, -0.03, 1.02]), "std": np.array([0.06, 0.07, 0.12])}}
+    tuned = TCNPolicy.from_pretrained(tmp_path, dataset_stats=new | {STATE: {"mean": np.zeros(8), "std": np.ones(8)}})
+    batch = training_batch(policy)
+    raw = batch[EEF_POS] * policy.target_std + policy.target_mean  # the positions, metres
+    as_new = dict(batch) | {
+        EEF_POS: (raw - torch.tensor(new[EEF_POS]["mean"]).float()) / torch.tensor(new[EEF_POS]["std"]).float()
+    }
+    outputs = []
+    for model, model_batch in ((policy, batch), (tuned, as_new)):
+        model.train()  # from_pretrained leaves it in eval mode
+        torch.manual_seed(0)  # the same augmentation draws
+        outputs.append(model.forward(model_batch))
+    (loss, logs), (tuned_loss, tuned_logs) = outputs
+    torch.testing.assert_close(tuned_loss, loss, rtol=1e-4, atol=1e-6)
+    assert tuned_logs["eef_err_cm"] == pytest.approx(logs["eef_err_cm"], rel=1e-4)

@@ -56,7 +56,7 @@ class TCNPolicy(PreTrainedPolicy):
         if dataset_meta is not None:
             config.check_camera_labels(dataset_meta.features)
         self.config = config
-        # Stats arrive only when lerobot-train builds a fresh policy; from_pretrained restores the buffers.
+        # Stats arrive when lerobot-train builds a policy, fresh or to fine-tune; from_pretrained then restores the buffers.
         self.encoder = make_encoder(config, load_backbone_weights=dataset_stats is not None)
         target_dim = sum(config.input_features[key].shape[0] for key in config.target_keys)
         n_cams = len(config.camera_keys)
@@ -78,6 +78,11 @@ class TCNPolicy(PreTrainedPolicy):
         # Target statistics, to report and return positions in metres.
         self.register_buffer("target_mean", mean)
         self.register_buffer("target_std", std)
+        # The stats LeRobot's normalizer scales the batch's targets with: those of the dataset lerobot-train hands
+        # over. From scratch they are target_mean/std; fine-tuning (`--policy.path`, rtcn adapt) normalizes with
+        # the new dataset's, while the loaded weights keep the stats they were trained in (`_in_model_units`).
+        # Copies: loading a checkpoint writes into the buffers' tensors in place.
+        self._batch_stats = (mean.clone(), std.clone()) if dataset_stats is not None else None
         labels = torch.as_tensor(config.label_episodes or [], dtype=torch.long)
         self.register_buffer("label_episodes", labels, persistent=False)
         frames = torch.as_tensor(config.label_frames or [], dtype=torch.long)
@@ -105,6 +110,17 @@ class TCNPolicy(PreTrainedPolicy):
 
     def _unnormalize(self, targets: Tensor) -> Tensor:
         return targets * self.target_std + self.target_mean
+
+    def _in_model_units(self, targets: Tensor) -> Tensor:
+        """Targets as LeRobot's normalizer scaled them -> scaled by target_mean/std, the units the head and the
+        triangulation's output are in. A fine-tuning run's normalizer uses the new dataset's stats: without this
+        it would train every position towards one shifted and rescaled by the two datasets' difference."""
+        if self._batch_stats is None:
+            return targets
+        mean, std = (stat.to(targets.device) for stat in self._batch_stats)
+        if torch.equal(mean, self.target_mean) and torch.equal(std, self.target_std):
+            return targets  # trained from scratch on this dataset: the same stats
+        return (targets * std + mean - self.target_mean) / self.target_std
 
     def _head_outputs(self, features: Tensor, present: Tensor) -> Tensor:
         """features (..., V, D), present (..., V) bool -> (..., V', T): V' = 1 (concat) or V (mean)."""
@@ -242,8 +258,8 @@ class TCNPolicy(PreTrainedPolicy):
             real = ~(pad if pad.dim() == 2 else pad[:, None])  # (B, K): the same frame indices for every key
 
         present = self._training_views(b, k, v, features.device)
-        targets = torch.cat(
-            [batch[key] if batch[key].dim() == 3 else batch[key][:, None] for key in cfg.target_keys], -1
+        targets = self._in_model_units(
+            torch.cat([batch[key] if batch[key].dim() == 3 else batch[key][:, None] for key in cfg.target_keys], -1)
         )
         regressed = self._regressed(batch, real)
         keypoint_stats: dict[str, float] = {}
