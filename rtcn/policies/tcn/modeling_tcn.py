@@ -82,7 +82,11 @@ class TCNPolicy(PreTrainedPolicy):
         # over. From scratch they are target_mean/std; fine-tuning (`--policy.path`, rtcn adapt) normalizes with
         # the new dataset's, while the loaded weights keep the stats they were trained in (`_in_model_units`).
         # Copies: loading a checkpoint writes into the buffers' tensors in place.
-        self._batch_stats = (mean.clone(), std.clone()) if dataset_stats is not None else None
+        self.register_buffer("batch_target_mean", mean.clone(), persistent=False)
+        self.register_buffer("batch_target_std", std.clone(), persistent=False)
+        # Whether the two differ, told at the first training step (the checkpoint is loaded after __init__);
+        # False without stats: nothing was handed over to convert from.
+        self._convert_targets: bool | None = None if dataset_stats is not None else False
         labels = torch.as_tensor(config.label_episodes or [], dtype=torch.long)
         self.register_buffer("label_episodes", labels, persistent=False)
         frames = torch.as_tensor(config.label_frames or [], dtype=torch.long)
@@ -115,12 +119,14 @@ class TCNPolicy(PreTrainedPolicy):
         """Targets as LeRobot's normalizer scaled them -> scaled by target_mean/std, the units the head and the
         triangulation's output are in. A fine-tuning run's normalizer uses the new dataset's stats: without this
         it would train every position towards one shifted and rescaled by the two datasets' difference."""
-        if self._batch_stats is None:
+        if self._convert_targets is None:  # once: trained from scratch on this dataset, the stats are the same
+            same = torch.equal(self.batch_target_mean, self.target_mean) and torch.equal(
+                self.batch_target_std, self.target_std
+            )
+            self._convert_targets = not same
+        if not self._convert_targets:
             return targets
-        mean, std = (stat.to(targets.device) for stat in self._batch_stats)
-        if torch.equal(mean, self.target_mean) and torch.equal(std, self.target_std):
-            return targets  # trained from scratch on this dataset: the same stats
-        return (targets * std + mean - self.target_mean) / self.target_std
+        return (targets * self.batch_target_std + self.batch_target_mean - self.target_mean) / self.target_std
 
     def _head_outputs(self, features: Tensor, present: Tensor) -> Tensor:
         """features (..., V, D), present (..., V) bool -> (..., V', T): V' = 1 (concat) or V (mean)."""
