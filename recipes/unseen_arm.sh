@@ -15,6 +15,9 @@
 #   # procedural arms: the folds train on TRAIN_DATA, TRAIN_ROBOTS collected with every episode's links rescaled;
 #   # a third eval watches the training arms as robosuite builds them (those of them in DATA)
 #   CAMERAS="front side diagonal" DATA=... OUT=... bash recipes/unseen_arm.sh  # a third camera (default front side)
+#   TRAIN_RIG=random CAMERAS="front side diagonal" TRAIN_DATA=... DATA=... OUT=... bash recipes/unseen_arm.sh
+#   # the folds train on TRAIN_DATA, every episode filmed by a random rig of as many cameras; the evals watch
+#   # DATA's named cameras, read by the keypoint reader as its rig's (rtcn eval says which as which)
 #   EPISODES=3 FRAMES=12 STEPS=2 FOLDS="UR5e Panda" RESULTS_TITLE= OUT=/tmp/unseen bash recipes/unseen_arm.sh  # smoke
 #
 set -euo pipefail
@@ -34,6 +37,7 @@ TRAIN_FLAGS=${TRAIN_FLAGS:-}    # extra lerobot-train flags for every fold, e.g.
 # columns do not depend on them, the imitation columns do. One arm cuts the unseen eval's replays by six.
 TARGETS=${TARGETS:-}
 EMBODIMENT=${EMBODIMENT:-own}   # own: the folds train on DATA; scaled, random, mix: on TRAIN_DATA, TRAIN_ROBOTS so built
+TRAIN_RIG=${TRAIN_RIG:-named}   # named: TRAIN_DATA filmed by CAMERAS; random: by a random rig per episode (TRAIN_DATA)
 EVAL_SPLIT=0.1                  # rtcn train's split: the last ceil(EPISODES / 10) episodes of each arm are held out
 # The left-out arm's episodes watched: the last ceil(EPISODES x UNSEEN_SPLIT) (no fold trains on that arm at all;
 # 0.5: 8 of 16, where the seen arms' split gives 2 and single folds moved with them).
@@ -42,6 +46,7 @@ UNSEEN_SPLIT=${UNSEEN_SPLIT:-0.5}
 GENERATED=$([[ "$EMBODIMENT" = random || "$EMBODIMENT" = mix ]] && echo Generated || true)
 ARMS_NOTE=$([ "$TRAIN_ROBOTS" = "Panda Sawyer IIWA Jaco Kinova3 UR5e" ] || echo ", training arms: $TRAIN_ROBOTS")
 [ "$EMBODIMENT" = own ] || ARMS_NOTE="$ARMS_NOTE, --embodiment $EMBODIMENT"
+[ "$TRAIN_RIG" = named ] || ARMS_NOTE="$ARMS_NOTE, trained on --camera-rig $TRAIN_RIG"
 RESULTS_TITLE=${RESULTS_TITLE-"Unseen-arm benchmark (leave one arm out; ${EPISODES} episodes x ${FRAMES} frames per arm, ${STEPS} steps per fold${TRAIN_FLAGS:+, $TRAIN_FLAGS}$ARMS_NOTE)"}
 REPO_ID=local/rtcn_unseen
 PY=${PY:-.venv/bin/python}
@@ -49,12 +54,14 @@ RTCN=${RTCN:-.venv/bin/rtcn}
 export MUJOCO_GL=${MUJOCO_GL:-egl}
 
 DATA=${DATA:-$OUT/dataset}
-TRAIN_DATA=$([ "$EMBODIMENT" = own ] && echo "$DATA" || echo "${TRAIN_DATA:-$OUT/train_dataset}")
+TRAIN_DATA=$([ "$EMBODIMENT" = own ] && [ "$TRAIN_RIG" = named ] && echo "$DATA" || echo "${TRAIN_DATA:-$OUT/train_dataset}")
+TRAIN_CAMERA_FLAGS=$([ "$TRAIN_RIG" = named ] || echo "--camera-rig random --cameras-per-episode $(wc -w <<< "${CAMERAS:-front side}")")
 source recipes/stage.sh
 # shellcheck disable=SC2086  # ROBOTS is a word list
 collect_once "$DATA" --robots $ROBOTS
 # shellcheck disable=SC2086
-[ "$TRAIN_DATA" = "$DATA" ] || collect_once "$TRAIN_DATA" --robots $TRAIN_ROBOTS --embodiment "$EMBODIMENT"
+[ "$TRAIN_DATA" = "$DATA" ] || CAMERA_FLAGS=$TRAIN_CAMERA_FLAGS collect_once "$TRAIN_DATA" --robots $TRAIN_ROBOTS \
+  --embodiment "$EMBODIMENT"
 
 for ARM in $FOLDS; do
   RUN="$OUT/train/no_$ARM"
@@ -76,7 +83,8 @@ for ARM in $FOLDS; do
   [ -f "$OUT/eval/no_$ARM/seen/metrics.json" ] || stage "eval no_$ARM, seen arms watched" \
     "$RTCN" eval --policy "$RUN" --root "$TRAIN_DATA" --out "$OUT/eval/no_$ARM/seen" --targets "$ARM" \
     --workers "$WORKERS" --episodes ${SEEN//,/ }
-  # Procedural training arms: the same policy on the arms they were drawn from, as robosuite builds them (in DATA).
+  # Procedural arms or a random rig: the same policy on the arms drawn from, as robosuite builds them and filmed
+  # by the named cameras (in DATA).
   BASE=$(for R in $OTHERS; do [[ " $ROBOTS " != *" $R "* ]] || echo "$R"; done)
   if [ "$TRAIN_DATA" != "$DATA" ] && [ -n "$BASE" ] && [ ! -f "$OUT/eval/no_$ARM/base/metrics.json" ]; then
     # shellcheck disable=SC2086
@@ -95,7 +103,9 @@ if [ -n "$RESULTS_TITLE" ]; then
   [ "$ROBOTS" = "Panda Sawyer IIWA Jaco Kinova3 UR5e" ] || SETTINGS="$SETTINGS ROBOTS=\"$ROBOTS\""
   [ "$TRAIN_ROBOTS" = "$ROBOTS" ] || SETTINGS="$SETTINGS TRAIN_ROBOTS=\"$TRAIN_ROBOTS\""
   [ "$DATA" = "$OUT/dataset" ] || SETTINGS="$SETTINGS DATA=$DATA"
-  [ "$EMBODIMENT" = own ] || SETTINGS="$SETTINGS EMBODIMENT=$EMBODIMENT TRAIN_DATA=$TRAIN_DATA"
+  [ "$EMBODIMENT" = own ] || SETTINGS="$SETTINGS EMBODIMENT=$EMBODIMENT"
+  [ "$TRAIN_RIG" = named ] || SETTINGS="$SETTINGS TRAIN_RIG=$TRAIN_RIG"
+  [ "$TRAIN_DATA" = "$DATA" ] || SETTINGS="$SETTINGS TRAIN_DATA=$TRAIN_DATA"
   # shellcheck disable=SC2086
   "$PY" benchmarks/unseen_arm.py --out "$OUT" --folds $FOLDS --title "$RESULTS_TITLE" \
     --command "$SETTINGS bash recipes/unseen_arm.sh" --train-flags="$TRAIN_FLAGS" --train-robots $TRAIN_ROBOTS \

@@ -3,6 +3,7 @@ render from there, and reproject the gripper to its recorded pixel; a bad rig se
 
 import json
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,8 +15,17 @@ from rtcn.collect.plan import EpisodeJob
 from rtcn.collect.recorder import camera_labels
 from rtcn.configs.collect import CollectConfig
 from rtcn.data.episodes import EpisodeReader
-from rtcn.data.features import EEF_IN_VIEW, EEF_PIXEL, EXTRINSICS, INTRINSICS, camera_label_key
+from rtcn.data.features import (
+    CAMERA_KEY_PREFIX,
+    EEF_IN_VIEW,
+    EEF_PIXEL,
+    EXTRINSICS,
+    INTRINSICS,
+    camera_label_key,
+)
 from rtcn.errors import RtcnError
+from rtcn.policies.tcn.inference import load_tcn, pixel_errors
+from rtcn.pretrained import DEFAULT_POLICY
 from rtcn.robots import WORKSPACE
 from rtcn.sim.cameras import RIG_CAMERAS, draw_rig, rig_record
 from rtcn.sim.env import ArmSim
@@ -43,10 +53,18 @@ def test_a_random_rig_renders_the_gripper_at_its_recorded_pixel():
         assert seen >= 2
 
 
-def test_a_random_rig_collection_records_each_episodes_cameras(tmp_path):
-    root = tmp_path / "rig"
-    plan = ["--robots", "Panda", "--episodes", "2", "--frames", "6", "--image-size", "32", "--seed", "4"]
-    record = collected(root, *plan, "--camera-rig", "random")
+RIG_PLAN = ["--robots", "Panda", "--episodes", "2", "--frames", "6", "--image-size", "32", "--seed", "4"]
+
+
+@pytest.fixture(scope="module")
+def rig_collection(tmp_path_factory) -> tuple[Path, dict]:
+    """Two Panda episodes, each filmed by a random rig of three cameras; the dataset and its record."""
+    root = tmp_path_factory.mktemp("rig") / "rig"
+    return root, collected(root, *RIG_PLAN, "--camera-rig", "random")
+
+
+def test_a_random_rig_collection_records_each_episodes_cameras(rig_collection):
+    root, record = rig_collection
     assert record["cameras"] == list(RIG_CAMERAS[:3])
     config = CollectConfig(root=root, repo_id="local/rig", robots=["Panda"], episodes=2, camera_rig="random", seed=4)
     reader = EpisodeReader.open(root)
@@ -82,3 +100,43 @@ def test_a_bad_rig_setting_is_one_line(tmp_path, capsys, flags, message):
     assert len(err.strip().splitlines()) == 1 and re.search(message, err), err
     with pytest.raises(RtcnError):
         CollectConfig(root=tmp_path, repo_id="local/rig", camera_rig="random", cameras=["front"]).validate()
+
+
+def _renamed(labels: dict[str, np.ndarray], names: dict[str, str]) -> dict[str, np.ndarray]:
+    """`observation.cameras.<cam>.<label>` features with each camera renamed as `names` says."""
+    out = {}
+    for key, value in labels.items():
+        cam, label = key.removeprefix(CAMERA_KEY_PREFIX).split(".", 1)
+        out[camera_label_key(names.get(cam, cam), label)] = value
+    return out
+
+
+def test_a_keypoint_reader_reads_a_random_rigs_cameras_as_its_own(rig_collection, tmp_path, capsys):
+    """The shipped keypoint reader (front, side, diagonal) reads a rig's rig0..rig2 as its three cameras: the
+    numbers of the same frames and recorded cameras handed over under its own names; `rtcn eval` says so in one
+    line and records each rig camera's pixel error."""
+    root, _ = rig_collection
+    episode = EpisodeReader.open(root).read(0)
+    runner = load_tcn(DEFAULT_POLICY)
+    assert runner.read_cameras(list(episode.images)) == list(RIG_CAMERAS[:3])
+    assert runner.camera_map == {"rig0": "front", "rig1": "side", "rig2": "diagonal"}
+    reading = runner.read_episode(episode.images, camera_labels=episode.camera_labels)
+    own_names = load_tcn(DEFAULT_POLICY)
+    assert own_names.read_cameras(["front", "side", "diagonal"]) == ["front", "side", "diagonal"]
+    assert own_names.camera_map == {}
+    images = {runner.camera_map[cam]: frames for cam, frames in episode.images.items()}
+    direct = own_names.read_episode(images, camera_labels=_renamed(episode.camera_labels, runner.camera_map))
+    np.testing.assert_array_equal(reading.eef, direct.eef)
+    assert set(reading.pixels) == set(RIG_CAMERAS[:3])
+    for cam, policy_cam in runner.camera_map.items():
+        np.testing.assert_array_equal(reading.pixels[cam], direct.pixels[policy_cam])
+    assert set(pixel_errors(reading.pixels, episode.camera_labels)) == set(RIG_CAMERAS[:3])
+
+    out = tmp_path / "eval"
+    argv = ["eval", "--policy", str(DEFAULT_POLICY), "--root", str(root), "--out", str(out), "--targets", "Panda"]
+    assert main([*argv, "--episodes", "0", "--workers", "1"]) == 0
+    err = capsys.readouterr().err
+    assert "it reads rig0 as front, rig1 as side, rig2 as diagonal" in err, err
+    (recorded,) = json.loads((out / "metrics.json").read_text())["episodes"]
+    errors = pixel_errors(reading.pixels, episode.camera_labels)
+    assert recorded["pixel_px"]["rig1"]["median"] == pytest.approx(np.median(errors["rig1"]))

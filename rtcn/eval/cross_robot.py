@@ -248,11 +248,13 @@ class _EvalContext(_EvalPlan):
     @classmethod
     def load(cls, plan: _EvalPlan, floors: FloorCache) -> "_EvalContext":
         """This process's own copy of the policies (and the baseline's), loaded from the plan's folders."""
+        runner = load_tcn(plan.policy_path, plan.cfg.device)
+        runner.read_cameras(plan.index.cameras)  # the main process's choice: it depends on these two only
         baseline = None if plan.baseline_path is None else load_tcn(plan.baseline_path, plan.cfg.device)
+        if baseline is not None:
+            baseline.read_cameras(plan.index.cameras)
         values = {f.name: getattr(plan, f.name) for f in fields(_EvalPlan)}
-        return cls(
-            **values, runner=load_tcn(plan.policy_path, plan.cfg.device), baseline_runner=baseline, floors=floors
-        )
+        return cls(**values, runner=runner, baseline_runner=baseline, floors=floors)
 
     def plan(self) -> _EvalPlan:
         return _EvalPlan(**{f.name: getattr(self, f.name) for f in fields(_EvalPlan)})
@@ -639,11 +641,16 @@ def _prepare(
     # its training data, the ones it kept).
     trained = episodes_seen_in_training(main.train_config, runner.training_stats, index)
     episodes = choose_episodes(cfg, index, trained)
-    cameras = [cam for cam in runner.cameras if cam in index.cameras]
+    cameras = runner.read_cameras(index.cameras)
     if not cameras:
         raise RtcnError(
             f"the policy reads cameras {', '.join(runner.cameras)}; the dataset has {', '.join(index.cameras)}"
         )
+    if runner.camera_map:
+        read_as = ", ".join(f"{cam} as {policy_cam}" for cam, policy_cam in runner.camera_map.items())
+        print(f"rtcn eval: the policy reads cameras {', '.join(runner.cameras)}; it reads {read_as}", file=sys.stderr)
+    if baseline_runner is not None:
+        baseline_runner.read_cameras(index.cameras)
     ctx = _EvalContext(
         cfg=cfg,
         index=index,

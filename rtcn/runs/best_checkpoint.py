@@ -42,7 +42,8 @@ def score_checkpoints(run_dir: str | Path, episodes: list[int] | None = None) ->
     scores = []
     for step, path in tqdm(checkpoints, desc="checkpoints", unit="ckpt"):
         runner = load_tcn(path)
-        images = [{c: ep.images[c] for c in runner.cameras if c in ep.images} for ep in data]
+        cameras = runner.read_cameras(index.cameras)
+        images = [{c: ep.images[c] for c in cameras} for ep in data]
         readings = [
             runner.read_episode(im, camera_labels=ep.camera_labels) for im, ep in zip(images, data, strict=True)
         ]

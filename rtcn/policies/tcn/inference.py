@@ -1,7 +1,7 @@
 """Load a trained `tcn` checkpoint and run it on whole episodes of numpy frames (the eval's entry point)."""
 
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -11,7 +11,15 @@ from lerobot.configs import PreTrainedConfig
 from lerobot.policies.factory import make_pre_post_processors
 from lerobot.processor import NormalizerProcessorStep, PolicyProcessorPipeline
 
-from rtcn.data.features import EEF_IN_VIEW, EEF_PIXEL, STATE, camera_from_key, camera_label_key, image_key
+from rtcn.data.features import (
+    CAMERA_KEY_PREFIX,
+    EEF_IN_VIEW,
+    EEF_PIXEL,
+    STATE,
+    camera_from_key,
+    camera_label_key,
+    image_key,
+)
 from rtcn.errors import DamagedFileError, RtcnError, read_json
 
 from .modeling_tcn import TCNPolicy
@@ -48,11 +56,37 @@ class TCNRunner:
     preprocessor: PolicyProcessorPipeline
     postprocessor: PolicyProcessorPipeline
     batch_size: int = 64
+    # The caller's camera -> the policy's camera it is read as (`read_cameras`); a name not in it is its own.
+    camera_map: dict[str, str] = field(default_factory=dict)
 
     @property
     def cameras(self) -> list[str]:
         """Camera names the policy was trained on (e.g. ["front", "side"])."""
         return [camera_from_key(key) for key in self.policy.config.camera_keys]
+
+    def read_cameras(self, available: list[str]) -> list[str]:
+        """Which of `available` (a dataset's cameras) the policy reads, and under which of its names.
+
+        The policy's own cameras where the dataset has any of them. Otherwise a keypoint reader, whose heatmap
+        head reads every view alike and triangulates through each frame's recorded camera, reads the dataset's
+        cameras in their order as its own (a policy trained on random rigs, rig0 rig1 ..., reading named
+        cameras, or the reverse); a regressor's head is fixed to its cameras' slots, so it reads none.
+        """
+        own = [cam for cam in self.cameras if cam in available]
+        if own or not self.reads_keypoints:
+            self.camera_map = {}
+            return own
+        shared = available[: len(self.cameras)]
+        self.camera_map = dict(zip(shared, self.cameras, strict=False))
+        return shared
+
+    def _policy_camera(self, camera: str) -> str:
+        return self.camera_map.get(camera, camera)
+
+    def _policy_label_key(self, key: str) -> str:
+        """`observation.cameras.<camera>.<label>` under the policy's name for that camera."""
+        camera, label = key.removeprefix(CAMERA_KEY_PREFIX).split(".", 1)
+        return camera_label_key(self._policy_camera(camera), label)
 
     @property
     def device(self) -> torch.device:
@@ -72,8 +106,9 @@ class TCNRunner:
         return self.policy.target_mean[:3].cpu().numpy().astype(np.float64)
 
     def _check_frames(self, frames: np.ndarray, camera: str) -> None:
-        if camera not in self.cameras:
+        if self._policy_camera(camera) not in self.cameras:
             raise RtcnError(f"unknown camera {camera!r}; the policy reads: {', '.join(self.cameras)}")
+        camera = self._policy_camera(camera)
         if self.policy.config.image_size:  # the policy resizes: any square frame will do
             side = frames.shape[1] if frames.ndim == 4 else 0
             expected, shape_ok = "(T, S, S, 3) with S >= 16", frames.ndim == 4 and frames.shape[1:] == (side, side, 3)
@@ -114,11 +149,13 @@ class TCNRunner:
         self.policy.eval()
         for start in range(0, n_frames, self.batch_size):
             chunk = slice(start, start + self.batch_size)
-            batch: dict[str, Any] = {image_key(cam): self._to_tensor(f[chunk]) for cam, f in images.items()}
+            batch: dict[str, Any] = {
+                image_key(self._policy_camera(cam)): self._to_tensor(f[chunk]) for cam, f in images.items()
+            }
             if state is not None:
                 batch[STATE] = torch.as_tensor(np.asarray(state[chunk]), dtype=torch.float32)
             for key, values in (camera_labels or {}).items():
-                batch[key] = torch.as_tensor(np.asarray(values[chunk]), dtype=torch.float32)
+                batch[self._policy_label_key(key)] = torch.as_tensor(np.asarray(values[chunk]), dtype=torch.float32)
             yield self.preprocessor(batch)
 
     @torch.no_grad()
@@ -132,12 +169,13 @@ class TCNRunner:
         the encoder per frame (the eval and `rtcn best-checkpoint` report both)."""
         eef: list[np.ndarray] = []
         pixels: dict[str, list[np.ndarray]] = {}
+        caller_camera = {policy_cam: cam for cam, policy_cam in self.camera_map.items()}
         for batch in self._batches(images, state, camera_labels):
             if self.reads_keypoints:
                 xyz, read = self.policy.read_keypoints(batch)
                 action = self.policy.to_action(xyz)  # what select_action returns: it reads the same keypoints
                 for cam, px in read.items():
-                    pixels.setdefault(cam, []).append(px.cpu().numpy())
+                    pixels.setdefault(caller_camera.get(cam, cam), []).append(px.cpu().numpy())
             else:
                 action = self.policy.select_action(batch)
             eef.append(self.postprocessor(action)[:, :3].cpu().numpy())
