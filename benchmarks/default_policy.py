@@ -60,20 +60,25 @@ def arms_shown(metrics: EvalMetrics) -> str:
     and checks on fresh episodes of the arms as robosuite builds them)."""
     collection = read_collection(Path(metrics.dataset.root)) or {}
     embodiment = collection_embodiment(collection)
-    if embodiment == "own":
-        return "the arms as robosuite builds them"
-    return f"every episode's arm with its links rescaled (`--embodiment {embodiment}`)"
+    shown = {
+        "own": "the arms as robosuite builds them",
+        "scaled": "every episode's arm with its links rescaled (`--embodiment scaled`)",
+        "random": "generated arms (`--embodiment random`)",
+        "mix": "the arms as robosuite builds them, rescaled and generated, mixed (`--embodiment mix`)",
+    }
+    return shown.get(embodiment, f"`--embodiment {embodiment}`")
 
 
 def arm_rows(held_out: EvalMetrics, fresh: EvalMetrics) -> list[list[str]]:
-    """The table's rows: one per arm, then all arms."""
+    """The table's rows: one per arm of either set (a mixed collection holds generated arms, a fresh one only the
+    arms as built: "-" where a set has none of an arm), then all arms."""
     rows = []
     counts = {"held_out": held_out.episodes_per_source(), "fresh": fresh.episodes_per_source()}
-    for robot, table in held_out.aggregate.by_source.items():
-        fresh_table = fresh.aggregate.by_source[robot]
-        rows.append(
-            [robot, f"{counts['held_out'][robot]} / {counts['fresh'][robot]}", *_cells(table), *_cells(fresh_table)]
-        )
+    sets = (held_out.aggregate.by_source, fresh.aggregate.by_source)
+    for robot in [*sets[0], *(robot for robot in sets[1] if robot not in sets[0])]:
+        episodes = " / ".join(str(count.get(robot, "-")) for count in counts.values())
+        cells = [_cells(tables[robot]) if robot in tables else ["-"] * 4 for tables in sets]
+        rows.append([robot, episodes, *cells[0], *cells[1]])
     rows.append(["all arms", f"{len(held_out.episodes)} / {len(fresh.episodes)}"])
     rows[-1] += [*_cells(held_out.aggregate.overall), *_cells(fresh.aggregate.overall)]
     return rows

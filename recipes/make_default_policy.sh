@@ -5,7 +5,7 @@
 # arm and on two arms it never trained on (Arx5, VX300S), export with its model card.
 #
 #   bash recipes/make_default_policy.sh [WORK_DIR]
-#   STEPS=7200 EMBODIMENT=mix bash recipes/make_default_policy.sh [WORK_DIR]   # more steps; a third of the arms generated
+#   STEPS=7200 EMBODIMENT=own bash recipes/make_default_policy.sh [WORK_DIR]   # more steps; only the arms as built
 #
 # Stage times of the measured run are in its WORK_DIR/wall_times.md (docs/learning.md says where they went).
 set -euo pipefail
@@ -17,9 +17,10 @@ DATA="$WORK/dataset"
 ARMS="Panda Sawyer IIWA Jaco Kinova3 UR5e"
 UNSEEN_ARMS="Arx5 VX300S"  # robosuite-models' arms: never in the training set, the card's unseen-arm row
 CAMERAS="front side diagonal"
-# The six arms as robosuite builds them (own): at equal steps the procedural arms cost the seen arms more than they
-# gave the unseen one (docs/RESULTS.md "Unseen-arm grid, UR5e left out, ... mixed with generated arms").
-EMBODIMENT=${EMBODIMENT:-own}
+# The six arms mixed (mix): a third of the episodes as robosuite builds them, a third rescaled, a third generated arms.
+# With this reader it read every unseen arm better than the arms as built alone, at a small cost on those
+# (docs/RESULTS.md "Unseen-arm benchmark of record" and "Shipped default policy: every arm").
+EMBODIMENT=${EMBODIMENT:-mix}
 STEPS=${STEPS:-3600}
 # The best set-up of the unseen-arm folds: the encoder-decoder trunk, a learned confidence per view, every joint's
 # heatmap supervised, and at inference a view that disagrees with the others reweighted (4 px Cauchy scale).
