@@ -106,15 +106,15 @@ class TCNRunner:
         return self.policy.target_mean[:3].cpu().numpy().astype(np.float64)
 
     def _check_frames(self, frames: np.ndarray, camera: str) -> None:
-        if self._policy_camera(camera) not in self.cameras:
+        policy_camera = self._policy_camera(camera)
+        if policy_camera not in self.cameras:
             raise RtcnError(f"unknown camera {camera!r}; the policy reads: {', '.join(self.cameras)}")
-        camera = self._policy_camera(camera)
         if self.policy.config.image_size:  # the policy resizes: any square frame will do
             side = frames.shape[1] if frames.ndim == 4 else 0
             expected, shape_ok = "(T, S, S, 3) with S >= 16", frames.ndim == 4 and frames.shape[1:] == (side, side, 3)
             shape_ok = shape_ok and side >= 16
         else:
-            _, height, width = self.policy.config.image_features[image_key(camera)].shape
+            _, height, width = self.policy.config.image_features[image_key(policy_camera)].shape
             expected, shape_ok = (
                 f"(T, {height}, {width}, 3) (the training size)",
                 frames.shape[1:] == (height, width, 3),
