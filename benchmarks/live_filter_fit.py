@@ -4,8 +4,9 @@ training episodes: robot B imitates each one in the simulator, as the `rtcn_imit
     python benchmarks/live_filter_fit.py --root DIR [--policy CKPT] [--episodes N ...] [--targets ROBOT ...]
         [--ratios R ...]
 
-DIR should hold episodes of the policy's training set (e.g. its recipe's collection, fewer episodes: the
-per-episode seeds do not depend on the count), never the episodes an eval watches. The policy predicts
+DIR should hold episodes of the policy's training collection, never the episodes an eval watches: best its
+held-out ones (--episodes: LeRobot's split of the recipe's collection), whose per-frame noise is the noise of
+episodes the policy did not learn. The policy predicts
 every frame of every episode; for each noise ratio, each target replays the live filter's commands
 (`filter_path` at the target's measured lead, then at lead 0: exactly the env's commands, unrendered), and
 the imitation error against the recorded path is pooled over episodes and targets. The ratio with the

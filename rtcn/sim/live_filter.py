@@ -8,7 +8,7 @@ filter over the same predictions (`filter_path`), so the live number is reported
 
 One parameter: `noise_ratio`, the process noise (white acceleration, per frame) over the measurement noise
 (the predictor's per-frame jitter). Small trusts the motion model (smooth, slow to turn); large trusts each
-target (the raw path). `LIVE_NOISE_RATIO` is fitted on predictions of training episodes by
+target (the raw path). `LIVE_NOISE_RATIO` is fitted on predictions of held-out training episodes by
 benchmarks/live_filter_fit.py, never on the episodes an eval watches.
 """
 
@@ -19,10 +19,10 @@ import numpy as np
 from rtcn.errors import RtcnError
 from rtcn.sim.lead import check_lead
 
-# Fitted on the shipped policy's training episodes (the first two per arm of recipes/make_default_policy.sh's
-# collection: the same command with --episodes 2), imitated by the six arms:
-#     python benchmarks/live_filter_fit.py --root DIR
-# (docs/RESULTS.md, "Live filter fit": flat from 0.3 to 1, the least imitation at 1). Refit when the shipped
+# Fitted on the shipped policy's held-out training episodes (the last 4 of each arm's 40 in
+# recipes/make_default_policy.sh's collection DIR: never trained on, never evaluated), imitated by the six arms:
+#     python benchmarks/live_filter_fit.py --root DIR --episodes 36 37 38 39 76 ... 239
+# (docs/RESULTS.md, "Live filter fit": 0.3 and 1 within 0.5%, the least imitation at 1). Refit when the shipped
 # policy, the collector's motions or the control rate change.
 LIVE_NOISE_RATIO = 1.0
 
