@@ -61,7 +61,8 @@ def test_failing_demo_leaves_an_existing_out_as_it_was(tmp_path, monkeypatch, ca
     (out / "eval" / "metrics.json").write_text("{}")
     before = {str(f): (f.read_text(), f.stat().st_mtime_ns) for f in out.rglob("*") if f.is_file()}
     monkeypatch.setenv(FAULT_ENV, "Panda:0:2")  # the first episode fails both its attempts
-    argv = ["demo", "--out", str(out), "--robots", "Panda", "--episodes", "2", "--frames", "4"]
+    # One process: the failure is the point, not two collection workers starting up to meet it (8.8 -> 1.2 s).
+    argv = ["demo", "--out", str(out), "--robots", "Panda", "--episodes", "2", "--frames", "4", "--workers", "1"]
     assert main([*argv, "--image-size", "32", "--train-steps", "1", "--batch-size", "2"]) == 2
     assert "failed twice" in capsys.readouterr().err
     assert {str(f): (f.read_text(), f.stat().st_mtime_ns) for f in out.rglob("*") if f.is_file()} == before
