@@ -1,6 +1,8 @@
 """Replay of recorded world-frame paths, on the same arm and across arms."""
 
+import gc
 import json
+import weakref
 from pathlib import Path
 
 import numpy as np
@@ -225,3 +227,16 @@ def test_sawyer_turns_its_base_joint():
         turned = abs(sim.sim.data.qpos[sim._arm_qpos_idx[0]] - q0)
     assert turned > 0.1, f"Sawyer's joint 0 turned {turned:.4f} rad"
     assert np.linalg.norm(frame.eef_pos - home.eef_pos - [0.0, -0.2, 0.0]) < 0.01
+
+
+def test_close_frees_the_renderer_and_its_gl_context_at_once():
+    """ArmSim.close keeps the objects alive before it out of robosuite's full collection (ArmSim.close says
+    why); the closed simulator's renderer and its MuJoCo GL context must still be gone when close returns."""
+    frozen = gc.get_freeze_count()
+    sim = ArmSim("Panda", ["front"], 32, 20)
+    renderer = sim.env.sim._render_context_offscreen
+    refs = [weakref.ref(renderer), weakref.ref(renderer.con)]
+    del renderer
+    sim.close()
+    assert [ref() is None for ref in refs] == [True, True]
+    assert gc.get_freeze_count() <= frozen  # nothing left frozen

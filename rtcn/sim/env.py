@@ -4,6 +4,7 @@ The seed paper recorded robosuite's default *delta* commands and could not learn
 command is an absolute world-frame end-effector position, the gripper held pointing down.
 """
 
+import gc
 import os
 from collections.abc import Callable, Iterator
 from contextlib import AbstractContextManager, contextmanager, nullcontext
@@ -444,7 +445,17 @@ class ArmSim:
         return Rotation.from_matrix(xmat).as_rotvec()
 
     def close(self) -> None:
-        self.env.close()
+        """robosuite's MjSim.free() ends in a full gc.collect(), which walks every object of the process: half a
+        million once torch and LeRobot are loaded, 0.4 s per simulator (a new one per episode of generated arms).
+        The simulator's renderer context and buffers go by reference counting as free() drops them, so the
+        objects alive before the close are frozen out of that collection: the same things freed, in 0.015 s.
+        (The unfreeze also returns the few hundred objects CPython freezes at start-up to the oldest generation:
+        they are alive, so a full collection only walks them too.)"""
+        gc.freeze()
+        try:
+            self.env.close()
+        finally:
+            gc.unfreeze()
 
     def __enter__(self) -> "ArmSim":
         return self
