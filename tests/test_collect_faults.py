@@ -38,10 +38,8 @@ from rtcn.data.merge import MERGING_DIR, differing_setting
 from rtcn.data.validate import validate_dataset
 from rtcn.errors import RtcnError
 
-# One arm, so one simulator build per process (a second arm cost a third of a run); four episodes, so that two
-# are still to record after the first has finished and one more is in flight (the kill tests need that).
-ROBOTS = ["Panda"]
-PLAN = ["--robots", *ROBOTS, "--episodes", "4", "--frames", "4", "--image-size", "32", "--cameras", "front"]
+ROBOTS = ["Panda", "IIWA"]
+PLAN = ["--robots", *ROBOTS, "--episodes", "2", "--frames", "4", "--image-size", "32", "--cameras", "front"]
 PLAN += ["--repo-id", "local/faults", "--seed", "3"]
 # One process unless a test passes its own --workers after PLAN (argparse keeps the last): the unset count (one per
 # core) would add worker start-ups to a suite that already keeps both cores busy.
@@ -303,26 +301,26 @@ def test_kill_then_resume_equals_an_uninterrupted_run(tmp_path, reference, sig, 
 
 def test_failing_episode_is_retried_once_then_the_run_stops_resumably(tmp_path, reference):
     root = tmp_path / "ds"
-    once = collect(root, env={FAULT_ENV: "Panda:1:1"})
+    once = collect(root, env={FAULT_ENV: "IIWA:0:1"})
     assert once.returncode == 0, once.stderr
-    assert "Panda episode 1 failed (RuntimeError: fault injected" in once.stderr and "retrying it once" in once.stderr
+    assert "IIWA episode 0 failed (RuntimeError: fault injected" in once.stderr and "retrying it once" in once.stderr
     assert_same_dataset(root, reference)
 
     root = tmp_path / "ds2"
-    twice = collect(root, env={FAULT_ENV: "Panda:1:2"})
+    twice = collect(root, env={FAULT_ENV: "IIWA:0:2"})
     assert twice.returncode == 2
     last = twice.stderr.strip().splitlines()[-1]
-    assert last.startswith("rtcn collect: error: Panda episode 1 failed twice (RuntimeError: fault injected")
+    assert last.startswith("rtcn collect: error: IIWA episode 0 failed twice (RuntimeError: fault injected")
     assert "run the same command with --resume" in last
     assert_unfinished(root)
-    assert finished_parts(root) == ["ep_Panda_00000"]
+    assert finished_parts(root) == ["ep_Panda_00000", "ep_Panda_00001"]
 
     changed = collect(root, "--resume", "--frames", "5")
     assert changed.returncode == 2
     assert changed.stderr.strip() == (
         "rtcn collect: error: --resume with different settings: --frames was 4, now 5; repeat the original arguments"
     )
-    assert finished_parts(root) == ["ep_Panda_00000"]
+    assert finished_parts(root) == ["ep_Panda_00000", "ep_Panda_00001"]
     resumed = collect(root, "--resume")
     assert resumed.returncode == 0, resumed.stderr
     assert_same_files(root, reference)
@@ -345,7 +343,7 @@ def test_failed_write_is_retried_and_the_next_episode_renders_meanwhile(tmp_path
         root=tmp_path / "ds",
         repo_id="local/faults",
         robots=ROBOTS,
-        episodes=4,
+        episodes=2,
         frames=4,
         image_size=32,
         cameras=["front"],
@@ -357,9 +355,9 @@ def test_failed_write_is_retried_and_the_next_episode_renders_meanwhile(tmp_path
     assert [name.split("_" + str(os.getpid()))[0] for name, _ in calls] == [
         "tmp_ep_Panda_00000",
         "tmp_ep_Panda_00001",
-        "tmp_ep_Panda_00002",  # rendered while episode 1 was being written (and failing)
+        "tmp_ep_IIWA_00000",  # rendered while Panda's episode 1 was being written (and failing)
         "tmp_ep_Panda_00001",
-        "tmp_ep_Panda_00003",
+        "tmp_ep_IIWA_00001",
     ]
     assert all(thread.startswith("rtcn-writer") for _, thread in calls)
     assert_same_dataset(config.root, reference)
