@@ -18,7 +18,6 @@ import argparse
 import glob
 import os
 import statistics
-import sys
 import tempfile
 from pathlib import Path
 
@@ -103,7 +102,7 @@ def main() -> None:
             rows,
         )
     )
-    write_section(args.title, body, command=" ".join(["python benchmarks/collect_vs_ref.py", *sys.argv[1:]]))
+    write_section(args.title, body)
     print(body)
 
 

@@ -10,7 +10,6 @@ The table goes into docs/RESULTS.md with what each demo collected and evaluated,
 import argparse
 import json
 import os
-import sys
 import tempfile
 from pathlib import Path
 
@@ -66,7 +65,7 @@ def main() -> None:
         )
         + "\n\nEach demo's own shipped policy and defaults; imitation and floor are its `eval_pretrained` numbers."
     )
-    write_section(args.title, body, command=" ".join(["python benchmarks/demo_speed.py", *sys.argv[1:]]))
+    write_section(args.title, body)
     print(body)
 
 

@@ -17,7 +17,6 @@ import argparse
 import json
 import os
 import re
-import sys
 import tempfile
 from collections import Counter
 from pathlib import Path
@@ -131,8 +130,7 @@ def main() -> None:
         )
         + f"\n\nThe numbers that differ from the ref's, by field (count): {differing}."
     )
-    command = " ".join(["python benchmarks/eval_speed.py", *sys.argv[1:]])
-    write_section(args.title, body, command=command)
+    write_section(args.title, body)
     print(body)
 
 

@@ -36,7 +36,8 @@ def write_section(title: str, body: str, command: str | None = None, path: Path 
     script wrote, numbers and all, from hand-written prose; a section written before the markers existed
     (a bare `## title` up to the next heading) is replaced by the marked form.
     """
-    command = command or shlex.join(["python", os.path.relpath(sys.argv[0]), *sys.argv[1:]])  # copy-pasteable
+    # Copy-pasteable from the repository root, wherever the script ran from.
+    command = command or shlex.join(["python", os.path.relpath(sys.argv[0], RESULTS_PATH.parent.parent), *sys.argv[1:]])
     stamp = datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC")
     begin, end = markers(title)
     section = f"## {title}\n\n{begin}\nCommand: `{command}` ({stamp})\n\n{body.strip()}\n{end}\n"

@@ -11,7 +11,6 @@ which load no torch, LeRobot, robosuite or MuJoCo (tests/test_light_start.py che
 import argparse
 import os
 import statistics
-import sys
 import tempfile
 from pathlib import Path
 
@@ -57,8 +56,7 @@ def main() -> None:
             ["command", f"`{args.ref}` ({commit}) (s)", "this tree (s)", "speed-up", f"<= {GOAL_S:.1f} s"], rows
         )
     )
-    command = " ".join(["python benchmarks/startup_speed.py", *sys.argv[1:]])
-    write_section(args.title, body, command=command)
+    write_section(args.title, body)
     print(body)
 
 
