@@ -446,9 +446,9 @@ class ArmSim:
 
     def close(self) -> None:
         """robosuite's MjSim.free() ends in a full gc.collect(), which walks every object of the process: half a
-        million once torch and LeRobot are loaded, 0.4 s per simulator (a new one per episode of generated arms).
-        The simulator's renderer context and buffers go by reference counting as free() drops them, so the
-        objects alive before the close are frozen out of that collection: the same things freed, in 0.015 s.
+        million once torch and LeRobot are loaded, paid again for each episode of generated arms (a simulator each).
+        The simulator's renderer context and buffers go by reference counting as free() drops them, so the objects alive before
+        the close are frozen out of that collection: the same things freed, 28x faster (benchmarks/sim_close.py).
         (The unfreeze also returns the few hundred objects CPython freezes at start-up to the oldest generation:
         they are alive, so a full collection only walks them too.)"""
         gc.freeze()
